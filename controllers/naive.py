@@ -1,0 +1,97 @@
+"""The naive forager (SPEC 4.1): no memory, no communication, no division of labour.
+
+explore (random walk) -> on seeing an item of its type, go to it and grip it -> home to that
+type's sink by its beacon -> offload -> explore. If the item is gone first, keep exploring.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from epuck_swarm.contract import Action, Kind, Perception
+from epuck_swarm.navigation import RandomWalk
+from epuck_swarm.registry import ControllerSpec, register
+
+
+@dataclass(frozen=True)
+class NaiveParams:
+    """Parameters of the naive forager.
+
+    Attributes:
+        walk_max_length: M, the longest random-walk leg (steps). Unpublished; 20 cells, four
+            times the sensing range, so legs carry a robot out of the area it has just seen.
+    """
+
+    walk_max_length: float = 20.0
+
+
+class State(Enum):
+    """The naive forager's states."""
+
+    EXPLORE = "explore"
+    APPROACH = "approach"
+    HOME = "home"
+
+
+class Naive:
+    """One naive robot. Its item type never changes."""
+
+    role = "forager"
+
+    def __init__(self, params: NaiveParams, rng: np.random.Generator, item_type: Kind):
+        self.params = params
+        self.item_type = item_type
+        self.walk = RandomWalk(params.walk_max_length, rng)
+        self._state = State.EXPLORE
+
+    @property
+    def state(self) -> str:
+        """The current state's name."""
+        return self._state.value
+
+    def act(self, p: Perception) -> Action:
+        """One step of the state machine."""
+        if p.carrying != Kind.NOTHING and self._state is not State.HOME:
+            self._state = State.HOME
+        return _STATES[self._state](self, p)
+
+    def _explore(self, p: Perception) -> Action:
+        if p.nearest(self.item_type) is not None:
+            self._state = State.APPROACH
+            return self._approach(p)
+        return Action(heading=self.walk.bearing(p))
+
+    def _approach(self, p: Perception) -> Action:
+        if self.item_type in p.loadable:
+            return Action(heading=None, grip=self.item_type)
+        target = p.nearest(self.item_type)
+        if target is None:  # gone: another robot took it
+            self._state = State.EXPLORE
+            self.walk.restart()
+            return self._explore(p)
+        return Action(heading=target.bearing, avoid=False)
+
+    def _home(self, p: Perception) -> Action:
+        if p.carrying == Kind.NOTHING:  # offloaded last step
+            self._state = State.EXPLORE
+            self.walk.restart()
+            return self._explore(p)
+        beacon = p.beacon(p.carrying)
+        if beacon.at_sink:
+            return Action(heading=None, release=True)
+        return Action(heading=beacon.bearing)
+
+
+_STATES = {State.EXPLORE: Naive._explore, State.APPROACH: Naive._approach, State.HOME: Naive._home}
+
+
+def build_swarm(params: NaiveParams, item_types: list[Kind],
+                rngs: list[np.random.Generator]) -> list[Naive]:
+    """A naive swarm: every robot explores from the start."""
+    return [Naive(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
+
+
+SPEC = register(ControllerSpec("naive", NaiveParams, build_swarm))

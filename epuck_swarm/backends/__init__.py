@@ -1,0 +1,77 @@
+"""Backends give controllers a body. Both implement :class:`Backend`.
+
+``continuous`` is the pymunk world (the only module that imports pymunk); ``grid`` is the
+discretisation adapter that runs the same controllers on the source's grid world.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+
+from ..config import Engine
+from ..contract import Action, Kind, Perception
+from ..errors import ConfigError
+from ..rules import ItemLedger
+from ..world import World
+
+BACKENDS = ("continuous", "grid")
+
+
+class Backend(Protocol):
+    """The body of a swarm in one world.
+
+    Attributes:
+        ledger: the item accounting (shared task rules).
+        n_robots: swarm size.
+        step_seconds: continuous seconds per source step (1.0 on the grid, which has no
+            physical time; stated in every result).
+    """
+
+    ledger: ItemLedger
+    n_robots: int
+    step_seconds: float
+
+    def sense(self) -> list[Perception]:
+        """Every active robot's Perception for this step (index = robot id)."""
+        ...
+
+    def step(self, actions: Sequence[Action]) -> None:
+        """Carry out one step of actions (grips, releases, broadcasts, then motion)."""
+        ...
+
+    def poses(self) -> np.ndarray:
+        """``(n, 3)`` true x, y (cells) and heading (rad) of every robot, for observers."""
+        ...
+
+    def carried(self) -> np.ndarray:
+        """``(n,)`` Kind value of the item each robot carries (0 for none)."""
+        ...
+
+    def lattice(self) -> np.ndarray:
+        """The current ``(size, size)`` item lattice (read-only view)."""
+        ...
+
+    def world_counts(self) -> dict[Kind, int]:
+        """Items of each kind still on the lattice, counted from the backend's own state."""
+        ...
+
+
+def make_backend(name: str, world: World, engine: Engine, n_robots: int, seed: int) -> Backend:
+    """Build a backend by name; the robots take start cells drawn from ``seed``."""
+    if name == "continuous":
+        from .continuous import ContinuousBackend
+
+        return ContinuousBackend(world, engine, n_robots, seed)
+    if name == "grid":
+        try:
+            from .grid import GridBackend
+        except ModuleNotFoundError as e:
+            if e.name != f"{__name__}.grid":
+                raise
+            raise ConfigError("--backend", name, "continuous (the grid backend is not built "
+                              "yet)") from None
+        return GridBackend(world, engine, n_robots, seed)
+    raise ConfigError("--backend", name, ", ".join(BACKENDS))

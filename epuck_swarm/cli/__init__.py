@@ -1,0 +1,60 @@
+"""The ``epuck-swarm`` command line. Each subcommand lives in its own module here.
+
+Every user error becomes one line on stderr and exit code 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from ..errors import ConfigError
+
+#: Subcommand modules, in the order ``--help`` lists them. Each has ``add_parser(subparsers)``
+#: which sets ``func`` (``args -> exit code``) as the parser default.
+COMMANDS = ("run",)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are a single line and exit code 2."""
+
+    def error(self, message: str):  # noqa: D102
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full parser with every subcommand."""
+    parser = OneLineParser(
+        prog="epuck-swarm",
+        description="Prioritized foraging by e-puck swarms: continuous physics and grid world. "
+        "With no arguments, runs the embedded demo trial.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    for name in COMMANDS:
+        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser()
+    if not argv:
+        argv = ["run", "--demo"]
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as e:
+        print(f"epuck-swarm: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("epuck-swarm: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

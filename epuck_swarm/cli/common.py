@@ -1,0 +1,105 @@
+"""Pieces shared by the subcommands: run flags, progress bars, JSON output."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..config import split_params
+from ..errors import ConfigError
+from ..runspec import RunSpec
+from ..seeding import check_seed
+
+
+def add_spec_flags(p: argparse.ArgumentParser) -> None:
+    """The flags that make a RunSpec (each defaults to None so files can fill it in)."""
+    d = RunSpec.__dataclass_fields__
+    g = p.add_argument_group("trial configuration (flags override a scenario file)")
+    g.add_argument("--algorithm", help=f"controller: naive, desert_ant, honey_bee "
+                   f"(default {d['algorithm'].default})")
+    g.add_argument("--backend", help=f"continuous or grid (default {d['backend'].default})")
+    g.add_argument("--distribution", help="item distribution epsilon: uniform, gaussian, vein, "
+                   f"clustered (default {d['distribution'].default})")
+    g.add_argument("--size", type=int, metavar="LAMBDA",
+                   help=f"arena side in cells, one cell = one e-puck diameter, 7 cm "
+                   f"(default {d['size'].default})")
+    g.add_argument("--density", type=float, metavar="P",
+                   help=f"fraction of cells holding an item, (0, 1] (default {d['density'].default})")
+    g.add_argument("--ratio", type=float, metavar="R",
+                   help=f"fraction of items that are prioritized, [0, 1] "
+                   f"(default {d['ratio'].default})")
+    g.add_argument("--tau", type=float, metavar="TAU0",
+                   help=f"tau(0), fraction of robots starting on P items, [0, 1] "
+                   f"(default {d['tau'].default})")
+    g.add_argument("--swarm-density", type=float, metavar="C",
+                   help=f"robots = round(C x LAMBDA), (0, 1] (default {d['swarm_density'].default})")
+    g.add_argument("--steps", type=int,
+                   help=f"trial length in source steps; one step = the time to cross one cell at "
+                   f"cruise speed, 0.7 s (default {d['steps'].default})")
+    g.add_argument("--record-every", type=int, metavar="STEPS",
+                   help=f"time-series period in steps (default {d['record_every'].default})")
+    g.add_argument("--param", action="append", default=[], metavar="SECTION.NAME=VALUE",
+                   help="override an engine or controller parameter, e.g. navigation.depth=4 or "
+                   "honey_bee.t_wait=300 (repeatable)")
+
+
+_FLAG_KEYS = ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
+              "swarm_density", "steps", "record_every")
+
+
+def spec_from_args(args: argparse.Namespace, base: dict[str, Any] | None = None) -> RunSpec:
+    """A RunSpec from defaults < ``base`` (a scenario file) < flags."""
+    kw: dict[str, Any] = dict(base or {})
+    params = {k: dict(v) for k, v in kw.pop("params", {}).items()}
+    for key in _FLAG_KEYS:
+        value = getattr(args, key, None)
+        if value is not None:
+            kw[key] = value
+    for section, values in split_params(getattr(args, "param", []) or []).items():
+        params.setdefault(section, {}).update(values)
+    if getattr(args, "world_file", None):
+        kw["world"] = str(args.world_file)
+    return RunSpec(**kw, params=params)
+
+
+def seeds_for(seed: int, runs: int) -> list[int]:
+    """The seeds of ``runs`` runs starting at ``seed``: seed, seed + 1, ..."""
+    check_seed(seed)
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise ConfigError("--runs", runs, "an integer >= 1")
+    check_seed(seed + runs - 1, "--seed + --runs")
+    return [seed + i for i in range(runs)]
+
+
+def progress_bar(total: int, desc: str, enabled: bool):
+    """A tqdm bar with rate and ETA on stderr, or a no-op when disabled."""
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="step", unit_scale=True, file=sys.stderr,
+                dynamic_ncols=True, mininterval=0.5)
+
+
+def clean_json(value: Any) -> Any:
+    """NaN and infinities as null, tuples as lists, paths as strings (strict JSON)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): clean_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [clean_json(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    if hasattr(value, "item"):  # numpy scalars
+        return clean_json(value.item())
+    return value
+
+
+def print_json(obj: Any) -> None:
+    """Exactly one strict JSON object on stdout."""
+    sys.stdout.write(json.dumps(clean_json(obj), allow_nan=False) + "\n")

@@ -1,0 +1,146 @@
+"""``epuck-swarm run``: one or more trials of one configuration."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..results import to_row, write_parquet
+from ..trial import TrialResult, run_one
+from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_from_args
+
+
+def add_parser(sub) -> None:
+    """Register the ``run`` subcommand."""
+    p = sub.add_parser(
+        "run", help="run trials of one configuration",
+        description="Run trials. SOURCE may be a scenario file (.toml) or a world file "
+        "(epuck-swarm world generate); flags override what the file sets.",
+    )
+    p.add_argument("source", nargs="?", metavar="SOURCE",
+                   help="a scenario (.toml) or world file; default: generate from the flags")
+    add_spec_flags(p)
+    g = p.add_argument_group("runs and output")
+    g.add_argument("--seed", type=int, help="seed of the first run; run i uses seed + i "
+                   "(default 0)")
+    g.add_argument("--runs", type=int, help="independent runs (default 1)")
+    g.add_argument("--out", type=Path, metavar="FILE.parquet",
+                   help="write one Parquet row per run (written after each run, atomically)")
+    g.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    g.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--demo", action="store_true", help=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_run)
+
+
+def _source(args) -> tuple[dict, int | None, int | None, str]:
+    """Scenario keys, seed, runs and a description from SOURCE (or the demo)."""
+    from worlds.scenario import SCENARIO_DIR, load_scenario
+
+    src = args.source
+    if args.demo and src is None:
+        src = str(SCENARIO_DIR / "demo.toml")
+    if src is None:
+        return {}, None, None, ""
+    path = Path(src)
+    if path.suffix.lower() == ".toml":
+        sc = load_scenario(path)
+        return sc.spec, sc.seed, sc.runs, sc.description
+    if not path.is_file():
+        raise ConfigError("SOURCE", src, "an existing scenario (.toml) or world file")
+    return {"world": str(path)}, None, None, f"world file {path}"
+
+
+def _mean(values: list[float]) -> float:
+    finite = [v for v in values if not math.isnan(v)]
+    return float(np.mean(finite)) if finite else float("nan")
+
+
+def mean_series(results: list[TrialResult]) -> dict[str, list]:
+    """The time series averaged over runs (all runs share the sample times)."""
+    keys = ["t", "E_P", "E_NP", "tau"]
+    out: dict[str, list] = {"t": list(results[0].series["t"])}
+    for k in keys[1:]:
+        arr = np.array([r.series[k] for r in results], dtype=float)
+        with np.errstate(all="ignore"):
+            out[k] = [None if np.isnan(c).all() else float(np.nanmean(c)) for c in arr.T]
+    return out
+
+
+def cmd_run(args) -> int:
+    """Run the trials, print and write the results."""
+    base, file_seed, file_runs, description = _source(args)
+    spec = spec_from_args(args, base)
+    seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
+    runs = args.runs if args.runs is not None else (file_runs if file_runs is not None else 1)
+    seeds = seeds_for(seed, runs)
+    chatty = not (args.quiet or args.json)
+    if chatty and description:
+        print(description, file=sys.stderr)
+    bar = progress_bar(spec.steps * len(seeds), f"{spec.algorithm}/{spec.backend}", chatty)
+    t0 = time.perf_counter()
+    results: list[TrialResult] = []
+    rows = []
+    try:
+        for s in seeds:
+            r = run_one(spec, s, progress=bar.update if bar else None)
+            results.append(r)
+            if args.out:
+                rows.append(to_row(r))
+                write_parquet(rows, args.out)
+    finally:
+        if bar:
+            bar.close()
+    wall = time.perf_counter() - t0
+    summary = {
+        "algorithm": spec.algorithm,
+        "backend": spec.backend,
+        "seeds": seeds,
+        "E_P": _mean([r.E_P for r in results]),
+        "E_NP": _mean([r.E_NP for r in results]),
+        "runs": [r.final() for r in results],
+        "series": mean_series(results),
+        "config": results[0].config,
+        "step_seconds": results[0].step_seconds,
+        "time_mapping": _mapping(results[0]),
+        "wall_seconds": wall,
+        "out": str(args.out) if args.out else None,
+    }
+    if args.json:
+        print_json(summary)
+    elif not args.quiet:
+        _print_summary(summary, results)
+    return 0
+
+
+def _mapping(r: TrialResult) -> str:
+    if r.backend == "grid":
+        return "grid: one step = one cell move (the source's unit)"
+    return (f"continuous: one step = {r.step_seconds:.3f} s, the time an e-puck needs to cross "
+            f"one cell ({r.config['cell_size']} m) at "
+            f"cruise speed {r.config['physics']['cruise_speed']} m/s")
+
+
+def _print_summary(s: dict, results: list[TrialResult]) -> None:
+    cfg = s["config"]
+    print(f"{s['algorithm']} on {s['backend']}: Lambda={cfg['size']} p={cfg['density']} "
+          f"r={cfg['ratio']} {cfg['distribution']} tau0={cfg['tau']} c={cfg['swarm_density']} "
+          f"({results[0].n_robots} robots), {cfg['steps']} steps")
+    print(f"time mapping: {s['time_mapping']}")
+    for r in results:
+        print(f"  seed {r.seed}: E_P = {_fmt(r.E_P)} ({r.delivered_P}/{r.items_P} P), "
+              f"E_NP = {_fmt(r.E_NP)} ({r.delivered_NP}/{r.items_NP} NP), "
+              f"{r.wall_seconds:.1f} s")
+    print(f"mean over {len(results)} run(s): E_P = {_fmt(s['E_P'])}, E_NP = {_fmt(s['E_NP'])}; "
+          f"wall {s['wall_seconds']:.1f} s")
+    if s["out"]:
+        print(f"results: {s['out']}")
+
+
+def _fmt(x: float) -> str:
+    return "n/a (no items)" if math.isnan(x) else f"{x:.3f}"

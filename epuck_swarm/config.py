@@ -1,0 +1,262 @@
+"""Engine configuration: frozen dataclasses with units, validated on construction.
+
+Lengths the controllers see are in cells and times in steps; the physical body is in SI
+units. Every parameter the source leaves unpublished is a named field here (or in a
+controller's own parameter class) with its default and the reason for it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+from .errors import ConfigError
+
+
+def _require(section: str, name: str, value: object, ok: bool, allowed: str) -> None:
+    if not ok:
+        raise ConfigError(f"{section}.{name}", value, allowed)
+
+
+def _positive(section: str, obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _require(section, n, v, isinstance(v, int | float) and v > 0 and math.isfinite(v), "> 0")
+
+
+def _unit(section: str, obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _require(section, n, v, isinstance(v, int | float) and 0 <= v <= 1, "[0, 1]")
+
+
+@dataclass(frozen=True)
+class Body:
+    """The e-puck body (facts/epuck.md: ARGoS and Webots models).
+
+    Attributes:
+        radius: body radius (m); 0.035 as in ARGoS.
+        axle: wheel separation (m); 0.053 as in ARGoS.
+        wheel_radius: (m); 0.0205.
+        max_wheel_speed: wheel rim speed limit (m/s); 6.28 rad/s x 0.0205 m = 0.129.
+        mass: (kg); 0.152 as in Enki.
+    """
+
+    radius: float = 0.035
+    axle: float = 0.053
+    wheel_radius: float = 0.0205
+    max_wheel_speed: float = 0.129
+    mass: float = 0.152
+
+    def __post_init__(self):
+        _positive("body", self, "radius", "axle", "wheel_radius", "max_wheel_speed", "mass")
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Sensor ranges, in cells (robot diameters), following the source (SPEC 2).
+
+    Attributes:
+        proximity_range: distance-sensor range measured from the body surface (cells); the
+            source's 5 robot sizes.
+        camera_range: camera range, centre to centre (cells); the source's 5 robot sizes.
+        camera_fov: camera field of view (rad); 2 pi is the source's 360-degree camera, less
+            gives a forward cone.
+        camera_rays: rays cast over the field of view; 120 over 360 degrees resolves one item
+            (half a cell) at the full 5-cell range.
+        comm_radius: local broadcast radius (cells); the source's 5 robot sizes.
+        proximity_noise: standard deviation of Gaussian noise added to each k_j (then kept in
+            [0, 1]); 0 is the source's noiseless sensor.
+    """
+
+    proximity_range: float = 5.0
+    camera_range: float = 5.0
+    camera_fov: float = 2 * math.pi
+    camera_rays: int = 120
+    comm_radius: float = 5.0
+    proximity_noise: float = 0.0
+
+    def __post_init__(self):
+        _positive("sensors", self, "proximity_range", "camera_range", "camera_fov", "comm_radius")
+        _require("sensors", "camera_fov", self.camera_fov, self.camera_fov <= 2 * math.pi + 1e-9,
+                 "(0, 2 pi]")
+        _require("sensors", "camera_rays", self.camera_rays,
+                 isinstance(self.camera_rays, int) and 1 <= self.camera_rays <= 4096,
+                 "an integer in [1, 4096]")
+        _require("sensors", "proximity_noise", self.proximity_noise,
+                 isinstance(self.proximity_noise, int | float) and self.proximity_noise >= 0,
+                 ">= 0")
+
+
+@dataclass(frozen=True)
+class Navigation:
+    """The flocking-attractor obstacle avoidance (SPEC 3).
+
+    Attributes:
+        avoid_weight: lambda in d_q = lambda kappa_q + (1 - lambda) iota_q; 0.5 in the source.
+        field_of_view: f, the width of the fan of candidate directions around the global
+            attractor (rad). Unpublished; pi (the half-plane ahead of the goal) so that a robot
+            can slide along a wall lying across its path.
+        depth: eta, how far clarity looks along each direction (cells). Unpublished; the
+            distance-sensor range (5 cells).
+        candidates: number of candidate directions spread over the field of view (odd, so the
+            goal direction itself is one). 9 gives 22.5-degree steps over pi.
+        stop_clarity: when even the best direction is this blocked (kappa), the robot turns
+            towards it on the spot instead of driving into contact.
+    """
+
+    avoid_weight: float = 0.5
+    field_of_view: float = math.pi
+    depth: float = 5.0
+    candidates: int = 9
+    stop_clarity: float = 0.97
+
+    def __post_init__(self):
+        _unit("navigation", self, "avoid_weight", "stop_clarity")
+        _positive("navigation", self, "field_of_view", "depth")
+        _require("navigation", "field_of_view", self.field_of_view,
+                 self.field_of_view <= 2 * math.pi + 1e-9, "(0, 2 pi]")
+        _require("navigation", "candidates", self.candidates,
+                 isinstance(self.candidates, int) and self.candidates >= 1 and self.candidates % 2,
+                 "an odd integer >= 1")
+
+
+@dataclass(frozen=True)
+class Physics:
+    """The continuous backend's physics and task geometry.
+
+    Attributes:
+        cruise_speed: forward speed when the way is clear (m/s); 0.1, below the 0.129 wheel
+            limit so the robot can still turn while cruising. It fixes the time mapping: one
+            step is the time to cross one cell at this speed.
+        ticks_per_step: physics ticks per controller step; 7 gives 0.1 s ticks (1 cm per tick).
+        solver_iterations: Chipmunk's contact iterations per tick.
+        collision_slop: allowed overlap before contacts push back (m); Chipmunk's default 0.1
+            assumes pixels (facts/pymunk.md), so a fifth of a millimetre here.
+        item_size: side of an item's square (cells). Half a cell leaves a free lattice cell
+            between two items wide enough for a robot.
+        gripper_reach: how far the gripper reaches beyond the body surface to an item's centre
+            (cells).
+        gripper_half_angle: half-width of the gripper's cone in front of the robot (rad).
+        sink_reach: a robot offloads when its centre is within this distance of its sink's
+            cells (cells).
+        turn_gain: heading controller gain (1/s): commanded turn rate per radian of error.
+        odometry_noise: relative standard deviation of each wheel's measured displacement per
+            tick; 0 gives exact path integration.
+    """
+
+    cruise_speed: float = 0.1
+    ticks_per_step: int = 7
+    solver_iterations: int = 10
+    collision_slop: float = 0.0002
+    item_size: float = 0.5
+    gripper_reach: float = 0.6
+    gripper_half_angle: float = 0.6
+    sink_reach: float = 1.0
+    turn_gain: float = 4.0
+    odometry_noise: float = 0.0
+
+    def __post_init__(self):
+        _positive("physics", self, "cruise_speed", "collision_slop", "item_size",
+                  "gripper_reach", "gripper_half_angle", "sink_reach", "turn_gain")
+        for n in ("ticks_per_step", "solver_iterations"):
+            v = getattr(self, n)
+            _require("physics", n, v, isinstance(v, int) and 1 <= v <= 1000,
+                     "an integer in [1, 1000]")
+        _require("physics", "item_size", self.item_size, self.item_size < 1, "(0, 1)")
+        _require("physics", "odometry_noise", self.odometry_noise,
+                 isinstance(self.odometry_noise, int | float) and self.odometry_noise >= 0, ">= 0")
+
+
+@dataclass(frozen=True)
+class Engine:
+    """Everything about the robots' bodies and senses, by section."""
+
+    body: Body = field(default_factory=Body)
+    sensors: Sensors = field(default_factory=Sensors)
+    navigation: Navigation = field(default_factory=Navigation)
+    physics: Physics = field(default_factory=Physics)
+
+    def step_seconds(self, cell_size: float) -> float:
+        """The time mapping: seconds of continuous time per source step."""
+        return cell_size / self.physics.cruise_speed
+
+
+def parse_value(text: str, annotation: Any, field_name: str) -> Any:
+    """Turn ``text`` from a ``--param`` flag into the field's type."""
+    hint = annotation
+    if isinstance(hint, str):
+        hint = {"float": float, "int": int, "bool": bool, "str": str}.get(hint, hint)
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        hint = next(a for a in typing.get_args(hint) if a is not type(None))
+    try:
+        if hint is bool:
+            low = text.strip().lower()
+            if low in ("true", "1", "yes"):
+                return True
+            if low in ("false", "0", "no"):
+                return False
+            raise ValueError
+        if hint is int:
+            return int(text)
+        if hint is float:
+            return float(text)
+        if isinstance(hint, type) and issubclass(hint, str):
+            return hint(text)
+        return type(hint)(text) if not isinstance(hint, type) else hint(text)
+    except (ValueError, TypeError):
+        raise ConfigError(field_name, text, f"a {getattr(hint, '__name__', hint)}") from None
+
+
+def replace_fields(obj: Any, section: str, values: dict[str, Any]) -> Any:
+    """``dataclasses.replace`` with unknown names and unparsable values as ConfigErrors.
+
+    String values are parsed to the field's type, so ``--param`` text and TOML values share
+    one path.
+    """
+    fields = {f.name: f for f in dataclasses.fields(obj)}
+    parsed = {}
+    for name, value in values.items():
+        if name not in fields:
+            raise ConfigError(f"{section}.{name}", value,
+                              f"a field of {section}: {', '.join(sorted(fields))}")
+        hint = typing.get_type_hints(type(obj)).get(name, fields[name].type)
+        if isinstance(value, str) and hint is not str:
+            value = parse_value(value, hint, f"{section}.{name}")
+        elif hint is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        parsed[name] = value
+    try:
+        return dataclasses.replace(obj, **parsed)
+    except TypeError as e:
+        raise ConfigError(section, values, str(e)) from None
+
+
+def split_params(pairs: list[str], field: str = "--param") -> dict[str, dict[str, str]]:
+    """Parse ``section.name=value`` strings into ``{section: {name: value}}``."""
+    out: dict[str, dict[str, str]] = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not sep or not dot or not section or not name:
+            raise ConfigError(field, pair, "section.name=value, e.g. honey_bee.t_wait=300")
+        out.setdefault(section, {})[name] = value.strip()
+    return out
+
+
+ENGINE_SECTIONS = ("body", "sensors", "navigation", "physics")
+
+
+def engine_with(params: dict[str, dict[str, Any]], engine: Engine | None = None) -> Engine:
+    """An Engine with the engine sections of ``params`` applied."""
+    engine = engine or Engine()
+    changes = {}
+    for section in ENGINE_SECTIONS:
+        if section in params:
+            changes[section] = replace_fields(getattr(engine, section), section, params[section])
+    return dataclasses.replace(engine, **changes)

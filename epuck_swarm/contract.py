@@ -1,0 +1,176 @@
+"""The robot contract: what a robot senses each step and what it asks its body to do.
+
+These are the only types that cross between a controller and a backend. Lengths are in cells
+(one cell is one robot diameter) and time in steps (the time to cross one cell at cruise
+speed), so a controller runs unchanged on the continuous and the grid backend. Angles are
+radians, counter-clockwise positive; a *bearing* is measured from the robot's heading.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Protocol, runtime_checkable
+
+
+class Kind(IntEnum):
+    """What a sensor can see. ``P`` and ``NP`` double as the two item types."""
+
+    NOTHING = 0
+    P = 1
+    NP = 2
+    ROBOT = 3
+    WALL = 4
+
+
+ITEM_KINDS = (Kind.P, Kind.NP)
+
+#: Bearings of the 8 proximity sensors (radians from the heading), from the e-puck's IR ring
+#: as listed by ARGoS (17, 50, 90, 150, 210, 270, 310, 343 degrees; facts/epuck.md).
+PROXIMITY_BEARINGS = tuple(
+    a * 3.141592653589793 / 180.0 for a in (17.0, 50.0, 90.0, 150.0, 210.0, 270.0, 310.0, 343.0)
+)
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """One object seen by the camera (unoccluded, within range).
+
+    Attributes:
+        kind: ``P``, ``NP`` or ``ROBOT``.
+        bearing: direction to the object's centre from the heading (rad).
+        distance: centre-to-centre distance (cells).
+    """
+
+    kind: Kind
+    bearing: float
+    distance: float
+
+
+@dataclass(frozen=True, slots=True)
+class Beacon:
+    """A sink beacon as sensed by a robot.
+
+    Attributes:
+        bearing: direction to the sink's centre from the heading (rad).
+        distance: distance to the sink's centre (cells).
+        at_sink: whether the robot is close enough to offload into this sink.
+    """
+
+    bearing: float
+    distance: float
+    at_sink: bool
+
+
+@dataclass(frozen=True, slots=True)
+class Dance:
+    """What a dancing scout advertises: a site, its quality and the item type found there.
+
+    Attributes:
+        site_offset: vector from the dancer to the site in the shared compass frame (cells).
+        quality: the site quality mu in [0, 1].
+        kind: the item type of the site.
+    """
+
+    site_offset: tuple[float, float]
+    quality: float
+    kind: Kind
+
+
+@dataclass(frozen=True, slots=True)
+class Message:
+    """A broadcast heard this step, with where its sender is (a range-and-bearing reading).
+
+    Attributes:
+        dance: the payload.
+        bearing: direction to the sender from the receiver's heading (rad).
+        distance: distance to the sender (cells).
+    """
+
+    dance: Dance
+    bearing: float
+    distance: float
+
+
+@dataclass(frozen=True, slots=True)
+class Perception:
+    """A robot's whole sensor snapshot for one step.
+
+    Attributes:
+        proximity: the 8 distance-sensor readings k_j in [0, 1] (0 nothing in range, 1 touching),
+            in the order of :data:`PROXIMITY_BEARINGS`.
+        proximity_kinds: what each distance sensor sees.
+        camera: unoccluded objects within camera range, nearest first.
+        loadable: item kinds the gripper could take right now.
+        sink_p: the beacon of the P sink.
+        sink_np: the beacon of the NP sink.
+        carrying: the kind of the carried item, or ``NOTHING``.
+        position: the path-integration estimate of the robot's position (cells) in its own
+            compass frame, whose origin is where the robot started.
+        heading: the path-integration estimate of the heading in the same frame (rad).
+        messages: broadcasts heard this step.
+    """
+
+    proximity: tuple[float, ...]
+    proximity_kinds: tuple[Kind, ...]
+    camera: tuple[Detection, ...]
+    loadable: frozenset[Kind]
+    sink_p: Beacon
+    sink_np: Beacon
+    carrying: Kind
+    position: tuple[float, float]
+    heading: float
+    messages: tuple[Message, ...] = ()
+
+    def beacon(self, kind: Kind) -> Beacon:
+        """The beacon of the sink for items of ``kind``."""
+        return self.sink_p if kind == Kind.P else self.sink_np
+
+    def nearest(self, kind: Kind) -> Detection | None:
+        """The nearest camera detection of ``kind``, or None."""
+        for d in self.camera:
+            if d.kind == kind:
+                return d
+        return None
+
+
+@dataclass(frozen=True, slots=True)
+class Action:
+    """What a controller asks of its body for one step.
+
+    Attributes:
+        heading: the global attractor as a bearing from the current heading (rad); None stops.
+        speed: fraction of cruise speed in [0, 1].
+        avoid: steer around obstacles with the flocking attractors; off when driving straight
+            at an item to grip it.
+        grip: grip an item of this kind if one is in reach (``NOTHING``: no grip).
+        release: offload the carried item; it counts only at the sink of its own kind.
+        broadcast: a dance to broadcast to robots within the communication radius.
+    """
+
+    heading: float | None
+    speed: float = 1.0
+    avoid: bool = True
+    grip: Kind = Kind.NOTHING
+    release: bool = False
+    broadcast: Dance | None = None
+
+
+STOP = Action(heading=None)
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A robot's decision-maker: sees only a Perception, returns an Action, once per step.
+
+    ``state``, ``role`` and ``item_type`` are read by observers (recorder, viewer) only; the
+    task rules never look at them.
+    """
+
+    state: str
+    role: str
+    item_type: Kind
+
+    def act(self, perception: Perception) -> Action:
+        """Decide this step's action."""
+        ...

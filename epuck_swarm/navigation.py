@@ -1,0 +1,108 @@
+"""Movement primitives shared by controllers and backends (SPEC 3).
+
+The random walk and vector helpers run inside controllers (in cells and steps); the
+flocking-attractor choice runs inside backends, vectorised over all robots at once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contract import PROXIMITY_BEARINGS, Kind, Perception
+
+TAU = 2.0 * math.pi
+
+
+def wrap(angle: float) -> float:
+    """An angle folded into [-pi, pi)."""
+    return (angle + math.pi) % TAU - math.pi
+
+
+def bearing_of(vector: tuple[float, float], heading: float) -> float:
+    """The body-frame bearing of a compass-frame vector, for a robot with ``heading``."""
+    return wrap(math.atan2(vector[1], vector[0]) - heading)
+
+
+def to_compass(bearing: float, distance: float, heading: float) -> tuple[float, float]:
+    """A body-frame (bearing, distance) reading as a compass-frame vector."""
+    a = heading + bearing
+    return (distance * math.cos(a), distance * math.sin(a))
+
+
+def vector_to(target: tuple[float, float], perception: Perception) -> tuple[float, float]:
+    """The path-integration vector from the robot to ``target`` (both in its own PI frame)."""
+    x, y = perception.position
+    return (target[0] - x, target[1] - y)
+
+
+def candidate_offsets(field_of_view: float, candidates: int) -> np.ndarray:
+    """Directions tried by the flocking attractors, as offsets from the global attractor."""
+    if candidates == 1:
+        return np.zeros(1)
+    half = field_of_view / 2.0
+    if field_of_view >= TAU - 1e-9:
+        half = math.pi * (candidates - 1) / candidates
+    return np.linspace(-half, half, candidates)
+
+
+def local_attractor(clarity: np.ndarray, offsets: np.ndarray, field_of_view: float,
+                    avoid_weight: float) -> np.ndarray:
+    """Index of the local attractor for each robot: the candidate with the smallest d_q.
+
+    Args:
+        clarity: ``(n_robots, n_candidates)`` kappa_q in [0, 1] (1 = obstacle touching).
+        offsets: ``(n_candidates,)`` offsets from the global attractor (rad).
+        field_of_view: f (rad); directness iota_q = |offset| / (f / 2).
+        avoid_weight: lambda.
+
+    Both terms are penalties (SPEC 10), so the minimum wins; ties go to the first candidate
+    nearest the goal direction, which keeps the choice deterministic.
+    """
+    directness = np.abs(offsets) / max(field_of_view / 2.0, 1e-12)
+    d = avoid_weight * clarity + (1.0 - avoid_weight) * np.minimum(directness, 1.0)
+    order = np.argsort(np.abs(offsets), kind="stable")
+    return order[np.argmin(d[:, order], axis=1)]
+
+
+@dataclass
+class RandomWalk:
+    """The source's random walk: a uniform direction and a length uniform in (0, M).
+
+    The direction is held in the robot's compass frame, so the walk is straight; a new leg
+    starts when the length is walked or a wall is sensed ahead.
+
+    Attributes:
+        max_length: M, the longest leg (steps, i.e. cells at cruise speed).
+        rng: the robot's own generator.
+        wall_clarity: a wall reading k_j at least this high on a sensor within 60 degrees of
+            the walking direction ends the leg ("or until a wall").
+    """
+
+    max_length: float
+    rng: np.random.Generator
+    wall_clarity: float = 0.6
+    direction: float = 0.0
+    remaining: float = 0.0
+
+    def bearing(self, perception: Perception) -> float:
+        """This step's heading of the walk, as a body-frame bearing."""
+        if self.remaining <= 0 or self._wall_ahead(perception):
+            self.direction = float(self.rng.uniform(0.0, TAU))
+            self.remaining = float(self.rng.uniform(0.0, self.max_length))
+        self.remaining -= 1.0
+        return wrap(self.direction - perception.heading)
+
+    def restart(self) -> None:
+        """Forget the current leg (the next call draws a new one)."""
+        self.remaining = 0.0
+
+    def _wall_ahead(self, perception: Perception) -> bool:
+        ahead = wrap(self.direction - perception.heading)
+        for b, k, kind in zip(PROXIMITY_BEARINGS, perception.proximity,
+                              perception.proximity_kinds, strict=True):
+            if kind == Kind.WALL and k >= self.wall_clarity and abs(wrap(b - ahead)) < math.pi / 3:
+                return True
+        return False

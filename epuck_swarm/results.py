@@ -1,0 +1,77 @@
+"""Result rows and Parquet files: one row per run, readable with plain pandas.
+
+A row holds the full resolved configuration (flattened, ``cfg.<section>.<name>``), the seed,
+backend, algorithm, final efficiencies, the time mapping, the wall time, and the time series
+as list columns (``series.t``, ``series.E_P``, ...).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .trial import TrialResult
+
+#: Bumped whenever the meaning or layout of a column changes.
+SCHEMA_VERSION = 1
+
+
+def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested dicts as dotted keys; lists and other values kept as they are."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def to_row(result: TrialResult, **extra: Any) -> dict[str, Any]:
+    """One Parquet row for a run."""
+    row: dict[str, Any] = {
+        "schema_version": SCHEMA_VERSION,
+        "algorithm": result.algorithm,
+        "backend": result.backend,
+        "seed": result.seed,
+        "E_P": result.E_P,
+        "E_NP": result.E_NP,
+        "n_robots": result.n_robots,
+        "items_P": result.items_P,
+        "items_NP": result.items_NP,
+        "delivered_P": result.delivered_P,
+        "delivered_NP": result.delivered_NP,
+        "step_seconds": result.step_seconds,
+        "wall_seconds": result.wall_seconds,
+    }
+    cfg = dict(result.config)
+    row["config_json"] = json.dumps(cfg, sort_keys=True, default=str)
+    for k, v in flatten(cfg).items():
+        row[f"cfg.{k}"] = v if not isinstance(v, list | tuple) else json.dumps(v)
+    for k, v in result.series.items():
+        row[f"series.{k}"] = list(v)
+    row.update(extra)
+    return row
+
+
+def write_parquet(rows: Iterable[dict[str, Any]], path: str | os.PathLike) -> Path:
+    """Write rows to ``path`` atomically (a temporary file, then a rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frame = pd.DataFrame(list(rows))
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        frame.to_parquet(tmp, index=False)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path

@@ -1,0 +1,124 @@
+"""What one trial is: the resolved configuration behind every ``run`` flag and file key."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from . import registry
+from .backends import BACKENDS
+from .config import ENGINE_SECTIONS, Engine, engine_with, replace_fields
+from .errors import ConfigError
+from .world import World, load_world
+
+
+def _number(name: str, value: object, lo: float, hi: float, lo_open: bool = False) -> float:
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    ok = ok and (lo < value if lo_open else lo <= value) and value <= hi
+    if not ok:
+        bracket = "(" if lo_open else "["
+        raise ConfigError(f"--{name}", value, f"a number in {bracket}{lo}, {hi}]")
+    return float(value)
+
+
+def _integer(name: str, value: object, lo: int, hi: int | None = None) -> int:
+    ok = isinstance(value, int) and not isinstance(value, bool) and value >= lo
+    ok = ok and (hi is None or value <= hi)
+    if not ok:
+        raise ConfigError(f"--{name}", value, f"an integer >= {lo}" if hi is None
+                          else f"an integer in [{lo}, {hi}]")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One trial configuration (the ``run`` flags; the design factors of a sweep).
+
+    Attributes:
+        algorithm: controller name (naive, desert_ant, honey_bee).
+        backend: continuous or grid.
+        distribution: the item distribution epsilon of a generated world.
+        size: Lambda, the arena side (cells).
+        density: p, the fraction of cells holding an item, in (0, 1].
+        ratio: r, the fraction of items that are P, in [0, 1].
+        tau: tau(0), the fraction of robots starting with item type P, in [0, 1].
+        swarm_density: c; the swarm has round(c * Lambda) robots; in (0, 1].
+        steps: trial length (source steps); 10,000 in the source.
+        record_every: time-series period (steps); 200 in the source.
+        world: a world file to use instead of generating one (then distribution, size,
+            density and ratio come from the file).
+        params: overrides by section: engine sections (body, sensors, navigation, physics) or
+            a controller name, e.g. ``{"honey_bee": {"t_wait": 300}}``.
+    """
+
+    algorithm: str = "naive"
+    backend: str = "continuous"
+    distribution: str = "uniform"
+    size: int = 50
+    density: float = 0.2
+    ratio: float = 0.5
+    tau: float = 0.5
+    swarm_density: float = 0.5
+    steps: int = 10_000
+    record_every: int = 200
+    world: str | None = None
+    params: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self):
+        registry.get(self.algorithm)
+        if self.backend not in BACKENDS:
+            raise ConfigError("--backend", self.backend, ", ".join(BACKENDS))
+        _integer("size", self.size, 8)
+        _number("density", self.density, 0, 1, lo_open=True)
+        _number("ratio", self.ratio, 0, 1)
+        _number("tau", self.tau, 0, 1)
+        _number("swarm-density", self.swarm_density, 0, 1, lo_open=True)
+        _integer("steps", self.steps, 1)
+        _integer("record-every", self.record_every, 1)
+        known = set(ENGINE_SECTIONS) | set(registry.names())
+        for section in self.params:
+            if section not in known:
+                raise ConfigError("--param", section, "a section among " + ", ".join(sorted(known)))
+        self.engine()
+        self.controller_params()
+
+    def engine(self) -> Engine:
+        """The engine configuration with this run's overrides."""
+        return engine_with(self.params)
+
+    def controller_params(self) -> Any:
+        """The controller's parameter dataclass with this run's overrides."""
+        spec = registry.get(self.algorithm)
+        return replace_fields(spec.params_type(), self.algorithm,
+                              self.params.get(self.algorithm, {}))
+
+    def load_world(self, seed: int) -> World:
+        """The world of a run: the file if given, else generated from the seed."""
+        if self.world is not None:
+            return load_world(self.world)
+        from worlds import generate
+
+        return generate(self.distribution, self.size, self.density, self.ratio, seed)
+
+    def n_robots(self, world: World) -> int:
+        """round(c * Lambda) robots, at least one, at most the start cells."""
+        n = max(1, int(round(self.swarm_density * world.size)))
+        if n > len(world.start_cells):
+            raise ConfigError("--swarm-density", self.swarm_density,
+                              f"at most {len(world.start_cells) / world.size:.3f} for this world "
+                              f"({len(world.start_cells)} start cells)")
+        return n
+
+    def resolved(self) -> dict[str, Any]:
+        """Every setting of the run, defaults included (for JSON output and result rows)."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "params"}
+        engine = self.engine()
+        for section in ENGINE_SECTIONS:
+            out[section] = dataclasses.asdict(getattr(engine, section))
+        out[self.algorithm] = dataclasses.asdict(self.controller_params())
+        return out
+
+    def replace(self, **changes: Any) -> RunSpec:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)

@@ -1,0 +1,38 @@
+"""Seeds: every random draw of a run comes from generators derived from its one seed.
+
+A run's seed is split into independent, named streams with ``SeedSequence`` so that adding a
+draw in one part (say the world generator) never shifts the draws of another (the robots).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ConfigError
+
+#: Stream ids; fixed forever so that a seed means the same run in every version.
+WORLD = 0
+SWARM = 1
+BACKEND = 2
+ROBOTS = 3
+FAULTS = 4
+
+MAX_SEED = 2**63 - 1
+
+
+def check_seed(seed: object, field: str = "--seed") -> int:
+    """Validate a seed: a non-negative integer below 2**63."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed <= MAX_SEED:
+        raise ConfigError(field, seed, f"an integer in [0, {MAX_SEED}]")
+    return int(seed)
+
+
+def stream(seed: int, which: int) -> np.random.Generator:
+    """The generator of one named stream of a run."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([check_seed(seed), which])))
+
+
+def robot_streams(seed: int, n: int) -> list[np.random.Generator]:
+    """One independent generator per robot, so a robot's draws do not depend on the others'."""
+    children = np.random.SeedSequence([check_seed(seed), ROBOTS]).spawn(n)
+    return [np.random.Generator(np.random.PCG64(c)) for c in children]

@@ -1,0 +1,134 @@
+"""The trial loop: build a backend and a swarm from a World and a seed, step, observe."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from . import registry
+from .backends import Backend, make_backend
+from .contract import Action, Controller, Kind
+from .recorder import Recorder
+from .runspec import RunSpec
+from .seeding import SWARM, robot_streams, stream
+from .world import World
+
+
+class Observer(Protocol):
+    """Something that watches a trial (recorder, viewer, fault injector)."""
+
+    def start(self, trial: Trial) -> None:
+        """Called once before the first step."""
+
+    def after_step(self, trial: Trial) -> None:
+        """Called after every step; ``trial.t`` is the number of steps done."""
+
+    def finish(self, trial: Trial) -> None:
+        """Called once after the last step."""
+
+
+@dataclass
+class Trial:
+    """A running trial: the world, the body (backend), the minds (controllers), the clock."""
+
+    spec: RunSpec
+    seed: int
+    world: World
+    backend: Backend
+    controllers: list[Controller]
+    t: int = 0
+    actions: Sequence[Action] = ()
+    observers: list[Any] = field(default_factory=list)
+
+    @classmethod
+    def build(cls, spec: RunSpec, seed: int, world: World | None = None,
+              observers: Sequence[Any] = ()) -> Trial:
+        """Everything a run needs, derived from ``spec`` and ``seed`` alone."""
+        world = world if world is not None else spec.load_world(seed)
+        n = spec.n_robots(world)
+        backend = make_backend(spec.backend, world, spec.engine(), n, seed)
+        item_types = registry.initial_item_types(n, spec.tau, stream(seed, SWARM))
+        controllers = registry.get(spec.algorithm).build_swarm(
+            spec.controller_params(), item_types, robot_streams(seed, n))
+        return cls(spec, seed, world, backend, controllers, observers=list(observers))
+
+    def step(self) -> None:
+        """One source step: sense, decide, act."""
+        perceptions = self.backend.sense()
+        self.actions = [c.act(p) for c, p in zip(self.controllers, perceptions, strict=True)]
+        self.backend.step(self.actions)
+        self.t += 1
+        for obs in self.observers:
+            obs.after_step(self)
+
+    def run(self, progress=None) -> TrialResult:
+        """Run to ``spec.steps`` and return the result (the recorder is added if missing)."""
+        recorder = next((o for o in self.observers if isinstance(o, Recorder)), None)
+        if recorder is None:
+            recorder = Recorder(self.spec.record_every)
+            self.observers.insert(0, recorder)
+        t0 = time.perf_counter()
+        for obs in self.observers:
+            obs.start(self)
+        while self.t < self.spec.steps:
+            self.step()
+            if progress is not None:
+                progress(1)
+        for obs in self.observers:
+            obs.finish(self)
+        return TrialResult.of(self, recorder, time.perf_counter() - t0)
+
+    @property
+    def tau(self) -> float:
+        """tau(t): the fraction of robots whose item type is P."""
+        n = len(self.controllers)
+        return sum(c.item_type == Kind.P for c in self.controllers) / n if n else float("nan")
+
+
+@dataclass
+class TrialResult:
+    """The outcome of one run, flat enough to become one Parquet row."""
+
+    algorithm: str
+    backend: str
+    seed: int
+    E_P: float
+    E_NP: float
+    n_robots: int
+    items_P: int
+    items_NP: int
+    delivered_P: int
+    delivered_NP: int
+    step_seconds: float
+    wall_seconds: float
+    series: dict[str, list]
+    config: dict[str, Any]
+
+    @classmethod
+    def of(cls, trial: Trial, recorder: Recorder, wall: float) -> TrialResult:
+        """Collect a finished trial's result."""
+        led = trial.backend.ledger
+        return cls(
+            algorithm=trial.spec.algorithm, backend=trial.spec.backend, seed=trial.seed,
+            E_P=led.efficiency(Kind.P), E_NP=led.efficiency(Kind.NP),
+            n_robots=trial.backend.n_robots,
+            items_P=led.initial[Kind.P], items_NP=led.initial[Kind.NP],
+            delivered_P=led.delivered[Kind.P], delivered_NP=led.delivered[Kind.NP],
+            step_seconds=trial.backend.step_seconds, wall_seconds=wall,
+            series=recorder.series, config=trial.spec.resolved() | {"world_meta": trial.world.meta,
+                                             "cell_size": trial.world.cell_size},
+        )
+
+    def final(self) -> dict[str, Any]:
+        """The per-run summary used in JSON output."""
+        return {"seed": self.seed, "E_P": self.E_P, "E_NP": self.E_NP,
+                "delivered_P": self.delivered_P, "delivered_NP": self.delivered_NP,
+                "items_P": self.items_P, "items_NP": self.items_NP,
+                "n_robots": self.n_robots, "wall_seconds": self.wall_seconds}
+
+
+def run_one(spec: RunSpec, seed: int, observers: Sequence[Any] = (), progress=None) -> TrialResult:
+    """Build and run one trial."""
+    return Trial.build(spec, seed, observers=observers).run(progress)

@@ -1,0 +1,72 @@
+"""World generators (the source's four item distributions) and scenario files.
+
+``generate(distribution, size, density, ratio, seed)`` is the one entry point; each generator
+lives in its own module and registers itself in :data:`GENERATORS`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from epuck_swarm.errors import ConfigError
+from epuck_swarm.seeding import WORLD, check_seed, stream
+from epuck_swarm.world import World, nest_layout, reserved_mask
+
+#: name -> ``fn(size, n_items, ratio, rng, free_mask) -> items array``.
+GENERATORS: dict[str, Callable[..., np.ndarray]] = {}
+
+
+def register(name: str):
+    """Decorator adding a generator under ``name``."""
+
+    def deco(fn):
+        GENERATORS[name] = fn
+        return fn
+
+    return deco
+
+
+def check_density(density: object, field: str = "--density") -> float:
+    """p, the fraction of cells holding an item, in (0, 1]."""
+    if isinstance(density, bool) or not isinstance(density, int | float) or not 0 < density <= 1:
+        raise ConfigError(field, density, "a number in (0, 1]")
+    return float(density)
+
+
+def check_ratio(ratio: object, field: str = "--ratio") -> float:
+    """r, the fraction of items that are prioritized, in [0, 1]."""
+    if isinstance(ratio, bool) or not isinstance(ratio, int | float) or not 0 <= ratio <= 1:
+        raise ConfigError(field, ratio, "a number in [0, 1]")
+    return float(ratio)
+
+
+def n_items(size: int, density: float) -> int:
+    """N = p * Lambda^2, rounded to the nearest whole item."""
+    return int(round(density * size * size))
+
+
+def generate(distribution: str, size: int, density: float, ratio: float, seed: int) -> World:
+    """Generate a world; every draw comes from the seed's WORLD stream.
+
+    Raises:
+        ConfigError: for an unknown distribution or a value out of range.
+    """
+    from . import uniform  # noqa: F401  (registers the built-in generators)
+
+    if distribution not in GENERATORS:
+        raise ConfigError("--distribution", distribution, ", ".join(sorted(GENERATORS)))
+    sinks, start = nest_layout(size)
+    density = check_density(density)
+    ratio = check_ratio(ratio)
+    seed = check_seed(seed)
+    free = ~reserved_mask(size)
+    n = n_items(size, density)
+    if n > int(free.sum()):
+        top = int(free.sum()) / (size * size)
+        raise ConfigError("--density", density, f"(0, {top:.4f}] for size {size} "
+                          "(the sinks and start block stay free)")
+    items = GENERATORS[distribution](size, n, ratio, stream(seed, WORLD), free)
+    meta = {"distribution": distribution, "density": density, "ratio": ratio, "seed": seed}
+    return World(items=items.astype(np.int8), sinks=sinks, start_cells=start, meta=meta)

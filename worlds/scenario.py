@@ -1,0 +1,68 @@
+"""Scenario files (TOML): a world and a trial in one file, run with ``epuck-swarm run FILE``.
+
+Top-level keys are the ``run`` flags in snake case (``algorithm``, ``backend``,
+``distribution``, ``size``, ``density``, ``ratio``, ``tau``, ``swarm_density``, ``steps``,
+``record_every``, ``seed``, ``runs``, ``world``) plus ``description``; ``[params.<section>]``
+tables override engine or controller parameters. A ``world`` path is relative to the file.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from epuck_swarm.errors import ConfigError
+
+SPEC_KEYS = ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
+             "swarm_density", "steps", "record_every", "world")
+RUN_KEYS = ("seed", "runs")
+OTHER_KEYS = ("description", "params")
+
+#: Where the packaged scenario files live (the README demo is ``demo.toml``).
+SCENARIO_DIR = Path(__file__).resolve().parent
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario file.
+
+    Attributes:
+        spec: RunSpec keyword arguments (including ``params``).
+        seed: the first seed, if the file sets one.
+        runs: how many runs, if the file sets it.
+        description: free text for people.
+    """
+
+    spec: dict[str, Any]
+    seed: int | None
+    runs: int | None
+    description: str
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Parse and check a scenario file; one-line ConfigErrors for every problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("scenario file", str(path), "an existing .toml file")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        msg = str(e).splitlines()[0] if str(e) else "invalid TOML"
+        raise ConfigError(f"scenario file {path}", msg, "valid TOML") from None
+    allowed = SPEC_KEYS + RUN_KEYS + OTHER_KEYS
+    for key in data:
+        if key not in allowed:
+            raise ConfigError(f"{path.name}: {key}", data[key], "a key among " + ", ".join(allowed))
+    spec = {k: data[k] for k in SPEC_KEYS if k in data}
+    if "world" in spec:
+        w = Path(str(spec["world"]))
+        spec["world"] = str(w if w.is_absolute() else (path.parent / w))
+    params = data.get("params", {})
+    if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
+        raise ConfigError(f"{path.name}: params", params, "tables [params.<section>]")
+    spec["params"] = {k: dict(v) for k, v in params.items()}
+    seed = data.get("seed")
+    runs = data.get("runs")
+    return Scenario(spec=spec, seed=seed, runs=runs, description=str(data.get("description", "")))
