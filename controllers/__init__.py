@@ -1,3 +1,3 @@
 """The foraging controllers, one module each, registered by name on import."""
 
-from . import naive  # noqa: F401
+from . import desert_ant, honey_bee, naive  # noqa: F401

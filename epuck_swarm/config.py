@@ -145,6 +145,15 @@ class Physics:
         sink_reach: a robot offloads when its centre is within this distance of its sink's
             cells (cells).
         turn_gain: heading controller gain (1/s): commanded turn rate per radian of error.
+        drive_force: the most force the wheels exert to follow the commanded velocity (N);
+            enough to reach cruise speed within one substep, far below what contacts resist.
+        drive_torque: the same for the commanded turn rate (N m).
+        brake_horizon: the robot slows so that it would cover its clear distance ahead in no
+            less than this time (s), as an e-puck's proximity-driven speed control does; it
+            keeps contacts gentle so bodies never sink into each other.
+        substep_travel: the most a robot may travel in one physics substep, as a fraction of
+            its radius; sets the substeps per tick (Chipmunk detects contacts only after
+            positions move, so this bounds the overlap before a contact pushes back).
         odometry_noise: relative standard deviation of each wheel's measured displacement per
             tick; 0 gives exact path integration.
     """
@@ -158,11 +167,16 @@ class Physics:
     gripper_half_angle: float = 0.6
     sink_reach: float = 1.0
     turn_gain: float = 4.0
+    drive_force: float = 2.0
+    drive_torque: float = 0.05
+    brake_horizon: float = 0.3
+    substep_travel: float = 0.1
     odometry_noise: float = 0.0
 
     def __post_init__(self):
         _positive("physics", self, "cruise_speed", "collision_slop", "item_size",
-                  "gripper_reach", "gripper_half_angle", "sink_reach", "turn_gain")
+                  "gripper_reach", "gripper_half_angle", "sink_reach", "turn_gain",
+                  "brake_horizon", "substep_travel", "drive_force", "drive_torque")
         for n in ("ticks_per_step", "solver_iterations"):
             v = getattr(self, n)
             _require("physics", n, v, isinstance(v, int) and 1 <= v <= 1000,

@@ -1,34 +1,93 @@
-"""The recorder: E_P^t, E_NP^t, tau(t) and the share of robots per state, every N steps."""
+"""The recorder: efficiencies, tau(t), role and state shares, time budgets and pick-ups."""
 
 from __future__ import annotations
 
 from collections import Counter
 from typing import TYPE_CHECKING
 
-from .contract import Kind
+import numpy as np
+
+from .contract import ITEM_KINDS, Kind
 
 if TYPE_CHECKING:
     from .trial import Trial
 
+#: The state of a robot that is idle at the sink (the honey bee's unemployed forager). A
+#: robot is *active* when it is in any other state: it is exploring, carrying, travelling,
+#: searching or dancing, i.e. its item type is being acted on.
+WAITING = "wait"
+#: The honey bee's dance state (the recruiter's side of recruitment).
+DANCING = "dance"
+#: The state a recruit walks to its advertised site in (the recruit's side).
+LOCATING = "locate"
+#: Algorithms whose robots wait and recruit, for which the time budgets are recorded.
+RECRUITING_ALGORITHMS = ("honey_bee",)
+
+#: The pick-up columns, parallel lists with one entry per pick-up (not per sample).
+PICKUP_KEYS = ("pickup_t", "pickup_robot", "pickup_kind", "pickup_x", "pickup_y")
+
+
+def _share(part: int, whole: int) -> float:
+    return part / whole if whole else float("nan")
+
 
 class Recorder:
-    """Samples the swarm at t = 0, every ``every`` steps, and at the last step.
+    """Samples the swarm at t = 0, every ``every`` steps and at the last step.
 
-    ``series`` maps a column to its list of samples: ``t``, ``E_P``, ``E_NP``, ``tau`` and one
-    ``state:<name>`` share per controller state seen (0 where a state is empty).
+    ``series`` maps a column to a list. One entry per sample:
+
+    - ``t``, ``E_P``, ``E_NP``;
+    - ``tau``: tau(t) over all robots (the SPEC 10 default);
+    - ``tau_active``: tau(t) over the active robots only, those not in the ``wait`` state
+      (NaN when none is active); equal to ``tau`` for algorithms without waiting;
+    - ``state:<name>`` and ``role:<name>``: the share of robots in each state and role seen
+      so far (0 where empty);
+    - for the honey bee only (SPEC 7 behavioural measures), over the steps so far:
+
+      - ``t_wait``: the mean over robots of the share of steps spent waiting;
+      - ``t_recruitment``: the mean share of steps spent recruiting, where a robot is
+        recruiting while it dances (the recruiter) and while, having accepted a dance, it
+        walks to the advertised site (the recruit: from leaving ``wait`` for ``locate``
+        until it first leaves ``locate``);
+      - ``t_wait_per_item`` and ``t_recruitment_per_item``: the robot-steps spent waiting
+        and recruiting per item delivered (P and NP; NaN before the first delivery).
+
+    One entry per pick-up, in parallel lists (a robot's carried item going from nothing to a
+    kind between two steps): ``pickup_t`` (the step), ``pickup_robot``, ``pickup_kind``
+    (the Kind value) and ``pickup_x``, ``pickup_y``, the robot's true position (cells).
+
+    Pick-ups and time budgets are updated after every step; they cost one ``carried()``
+    array per step (numpy) and, for the honey bee, one read of each robot's state.
     """
 
     def __init__(self, every: int = 200):
         self.every = every
-        self.series: dict[str, list] = {"t": [], "E_P": [], "E_NP": [], "tau": []}
+        self.series: dict[str, list] = {"t": [], "E_P": [], "E_NP": [], "tau": [],
+                                        "tau_active": []}
+        self.series.update({k: [] for k in PICKUP_KEYS})
         self._last = -1
+        self._carried: np.ndarray | None = None
+        self._budgets = False
+        self._waited = 0  # robot-steps spent waiting so far
+        self._recruiting = 0  # robot-steps spent recruiting so far
+        self._recruits: set[int] = set()  # robots walking to a site they were danced
+        self._previous: list[str] = []  # each robot's state after the last step
 
     def start(self, trial: Trial) -> None:
-        """Take the t = 0 sample."""
+        """Take the t = 0 sample and the initial carried items and states."""
+        self._carried = np.asarray(trial.backend.carried()).copy()
+        self._budgets = trial.spec.algorithm in RECRUITING_ALGORITHMS
+        if self._budgets:
+            for key in ("t_wait", "t_recruitment", "t_wait_per_item", "t_recruitment_per_item"):
+                self.series[key] = []
+            self._previous = [c.state for c in trial.controllers]
         self._sample(trial)
 
     def after_step(self, trial: Trial) -> None:
-        """Sample on the period."""
+        """Detect pick-ups, count time budgets, and sample on the period."""
+        self._pickups(trial)
+        if self._budgets:
+            self._count_budgets(trial)
         if trial.t % self.every == 0:
             self._sample(trial)
 
@@ -37,19 +96,59 @@ class Recorder:
         if self._last != trial.t:
             self._sample(trial)
 
+    def _pickups(self, trial: Trial) -> None:
+        now = np.asarray(trial.backend.carried())
+        before = self._carried
+        if before is not None and before.shape == now.shape:
+            picked = np.flatnonzero((before == Kind.NOTHING) & (now != Kind.NOTHING))
+            if picked.size:
+                xy = np.asarray(trial.backend.poses())[picked, :2]
+                s = self.series
+                s["pickup_t"].extend([trial.t] * picked.size)
+                s["pickup_robot"].extend(picked.tolist())
+                s["pickup_kind"].extend(now[picked].astype(int).tolist())
+                s["pickup_x"].extend(xy[:, 0].astype(float).tolist())
+                s["pickup_y"].extend(xy[:, 1].astype(float).tolist())
+        self._carried = now.copy()
+
+    def _count_budgets(self, trial: Trial) -> None:
+        states = [c.state for c in trial.controllers]
+        self._waited += states.count(WAITING)
+        self._recruiting += states.count(DANCING)
+        recruits = self._recruits
+        for i, (was, now) in enumerate(zip(self._previous, states, strict=False)):
+            if now != LOCATING:
+                recruits.discard(i)
+            elif was == WAITING:
+                recruits.add(i)
+        self._recruiting += len(recruits)
+        self._previous = states
+
     def _sample(self, trial: Trial) -> None:
         led = trial.backend.ledger
         s = self.series
         n_before = len(s["t"])
+        controllers = trial.controllers
+        n = len(controllers)
         s["t"].append(trial.t)
         s["E_P"].append(led.efficiency(Kind.P))
         s["E_NP"].append(led.efficiency(Kind.NP))
         s["tau"].append(trial.tau)
-        n = len(trial.controllers)
-        counts = Counter(c.state for c in trial.controllers)
-        for state in counts:
-            s.setdefault(f"state:{state}", [0.0] * n_before)
-        for key in s:
-            if key.startswith("state:"):
-                s[key].append(counts.get(key[6:], 0) / n if n else 0.0)
+        active = [c for c in controllers if c.state != WAITING]
+        s["tau_active"].append(_share(sum(c.item_type == Kind.P for c in active), len(active)))
+        for prefix, counts in (("state:", Counter(c.state for c in controllers)),
+                               ("role:", Counter(c.role for c in controllers))):
+            for name in counts:
+                s.setdefault(f"{prefix}{name}", [0.0] * n_before)
+            for key in s:
+                if key.startswith(prefix):
+                    s[key].append(counts.get(key[len(prefix):], 0) / n if n else 0.0)
+        if self._budgets:
+            robot_steps = n * trial.t
+            delivered = sum(led.delivered[k] for k in ITEM_KINDS)
+            s["t_wait"].append(_share(self._waited, robot_steps))
+            s["t_recruitment"].append(_share(self._recruiting, robot_steps))
+            s["t_wait_per_item"].append(_share(self._waited, delivered))
+            s["t_recruitment_per_item"].append(_share(self._recruiting, delivered))
         self._last = trial.t
+

@@ -75,3 +75,24 @@ def write_parquet(rows: Iterable[dict[str, Any]], path: str | os.PathLike) -> Pa
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+def read_results(directory: str | os.PathLike, kind: str = "parts") -> pd.DataFrame:
+    """Every part of a sweep directory as one DataFrame (empty if there is none).
+
+    Args:
+        directory: a sweep directory (``epuck-swarm sweep --out``), or any folder of
+            Parquet files (searched recursively; hidden temporary files are ignored).
+        kind: ``parts`` (finished runs) or ``errors`` (runs that raised); if the folder has
+            no such subfolder, the folder itself is read.
+    """
+    root = Path(directory)
+    sweep_dir = any((root / d).exists() for d in ("parts", "errors", "design.toml"))
+    base = root / kind if sweep_dir else root
+    if not base.is_dir() or (kind == "errors" and not sweep_dir):
+        return pd.DataFrame()
+    files = sorted(p for p in base.rglob("*.parquet") if not p.name.startswith("."))
+    if not files:
+        return pd.DataFrame()
+    frames = [pd.read_parquet(p) for p in files]
+    return pd.concat(frames, ignore_index=True, sort=False)

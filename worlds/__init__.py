@@ -14,8 +14,9 @@ from epuck_swarm.errors import ConfigError
 from epuck_swarm.seeding import WORLD, check_seed, stream
 from epuck_swarm.world import World, nest_layout, reserved_mask
 
-#: name -> ``fn(size, n_items, ratio, rng, free_mask) -> items array``.
-GENERATORS: dict[str, Callable[..., np.ndarray]] = {}
+#: name -> ``fn(size, n_items, ratio, rng, free_mask) -> items`` or ``(items, meta)``; a
+#: generator may add what it drew (centre, vein line, clusters) to the world's meta.
+GENERATORS: dict[str, Callable[..., np.ndarray | tuple[np.ndarray, dict]]] = {}
 
 
 def register(name: str):
@@ -53,7 +54,7 @@ def generate(distribution: str, size: int, density: float, ratio: float, seed: i
     Raises:
         ConfigError: for an unknown distribution or a value out of range.
     """
-    from . import uniform  # noqa: F401  (registers the built-in generators)
+    from . import clustered, gaussian, uniform, vein  # noqa: F401  (register the generators)
 
     if distribution not in GENERATORS:
         raise ConfigError("--distribution", distribution, ", ".join(sorted(GENERATORS)))
@@ -67,6 +68,8 @@ def generate(distribution: str, size: int, density: float, ratio: float, seed: i
         top = int(free.sum()) / (size * size)
         raise ConfigError("--density", density, f"(0, {top:.4f}] for size {size} "
                           "(the sinks and start block stay free)")
-    items = GENERATORS[distribution](size, n, ratio, stream(seed, WORLD), free)
-    meta = {"distribution": distribution, "density": density, "ratio": ratio, "seed": seed}
+    placed = GENERATORS[distribution](size, n, ratio, stream(seed, WORLD), free)
+    items, extra = placed if isinstance(placed, tuple) else (placed, {})
+    meta = {"distribution": distribution, "density": density, "ratio": ratio, "seed": seed,
+            **extra}
     return World(items=items.astype(np.int8), sinks=sinks, start_cells=start, meta=meta)

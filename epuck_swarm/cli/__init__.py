@@ -13,7 +13,7 @@ from ..errors import ConfigError
 
 #: Subcommand modules, in the order ``--help`` lists them. Each has ``add_parser(subparsers)``
 #: which sets ``func`` (``args -> exit code``) as the parser default.
-COMMANDS = ("run",)
+COMMANDS = ("run", "world", "sweep", "report")
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -1,0 +1,81 @@
+"""Figures of the report (matplotlib, Agg backend: no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .scalability import Scalability  # noqa: E402
+
+
+def _save(fig, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def plot_time_series(series: pd.DataFrame, path: Path, title: str, by: str = "variant") -> Path:
+    """τ(t), E_P^t and E_NP^t per variant (as thesis figs. 7.1-7.4), one panel per variant."""
+    variants = list(dict.fromkeys(series[by]))
+    fig, axes = plt.subplots(1, max(1, len(variants)), figsize=(4.2 * max(1, len(variants)), 3.4),
+                             sharey=True, squeeze=False)
+    for ax, v in zip(axes[0], variants, strict=False):
+        s = series[series[by] == v]
+        for col, style in (("tau", "-"), ("E_P", "--"), ("E_NP", ":")):
+            if col in s.columns:
+                ax.plot(s["t"], s[col], style, label={"tau": "τ(t)"}.get(col, col))
+        ax.set_title(str(v))
+        ax.set_xlabel("t (steps)")
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(loc="best", fontsize=8)
+    fig.suptitle(title, fontsize=9)
+    return _save(fig, path)
+
+
+def plot_scalability(results: dict[str, Scalability], path: Path, title: str) -> Path:
+    """E_i / E_min per variant against the level, with the ideal or expected line."""
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    ref = None
+    for v, res in results.items():
+        t = res.table
+        ax.plot(t[res.over], t["ratio"], "o-", label=str(v))
+        ref = t
+        over = res.over
+    if ref is not None:
+        label = "ideal (c_i / c_min)" if over == "swarm_density" else "expected (p_min / p_i)"
+        ax.plot(ref[over], ref["reference"], "k--", label=label)
+        ax.set_xlabel({"swarm_density": "c (swarm density)", "density": "p (item density)"}
+                      .get(over, over))
+    ax.set_ylabel("E_i / E_min (mean E_P ratio)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=9)
+    return _save(fig, path)
+
+
+def plot_recruitment(table: pd.DataFrame, path: Path, title: str,
+                     column: str = "t_recruitment") -> Path:
+    """Mean recruitment time share by distribution (groups) and r (bars)."""
+    pivot = table.pivot_table(index="distribution", columns="ratio", values=column,
+                              aggfunc="mean")
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    n = max(1, len(pivot.columns))
+    x = np.arange(len(pivot.index))
+    width = 0.8 / n
+    for k, r in enumerate(pivot.columns):
+        ax.bar(x + k * width - 0.4 + width / 2, pivot[r], width, label=f"r = {r:g}")
+    ax.set_xticks(x, [str(i) for i in pivot.index])
+    ax.set_ylabel(f"{column} (share of steps)")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=9)
+    return _save(fig, path)

@@ -1,0 +1,252 @@
+"""The sweep report: every SPEC 7 measure as Markdown tables, CSV files and PNG figures.
+
+Input is result rows (and optionally the planned configurations); output is a folder with
+``report.md``, one CSV per table and the figures. Missing cells of the design are listed and
+skipped by each measure (the measure modules say how); they never stop the report.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from . import plots
+from .behaviour import CORE_SERIES, budget_table, mean_series
+from .efficiency import efficiency_table
+from .flexibility import flexibility
+from .frame import FACTORS, cell_keys, describe_levels, missing_cells, planned_cells, tidy
+from .scalability import REFERENCE, choose_size, scalability
+from .wins import wins_losses
+
+#: Named cells of SPEC 8 drawn on their own when the results hold them.
+SCENARIOS = {
+    "scenario A (thesis fig. 7.1)": {"distribution": "uniform", "ratio": 0.75, "tau": 0.0},
+    "scenario B (thesis figs. 7.2-7.4)": {"distribution": "gaussian", "ratio": 0.2,
+                                          "density": 0.9, "size": 100, "tau": 0.8,
+                                          "swarm_density": 0.5},
+}
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
+
+
+def md_table(df: pd.DataFrame, max_rows: int = 40) -> str:
+    """A GitHub Markdown table (the first ``max_rows`` rows, then a count of the rest)."""
+    if df is None or df.empty:
+        return "_(empty)_\n"
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
+    for _, row in df.head(max_rows).iterrows():
+        lines.append("| " + " | ".join(_fmt(row[c]) for c in cols) + " |")
+    if len(df) > max_rows:
+        lines.append(f"\n_{len(df) - max_rows} more rows in the CSV._")
+    return "\n".join(lines) + "\n"
+
+
+class _Writer:
+    """Collects the Markdown and writes tables and figures beside it."""
+
+    def __init__(self, out: Path):
+        self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.md: list[str] = []
+
+    def text(self, *lines: str) -> None:
+        self.md.extend(lines)
+        self.md.append("")
+
+    def table(self, df: pd.DataFrame, name: str, caption: str = "") -> None:
+        df.to_csv(self.out / f"{name}.csv", index=False)
+        if caption:
+            self.md.append(caption + "\n")
+        self.md.append(md_table(df))
+        self.md.append(f"CSV: [{name}.csv]({name}.csv)\n")
+
+    def notes(self, notes: Sequence[str]) -> None:
+        for n in dict.fromkeys(notes):
+            self.md.append(f"- note: {n}")
+        if notes:
+            self.md.append("")
+
+    def figure(self, path: Path, caption: str) -> None:
+        self.md.append(f"![{caption}]({Path(path).name})\n")
+        self.md.append(f"_{caption}_\n")
+
+
+def build_report(rows: pd.DataFrame, out: Path, *, errors: pd.DataFrame | None = None,
+                 planned: Sequence[str] | None = None, runs: int | None = None,
+                 title: str = "Sweep report", header: Sequence[str] = ()) -> Path:
+    """Write ``out/report.md`` with its CSVs and PNGs; returns the Markdown path.
+
+    Args:
+        rows: result rows (``read_results``).
+        out: the report folder.
+        errors: error rows of the sweep (runs that raised).
+        planned: the canonical JSON of every planned configuration (for missing cells).
+        runs: runs planned per configuration.
+        title: the report's heading.
+        header: lines describing the design, printed under the heading.
+    """
+    w = _Writer(out)
+    w.text(f"# {title}", *header)
+    df = tidy(rows) if len(rows) else rows
+    _coverage(w, df, errors, planned, runs)
+    if df.empty or "E_P" not in df.columns:
+        w.text("No finished runs: nothing to analyse yet.")
+        return _finish(w)
+    w.text("## Efficiency (SPEC 7)",
+           f"Mean E_P and E_NP over every finished run. Covers: {describe_levels(df)}.")
+    w.table(efficiency_table(df), "efficiency", "Per algorithm:")
+    eff_cells = efficiency_table(df, by=[*cell_keys(df), "variant"])
+    eff_cells.to_csv(w.out / "efficiency_by_configuration.csv", index=False)
+    w.text("Per configuration: [efficiency_by_configuration.csv]"
+           "(efficiency_by_configuration.csv).")
+    _wins(w, df)
+    _flexibility(w, df)
+    _scalability(w, df)
+    _behaviour(w, df)
+    return _finish(w)
+
+
+def _finish(w: _Writer) -> Path:
+    path = w.out / "report.md"
+    path.write_text("\n".join(w.md) + "\n", encoding="utf-8")
+    return path
+
+
+def _coverage(w, df, errors, planned, runs) -> None:
+    w.text("## Coverage")
+    n_err = 0 if errors is None or errors.empty else len(errors)
+    lines = [f"- finished runs: {len(df)}", f"- failed runs (recorded errors): {n_err}"]
+    if planned is not None and runs is not None:
+        lines.insert(0, f"- planned: {len(planned)} configurations × {runs} runs = "
+                     f"{len(planned) * runs} runs")
+        miss = missing_cells(planned_cells(planned), df, runs)
+        absent = int((miss["runs_done"] == 0).sum()) if len(miss) else 0
+        lines.append(f"- configurations short of runs: {len(miss)} ({absent} with none); "
+                     "each measure below skips them and says so")
+        miss.to_csv(w.out / "missing_configurations.csv", index=False)
+        lines.append("- list: [missing_configurations.csv](missing_configurations.csv)")
+    w.text(*lines)
+    if n_err:
+        cols = [c for c in ("run_id", "design_config", "error", "worker") if c in errors]
+        w.table(errors[cols], "errors", "Runs that raised (first lines of their errors):")
+
+
+def _wins(w, df) -> None:
+    w.text("## Pairwise wins and losses (SPEC 7, thesis table 7.1)",
+           "Per configuration and pair: two-sided Mann-Whitney U at 0.05, then the one-sided "
+           f"tests decide. Covers: {describe_levels(df)}.")
+    res = wins_losses(df)
+    w.table(res.table, "wins_losses", "Share of each algorithm's comparisons:")
+    if len(res.pairs):
+        res.pairs.to_csv(w.out / "comparisons.csv", index=False)
+        w.text("Every comparison: [comparisons.csv](comparisons.csv).")
+    w.notes(res.notes)
+
+
+def _flexibility(w, df) -> None:
+    w.text("## Flexibility F_r and F_ε (SPEC 7, thesis table 7.2)",
+           "Z_ij = mean E_P over every run with τ_i(0) and level j; the best τ(0) per level "
+           "(max over the τ index, SPEC 10). Smaller is more flexible.")
+    summary, levels, matrix, notes = [], [], [], []
+    for v, sub in df.groupby("variant", sort=True):
+        row = {"variant": v}
+        for over, name in (("ratio", "F_r"), ("distribution", "F_ε")):
+            if over not in sub.columns:
+                continue
+            res = flexibility(sub, over, taus=sorted(df["tau"].unique()),
+                              levels=sorted(df[over].unique()))
+            row[name] = res.value
+            notes += [f"{v}, {name}: {n}" for n in res.notes]
+            for lv, f in res.per_level.items():
+                levels.append({"variant": v, "measure": name, "level": lv, "F_u": f,
+                               "best_tau": res.best_tau.get(lv)})
+            for tau, r in res.matrix.iterrows():
+                for lv, z in r.items():
+                    matrix.append({"variant": v, "over": over, "tau": tau, "level": lv,
+                                   "mean_E_P": z})
+        summary.append(row)
+    w.table(pd.DataFrame(summary), "flexibility", f"Covers: {describe_levels(df)}.")
+    w.table(pd.DataFrame(levels), "flexibility_levels", "F_u per level and its best τ(0):")
+    pd.DataFrame(matrix).to_csv(w.out / "flexibility_matrices.csv", index=False)
+    w.text("The matrices Z and D: [flexibility_matrices.csv](flexibility_matrices.csv).")
+    w.notes(notes)
+
+
+def _scalability(w, df) -> None:
+    size, size_notes = choose_size(df)
+    for over, name, fig_title in (("swarm_density", "S_c", "swarm scalability"),
+                                  ("density", "S_p", "problem scalability")):
+        w.text(f"## {fig_title.capitalize()} {name} (SPEC 7)",
+               f"At Λ = {size}. Two values, labelled: `S_i` is the formula (E_i − E_min)/E_min "
+               f"and {name} = Σ S_i; `ratio` is E_i/E_min, which thesis tables 7.3/7.4 show "
+               f"(1 at the smallest level). Reference: {REFERENCE[over]}.")
+        w.notes(size_notes)
+        results, rows, totals, notes = {}, [], [], []
+        sub_all = df[df["size"] == size]
+        for v, sub in df.groupby("variant", sort=True):
+            res = scalability(sub, over, size=size, levels=sorted(sub_all[over].unique()))
+            results[v] = res
+            totals.append({"variant": v, f"{name} (formula Σ S_i)": res.value,
+                           "ratio at largest level (E_max/E_min)": res.table["ratio"].iloc[-1]})
+            rows += [{"variant": v, **r} for r in res.table.to_dict("records")]
+            notes += [f"{v}: {n}" for n in res.notes]
+        key = "swarm" if over == "swarm_density" else "problem"
+        w.table(pd.DataFrame(totals), f"scalability_{key}_summary")
+        w.table(pd.DataFrame(rows), f"scalability_{key}", "Per level:")
+        w.notes(notes)
+        cover = describe_levels(sub_all)
+        png = plots.plot_scalability(results, w.out / f"scalability_{key}.png",
+                                     f"{fig_title}, Λ = {size}")
+        w.figure(png, f"{fig_title.capitalize()}: E_i/E_min per algorithm with the "
+                 f"{REFERENCE[over].split(' ')[0]} line. Covers: {cover}.")
+
+
+def _behaviour(w, df) -> None:
+    w.text("## Behaviour over time (SPEC 7)",
+           "τ(t), E_P^t and E_NP^t averaged over runs at each sample time.")
+    if "series.t" not in df.columns:
+        w.text("No time series in these results.")
+        return
+    series = mean_series(df, by=("variant",))
+    w.table(series, "behaviour_series", "All configurations pooled, per algorithm:")
+    png = plots.plot_time_series(series, w.out / "behaviour_all.png", "all configurations")
+    w.figure(png, f"τ(t), E_P and E_NP over time, all configurations pooled. Covers: "
+             f"{describe_levels(df)}.")
+    for name, cell in SCENARIOS.items():
+        mask = pd.Series(True, index=df.index)
+        for k, v in cell.items():
+            mask &= (df[k] == v) if k in df.columns else False
+        sub = df[mask]
+        if sub.empty:
+            w.text(f"{name}: not in these results.")
+            continue
+        s = mean_series(sub, by=("variant",), columns=list(CORE_SERIES))
+        slug = name.split(" (")[0].replace(" ", "_")
+        png = plots.plot_time_series(s, w.out / f"behaviour_{slug}.png", name)
+        s.to_csv(w.out / f"behaviour_{slug}.csv", index=False)
+        w.figure(png, f"{name}. Covers: {describe_levels(sub)}.")
+    w.text("### Time budgets: waiting and recruitment (honey bee)")
+    budgets = budget_table(df, by=("variant", "distribution", "ratio"))
+    if budgets.empty:
+        w.text("No t_wait / t_recruitment series in these results (they are recorded for the "
+               "honey bee only).")
+        return
+    w.table(budgets, "time_budgets", "Mean share of steps spent waiting and recruiting "
+            "(last sample of the cumulative series), and per item delivered:")
+    if "t_recruitment" in budgets.columns:
+        for v, sub in budgets.groupby("variant"):
+            if sub["t_recruitment"].notna().any():
+                slug = "".join(ch if ch.isalnum() else "_" for ch in str(v))
+                png = plots.plot_recruitment(sub, w.out / f"recruitment_{slug}.png",
+                                             f"recruitment time, {v}")
+                cover = describe_levels(df[df["variant"] == v], keys=FACTORS)
+                w.figure(png, f"Recruitment time share of {v} by distribution and r. "
+                         f"Covers: {cover}.")

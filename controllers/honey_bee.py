@@ -1,0 +1,352 @@
+"""The honey-bee forager (SPEC 4.3): site memory, dance recruitment, division of labour.
+
+Three roles. A *scout* explores, loads an item of its type, measures the site's quality mu and
+memorises its PI vector omega, homes and offloads; a good P site (mu > Phi) is advertised by a
+dance at the sink, any other site the scout forages itself as an *employed forager*. An
+*unemployed forager* waits at the sink until a dance recruits it (probability alpha per dance
+heard per step) or, after t_wait steps, becomes a scout. An employed forager walks to its site,
+loads or searches locally, homes and returns, until the site runs dry; then it waits again.
+
+Item-type division of labour (SPEC 4.3 rules 1-3): a P scout turns NP after f_max fruitless
+steps; an NP employed forager turns P when it fails to relocate its site or sees a P item; only
+P sites are danced. The robots communicate only through :class:`Dance` broadcasts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from enum import Enum
+
+import numpy as np
+
+from epuck_swarm.contract import Action, Dance, Detection, Kind, Message, Perception
+from epuck_swarm.navigation import RandomWalk, to_compass
+from epuck_swarm.registry import ControllerSpec, register
+
+from . import checks, moves
+
+SECTION = "honey_bee"
+
+#: What an unloaded scout back at the sink after t_explore becomes (SPEC 10).
+EMPTY_SCOUT_ROLES = ("unemployed", "scout")
+
+
+@dataclass(frozen=True)
+class HoneyBeeParams:
+    """Parameters of the honey bee.
+
+    Published (SPEC 4.3): t_wait, f_max, phi, rho. The rest are unpublished (SPEC 10): each
+    default says why it was chosen. The avoidance field of view f is the engine parameter
+    ``navigation.field_of_view``, shared by every algorithm.
+
+    Attributes:
+        t_wait: steps an unemployed forager waits for a dance before it scouts. 200 (source).
+        f_max: steps a P scout explores without finding a P item before it turns NP (rule 1).
+            100 (source).
+        phi: Phi, the site quality a P site must exceed to be danced. 0.8 (source).
+        rho: probability that a scout becomes an employed forager of its site after dancing
+            (the pseudo-code reading, SPEC 10). 0.1 (source).
+        t_explore: the longest a scout explores before it homes empty (steps). 300 = f_max +
+            t_wait: a scout that turned NP at f_max still searches for NP as long as an
+            unemployed forager waits for a dance.
+        t_dance: steps a dance lasts (broadcasting every step). 20: the time a forager needs
+            to walk 20 cells, so robots that reach the sink during a dance still hear it.
+        alpha: probability that a waiting robot accepts one dance heard in one step. 0.05:
+            over a full dance a listener is recruited with probability 1 - 0.95^20 = 0.64, so a
+            dance recruits most but not all of its audience and some robots stay in reserve.
+        t_ls: the longest local search at a site (steps). 40: enough for about eight 5-cell
+            search legs, a patch twice the camera range across; longer searches mostly
+            re-cover seen ground.
+        t_forage: the most steps in locate before the forager gives up walking to its site
+            and starts loading where it is (a blocked path). 1000: longer than the straight
+            walk to the farthest cell of the largest arena (500 x sqrt 2 = 707 cells).
+        t_load: the most steps spent driving to a seen item before the grip counts as failed
+            (a scout then explores, ignoring items for as many steps again). 15: three times
+            the 5 steps needed to cross the camera range.
+        scout_share: X, the fraction of robots that start as scouts (the rest wait). 0.9:
+            scenario B's tau falls from 0.8 to near 0 within 200 steps, and waiting robots keep
+            their initial item type until t_wait = 200, so at most about a tenth can be waiting.
+        walk_max_length: M, the longest random-walk leg of a scout (steps). 20, as the naive
+            forager, four times the sensing range.
+        search_max_length: the longest random leg of a local search (steps). 5: one camera
+            range, so each leg brings a new patch of the site into view without leaving it.
+        arrival_radius: the PI vector counts as exhausted within this distance of omega
+            (cells). 1.5: wider than the e-puck's turning circle at cruise speed (about 1.3
+            cells), inside the 5-cell camera range.
+        empty_scout_role: SPEC 10 - what an unloaded scout reaching the sink after t_explore
+            becomes: ``unemployed`` (default: waits for a dance, as a bee that found nothing
+            would) or ``scout`` (explores again at once).
+        empty_scout_p: SPEC 10 - that scout's item type becomes P (default True: the same
+            reset a waiting robot gets when it turns scout, so P is tried again first).
+        refresh_site: SPEC 10 - an employed forager's omega moves to the pick-up point of its
+            last item (default True: site fidelity follows the items as a site is eaten away);
+            False keeps the site it was recruited to or found as a scout.
+    """
+
+    t_wait: int = 200
+    f_max: int = 100
+    phi: float = 0.8
+    rho: float = 0.1
+    t_explore: int = 300
+    t_dance: int = 20
+    alpha: float = 0.05
+    t_ls: int = 40
+    t_forage: int = 1000
+    t_load: int = 15
+    scout_share: float = 0.9
+    walk_max_length: float = 20.0
+    search_max_length: float = 5.0
+    arrival_radius: float = 1.5
+    empty_scout_role: str = "unemployed"
+    empty_scout_p: bool = True
+    refresh_site: bool = True
+
+    def __post_init__(self):
+        checks.steps(SECTION, self, "t_wait", "f_max", "t_explore", "t_dance", "t_ls",
+                     "t_forage", "t_load")
+        checks.unit(SECTION, self, "phi", "rho", "alpha", "scout_share")
+        checks.positive(SECTION, self, "walk_max_length", "search_max_length", "arrival_radius")
+        checks.choice(SECTION, self, "empty_scout_role", EMPTY_SCOUT_ROLES)
+        checks.flag(SECTION, self, "empty_scout_p", "refresh_site")
+
+
+class Role(Enum):
+    """The three roles of the honey bee."""
+
+    SCOUT = "scout"
+    UNEMPLOYED = "unemployed"
+    EMPLOYED = "employed"
+
+
+class State(Enum):
+    """The honey bee's states; ``load``, ``homing`` and ``offload`` serve two roles."""
+
+    EXPLORE = "explore"  # scout
+    LOAD = "load"  # scout (the grip of explore) and employed
+    HOMING = "homing"  # scout and employed
+    OFFLOAD = "offload"  # scout and employed: the last step of homing
+    DANCE = "dance"  # scout
+    WAIT = "wait"  # unemployed
+    LOCATE = "locate"  # employed
+    LOCAL_SEARCH = "local_search"  # employed
+
+
+class HoneyBee:
+    """One honey-bee robot.
+
+    Attributes:
+        item_type: varsigma, the item type it forages now.
+        site: omega, the site in its own PI frame (None while it knows none).
+        quality: mu of the site (measured as a scout, or heard in a dance).
+    """
+
+    def __init__(self, params: HoneyBeeParams, rng: np.random.Generator, item_type: Kind,
+                 role: Role):
+        self.params = params
+        self.rng = rng
+        self.item_type = item_type
+        self.walk = RandomWalk(params.walk_max_length, rng)
+        self.search = RandomWalk(params.search_max_length, rng)
+        self.site: tuple[float, float] | None = None
+        self.quality = 0.0
+        self._role = role
+        self._state = State.EXPLORE if role is Role.SCOUT else State.WAIT
+        self._steps = 0  # i_state: steps in the current state, this one included
+        self._blind = 0  # first explore steps that ignore items (after a failed grip)
+
+    @property
+    def state(self) -> str:
+        """The current state's name."""
+        return self._state.value
+
+    @property
+    def role(self) -> str:
+        """The current role's name."""
+        return self._role.value
+
+    def act(self, p: Perception) -> Action:
+        """One step of the state machine."""
+        self._steps += 1
+        if self._role is Role.EMPLOYED and self.item_type == Kind.NP:
+            seen = p.nearest(Kind.P)
+            if seen is not None:  # rule 2: an NP forager that sees a P item turns P
+                self.item_type = Kind.P
+                self.site = _sighted(seen, p)
+        return _STATES[self._state](self, p)
+
+    def _enter(self, state: State, p: Perception, role: Role | None = None,
+               blind: int = 0) -> Action:
+        """Switch state (and role) and run the new state's first step at once.
+
+        ``blind``: explore's first steps that ignore items, so that a scout walks away from
+        an item it could not reach instead of driving at it again at once.
+        """
+        self._state = state
+        self._role = role or self._role
+        self._steps = 1
+        self._blind = blind
+        if state is State.EXPLORE:
+            self.walk.restart()
+        elif state is State.LOCAL_SEARCH:
+            self.search.restart()
+        return _STATES[state](self, p)
+
+    # -- scout -------------------------------------------------------------------------
+
+    def _explore(self, p: Perception) -> Action:
+        prm = self.params
+        if self._steps > self._blind and p.nearest(self.item_type) is not None:
+            return self._enter(State.LOAD, p)
+        if prm.f_max < self._steps <= prm.t_explore:
+            self.item_type = Kind.NP  # rule 1 (a no-op for an NP scout)
+        elif self._steps > prm.t_explore:
+            return self._enter(State.HOMING, p)
+        return Action(heading=self.walk.bearing(p))
+
+    def _dance(self, p: Perception) -> Action:
+        if self._steps > self.params.t_dance:
+            if self.rng.random() < self.params.rho:
+                return self._enter(State.LOCATE, p, Role.EMPLOYED)
+            return self._enter(State.EXPLORE, p)
+        x, y = p.position
+        dance = Dance(site_offset=(self.site[0] - x, self.site[1] - y), quality=self.quality,
+                      kind=self.item_type)
+        return replace(moves.clear_of_sinks(p), broadcast=dance)
+
+    # -- scout and employed forager ----------------------------------------------------
+
+    def _load(self, p: Perception) -> Action:
+        if p.carrying != Kind.NOTHING:  # last step's grip took
+            return self._enter(State.HOMING, p)
+        if self.item_type in p.loadable:
+            return self._grip(p)
+        drive = moves.approach(p, self.item_type)
+        timeout = self._steps > self.params.t_load
+        if drive is not None and not timeout:
+            return drive
+        if self._role is Role.SCOUT:  # the grip failed: keep exploring
+            return self._enter(State.EXPLORE, p, blind=self.params.t_load if timeout else 0)
+        return self._enter(State.LOCAL_SEARCH, p)  # nothing (reachable) in the vicinity
+
+    def _grip(self, p: Perception) -> Action:
+        """Grip, remembering the site: a scout measures it, a forager may move omega here."""
+        if self._role is Role.SCOUT:
+            self.quality = moves.site_quality(p, self.item_type)
+            self.site = p.position
+        elif self.params.refresh_site:
+            self.site = p.position
+        return moves.grip(self.item_type)
+
+    def _homing(self, p: Perception) -> Action:
+        if p.carrying != Kind.NOTHING:
+            if p.beacon(p.carrying).at_sink:
+                return self._enter(State.OFFLOAD, p)
+            return moves.home(p, p.carrying)
+        if p.beacon(self.item_type).at_sink:
+            return self._arrive_empty(p)
+        return moves.home(p, self.item_type)
+
+    def _offload(self, p: Perception) -> Action:
+        if p.carrying == Kind.NOTHING:  # delivered
+            return self._after_offload(p)
+        if self._steps > 1:  # the release was refused: not at the right sink after all
+            return self._enter(State.HOMING, p)
+        return moves.offload()
+
+    def _after_offload(self, p: Perception) -> Action:
+        if self._role is Role.SCOUT:
+            if self.item_type == Kind.P and self.quality > self.params.phi:  # rule 3: P only
+                return self._enter(State.DANCE, p)
+            return self._enter(State.LOCATE, p, Role.EMPLOYED)
+        return self._enter(State.LOCATE, p)
+
+    def _arrive_empty(self, p: Perception) -> Action:
+        if self._role is Role.SCOUT:  # explored t_explore steps in vain (SPEC 10)
+            if self.params.empty_scout_p:
+                self.item_type = Kind.P
+            if self.params.empty_scout_role == Role.SCOUT.value:
+                return self._enter(State.EXPLORE, p)
+        # an employed forager back empty: its site is likely depleted
+        return self._enter(State.WAIT, p, Role.UNEMPLOYED)
+
+    # -- unemployed forager ------------------------------------------------------------
+
+    def _wait(self, p: Perception) -> Action:
+        if self._steps >= self.params.t_wait:
+            self.item_type = Kind.P
+            return self._enter(State.EXPLORE, p, Role.SCOUT)
+        for message in p.messages:
+            if self.rng.random() < self.params.alpha:
+                self._accept(message, p)
+                return self._enter(State.LOCATE, p, Role.EMPLOYED)
+        return moves.clear_of_sinks(p)
+
+    def _accept(self, message: Message, p: Perception) -> None:
+        """Take the dance's site, re-expressed in this robot's own PI frame, mu and type."""
+        dx, dy = to_compass(message.bearing, message.distance, p.heading)
+        ox, oy = message.dance.site_offset
+        self.site = (p.position[0] + dx + ox, p.position[1] + dy + oy)
+        self.quality = message.dance.quality
+        self.item_type = message.dance.kind
+
+    # -- employed forager --------------------------------------------------------------
+
+    def _locate(self, p: Perception) -> Action:
+        if self.site is None:  # cannot happen through the algorithm; search where it stands
+            return self._enter(State.LOCAL_SEARCH, p)
+        arrived = moves.distance_to(self.site, p) <= self.params.arrival_radius
+        seen = p.nearest(self.item_type) is not None
+        if arrived or seen or self._steps > self.params.t_forage:
+            return self._enter(State.LOAD, p)
+        return moves.towards(self.site, p)
+
+    def _local_search(self, p: Perception) -> Action:
+        if p.carrying != Kind.NOTHING:  # last step's grip took
+            return self._enter(State.HOMING, p)
+        if self._steps > self.params.t_ls:  # the site is not there any more
+            self.item_type = Kind.P  # rule 2: failing to relocate turns an NP forager P
+            return self._enter(State.HOMING, p)
+        if self.item_type in p.loadable:
+            return self._grip(p)
+        drive = moves.approach(p, self.item_type)
+        return drive if drive is not None else Action(heading=self.search.bearing(p))
+
+
+def _sighted(seen: Detection, p: Perception) -> tuple[float, float]:
+    """Where a camera detection lies in the robot's PI frame."""
+    dx, dy = to_compass(seen.bearing, seen.distance, p.heading)
+    return (p.position[0] + dx, p.position[1] + dy)
+
+
+_STATES = {
+    State.EXPLORE: HoneyBee._explore,
+    State.LOAD: HoneyBee._load,
+    State.HOMING: HoneyBee._homing,
+    State.OFFLOAD: HoneyBee._offload,
+    State.DANCE: HoneyBee._dance,
+    State.WAIT: HoneyBee._wait,
+    State.LOCATE: HoneyBee._locate,
+    State.LOCAL_SEARCH: HoneyBee._local_search,
+}
+
+
+def initial_roles(n: int, scout_share: float) -> list[Role]:
+    """floor(X n) scouts spread evenly over the robot indices, the rest unemployed.
+
+    Spreading (rather than taking the first robots) keeps the roles independent of however
+    a backend orders its start cells, and needs no random draw.
+    """
+    return [Role.SCOUT if math.floor((i + 1) * scout_share) > math.floor(i * scout_share)
+            else Role.UNEMPLOYED for i in range(n)]
+
+
+def build_swarm(params: HoneyBeeParams, item_types: list[Kind],
+                rngs: list[np.random.Generator]) -> list[HoneyBee]:
+    """A honey-bee swarm: X scouts exploring, the rest waiting; nobody is employed yet."""
+    roles = initial_roles(len(item_types), params.scout_share)
+    return [HoneyBee(params, rng, kind, role)
+            for kind, rng, role in zip(item_types, rngs, roles, strict=True)]
+
+
+SPEC = register(ControllerSpec(SECTION, HoneyBeeParams, build_swarm))

@@ -1,0 +1,72 @@
+"""Small decision pieces shared by the desert-ant and honey-bee controllers.
+
+Each returns an :class:`Action` (or a number) from a Perception alone, so the state machines
+stay one short method per state and the two algorithms move the same way where the source
+says they do.
+"""
+
+from __future__ import annotations
+
+import math
+
+from epuck_swarm.contract import STOP, Action, Kind, Perception
+from epuck_swarm.navigation import bearing_of, vector_to, wrap
+
+
+def distance_to(site: tuple[float, float], p: Perception) -> float:
+    """Length of the path-integration vector from the robot to ``site`` (cells)."""
+    return math.hypot(*vector_to(site, p))
+
+
+def towards(site: tuple[float, float], p: Perception) -> Action:
+    """Step along the PI vector to ``site``, avoiding obstacles on the way."""
+    return Action(heading=bearing_of(vector_to(site, p), p.heading))
+
+
+def approach(p: Perception, kind: Kind) -> Action | None:
+    """Drive straight at the nearest seen item of ``kind``; None when none is seen.
+
+    Avoidance is off: the item itself would otherwise count as an obstacle and push the
+    robot away from what it wants to grip.
+    """
+    target = p.nearest(kind)
+    if target is None:
+        return None
+    return Action(heading=target.bearing, avoid=False)
+
+
+def grip(kind: Kind) -> Action:
+    """Stand still and grip an item of ``kind`` (the backend checks reach)."""
+    return Action(heading=None, grip=kind)
+
+
+def offload() -> Action:
+    """Stand still and release the carried item (it counts only at its own sink)."""
+    return Action(heading=None, release=True)
+
+
+def home(p: Perception, kind: Kind) -> Action:
+    """Head for the sink of ``kind`` by its beacon (SPEC 3: sinks are found by beacon)."""
+    return Action(heading=p.beacon(kind).bearing)
+
+
+def clear_of_sinks(p: Perception) -> Action:
+    """Stay put, but first step out of any sink's delivery zone.
+
+    Robots that wait or dance stand near the sinks for hundreds of steps; standing inside a
+    delivery zone would block the robots bringing items in, so they back away from the sink
+    until they are just outside it (well within the 5-cell communication radius).
+    """
+    for beacon in (p.sink_p, p.sink_np):
+        if beacon.at_sink:
+            return Action(heading=wrap(beacon.bearing + math.pi))
+    return STOP
+
+
+def site_quality(p: Perception, kind: Kind) -> float:
+    """mu_kind = (1/n) sum_j k_j^kind over the n distance sensors (SPEC 4.3).
+
+    ``k_j^kind`` is sensor j's reading when it sees an item of ``kind``, else 0.
+    """
+    seen = [k for k, what in zip(p.proximity, p.proximity_kinds, strict=True) if what == kind]
+    return sum(seen) / len(p.proximity)

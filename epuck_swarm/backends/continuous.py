@@ -1,0 +1,475 @@
+"""The continuous backend: e-puck bodies in pymunk (the only module that imports pymunk).
+
+Robots are dynamic discs driven like a differential-drive robot: each tick the flocking
+attractors pick a direction, a heading controller turns it into wheel speeds within the
+wheel limit, and each body's ``velocity_func`` applies them before Chipmunk's contact solver
+(setting velocities before ``step`` lets robots sink into obstacles; facts/pymunk.md).
+Items are static squares on the lattice; a gripped item leaves the static index and rides
+in front of its robot as part of its body. Sensing is numpy over all robots at once
+(``sensing.py``), so a tick's cost does not grow with the number of items.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pymunk
+import pymunk.batch
+
+from ..config import Engine
+from ..contract import (
+    ITEM_KINDS,
+    PROXIMITY_BEARINGS,
+    Action,
+    Beacon,
+    Detection,
+    Kind,
+    Message,
+    Perception,
+)
+from ..navigation import candidate_offsets, local_attractor
+from ..rules import ItemLedger
+from ..seeding import BACKEND, stream
+from ..world import World
+from . import sensing
+
+_ROBOT_CAT = 0b001
+_ITEM_CAT = 0b010
+_WALL_CAT = 0b100
+
+_LOADABLE = {
+    (False, False): frozenset(),
+    (True, False): frozenset({Kind.P}),
+    (False, True): frozenset({Kind.NP}),
+    (True, True): frozenset({Kind.P, Kind.NP}),
+}
+
+
+class ContinuousBackend:
+    """A swarm of e-pucks in a pymunk world built from a World and a seed."""
+
+    def __init__(self, world: World, engine: Engine, n_robots: int, seed: int):
+        self.world = world
+        self.engine = engine
+        self.n_robots = n_robots
+        body, phys = engine.body, engine.physics
+        self.cell = world.cell_size
+        self.size = world.size
+        self.radius = body.radius / self.cell  # robot radius in cells
+        self.half = phys.item_size / 2.0  # item half side in cells
+        self.step_seconds = engine.step_seconds(self.cell)
+        self.tick_seconds = self.step_seconds / phys.ticks_per_step
+        max_travel = body.max_wheel_speed * self.tick_seconds
+        self.substeps = max(1, math.ceil(max_travel / (phys.substep_travel * body.radius)))
+        self.rng = stream(seed, BACKEND)
+        self.lattice = np.array(world.items, dtype=np.int8)
+        self.ledger = ItemLedger({k: int(np.count_nonzero(self.lattice == k)) for k in ITEM_KINDS})
+        self._offsets = candidate_offsets(engine.navigation.field_of_view,
+                                          engine.navigation.candidates)
+        self._centre = int(np.argmin(np.abs(self._offsets)))
+        n_esc = engine.navigation.candidates * 2
+        self._escape = np.arange(n_esc) * (2 * math.pi / n_esc)
+        self._build_space()
+        self._place_robots()
+        self._goal = np.zeros(n_robots)  # world direction of the global attractor
+        self._moving = np.zeros(n_robots, dtype=bool)
+        self._avoid = np.ones(n_robots, dtype=bool)
+        self._speed = np.ones(n_robots)
+        self._messages: list[list[Message]] = [[] for _ in range(n_robots)]
+        self._sinks = [world.sink(k) for k in ITEM_KINDS]
+
+    # --- construction -------------------------------------------------------------------
+
+    def _build_space(self) -> None:
+        phys = self.engine.physics
+        space = pymunk.Space()
+        space.iterations = phys.solver_iterations
+        space.collision_slop = phys.collision_slop
+        space.damping = 1.0
+        c = self.cell
+        side = self.size * c
+        wall_filter = pymunk.ShapeFilter(categories=_WALL_CAT)
+        thick = c  # walls are one cell thick, outside the arena
+        for a, b in (((-thick, -thick), (side + thick, 0)), ((-thick, side), (side + thick, side + thick)),
+                     ((-thick, 0), (0, side)), ((side, 0), (side + thick, side))):
+            wall = pymunk.Poly(space.static_body, [(a[0], a[1]), (b[0], a[1]), (b[0], b[1]), (a[0], b[1])])
+            wall.filter = wall_filter
+            wall.friction = 0.0
+            space.add(wall)
+        h = self.half * c
+        item_filter = pymunk.ShapeFilter(categories=_ITEM_CAT)
+        self._item_shapes: dict[int, pymunk.Shape] = {}
+        xs, ys = np.nonzero(self.lattice)
+        shapes = []
+        for x, y in zip(xs.tolist(), ys.tolist(), strict=True):
+            cx, cy = (x + 0.5) * c, (y + 0.5) * c
+            s = pymunk.Poly(space.static_body, [(cx - h, cy - h), (cx + h, cy - h),
+                                                (cx + h, cy + h), (cx - h, cy + h)])
+            s.filter = item_filter
+            s.friction = 0.0
+            self._item_shapes[x * self.size + y] = s
+            shapes.append(s)
+        if shapes:
+            space.add(*shapes)
+        self.space = space
+
+    def _place_robots(self) -> None:
+        body_cfg, phys = self.engine.body, self.engine.physics
+        starts = self.world.start_cells
+        chosen = self.rng.choice(len(starts), size=self.n_robots, replace=False)
+        heading = self.rng.uniform(-math.pi, math.pi, size=self.n_robots)
+        self.bodies: list[pymunk.Body] = []
+        robot_filter = pymunk.ShapeFilter(categories=_ROBOT_CAT)
+        r = body_cfg.radius
+        controls = []
+        for k, th in zip(chosen.tolist(), heading.tolist(), strict=True):
+            b = pymunk.Body(body_cfg.mass, pymunk.moment_for_circle(body_cfg.mass, 0, r))
+            b.position = ((starts[k][0] + 0.5) * self.cell, (starts[k][1] + 0.5) * self.cell)
+            b.angle = th
+            shape = pymunk.Circle(b, r)
+            shape.filter = robot_filter
+            shape.friction = 0.0
+            # The wheels: a kinematic control body whose velocity is the commanded one, tied to
+            # the robot by velocity-only joints of bounded force (pymunk's tank example), so
+            # contacts win over the motors and a pushing robot stalls instead of sinking in.
+            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            control.position = b.position
+            pivot = pymunk.PivotJoint(control, b, (0, 0), (0, 0))
+            pivot.max_bias = 0.0
+            pivot.max_force = phys.drive_force
+            gear = pymunk.GearJoint(control, b, 0.0, 1.0)
+            gear.max_bias = 0.0
+            gear.max_force = phys.drive_torque
+            self.space.add(b, shape, control, pivot, gear)
+            self.bodies.append(b)
+            controls.append(control)
+        self._robot_ids = np.array([b.id for b in self.bodies], dtype=np.int64)
+        self._control_ids = np.array([c.id for c in controls], dtype=np.int64)
+        self._row_ids = None
+        self._carried = np.zeros(self.n_robots, dtype=np.int64)
+        self._carried_shape: list[pymunk.Shape | None] = [None] * self.n_robots
+        self._buf = pymunk.batch.Buffer()
+        self._set_buf = pymunk.batch.Buffer()
+        pose = self.poses()
+        self._odo_prev = pose.copy()
+        # The PI frame: origin at the start position, oriented by the compass.
+        self.pi = np.zeros((self.n_robots, 3))
+        self.pi[:, 2] = pose[:, 2]
+        self.travelled = np.zeros(self.n_robots)
+
+    # --- observers' view ----------------------------------------------------------------
+
+    _FIELDS = (pymunk.batch.BodyFields.BODY_ID | pymunk.batch.BodyFields.ANGLE
+               | pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
+               | pymunk.batch.BodyFields.ANGULAR_VELOCITY)
+
+    def _read(self) -> np.ndarray:
+        """All bodies' [angle, x, y, vx, vy, w] rows (SI), with the robot/control row maps."""
+        self._buf.clear()
+        pymunk.batch.get_space_bodies(self.space, self._FIELDS, self._buf)
+        ids = np.frombuffer(self._buf.int_buf(), dtype=np.int64)
+        vals = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 6).copy()
+        if self._row_ids is None or not np.array_equal(ids, self._row_ids):
+            # Rows follow Chipmunk's own order, not ours: map them through the body ids.
+            order = np.argsort(ids)
+            self._robot_rows = order[np.searchsorted(ids, self._robot_ids, sorter=order)]
+            self._control_rows = order[np.searchsorted(ids, self._control_ids, sorter=order)]
+            self._row_ids = ids.copy()
+        return vals
+
+    def poses(self) -> np.ndarray:
+        """``(n, 3)`` true x, y (cells) and heading (rad)."""
+        vals = self._read()[self._robot_rows]
+        return np.column_stack([vals[:, 1] / self.cell, vals[:, 2] / self.cell, vals[:, 0]])
+
+    def carried(self) -> np.ndarray:
+        """Kind value of each robot's carried item (0 for none)."""
+        return self._carried.copy()
+
+    def lattice_view(self) -> np.ndarray:
+        """The live lattice, read-only."""
+        v = self.lattice.view()
+        v.setflags(write=False)
+        return v
+
+    lattice_now = lattice_view
+
+    def world_counts(self) -> dict[Kind, int]:
+        """Items still on the lattice, counted from the lattice and the static shapes."""
+        counts = {k: int(np.count_nonzero(self.lattice == k)) for k in ITEM_KINDS}
+        if sum(counts.values()) != len(self._item_shapes):
+            raise AssertionError("lattice and static shapes disagree")
+        return counts
+
+    # --- the step -------------------------------------------------------------------------
+
+    def _scene(self, pose: np.ndarray) -> sensing.Scene:
+        n = self.n_robots
+        circles = [np.column_stack([pose[:, 0], pose[:, 1], np.full(n, self.radius)])]
+        owners = [np.arange(n)]
+        carrying = np.flatnonzero(self._carried)
+        if carrying.size:
+            d = self.radius + self.half
+            th = pose[carrying, 2]
+            circles.append(np.column_stack([pose[carrying, 0] + d * np.cos(th),
+                                            pose[carrying, 1] + d * np.sin(th),
+                                            np.full(carrying.size, self.half)]))
+            owners.append(carrying)
+        return sensing.Scene(self.lattice, self.half, pose[:, 0], pose[:, 1], pose[:, 2],
+                             self.radius, np.concatenate(circles), np.concatenate(owners))
+
+    @staticmethod
+    def _scene_subset(scene: sensing.Scene, rows: np.ndarray) -> sensing.Scene:
+        """The same scene with rays cast from some robots only (all bodies still obstacles).
+
+        The chosen robots' circles move to the front so that row i of the subset is robot
+        ``rows[i]``; owners are renumbered to match.
+        """
+        n = scene.x.shape[0]
+        order = np.concatenate([rows, np.setdiff1d(np.arange(len(scene.circles)), rows)])
+        remap = np.full(n, -1, dtype=np.int64)
+        remap[rows] = np.arange(rows.size)
+        owner = scene.owner[order]
+        # Bodies of robots outside the subset keep a distinct owner id that is never a ray row.
+        new_owner = np.where(remap[owner] >= 0, remap[owner], rows.size + owner)
+        return sensing.Scene(scene.lattice, scene.half, scene.x[rows], scene.y[rows],
+                             scene.theta[rows], scene.radius, scene.circles[order], new_owner)
+
+    def sense(self) -> list[Perception]:
+        """Every robot's Perception (distance sensors, camera, gripper, beacons, PI)."""
+        sens = self.engine.sensors
+        pose = self.poses()
+        scene = self._scene(pose)
+        k, kinds = sensing.proximity(scene, np.asarray(PROXIMITY_BEARINGS), sens.proximity_range)
+        if sens.proximity_noise > 0:
+            k = np.clip(k + self.rng.normal(0.0, sens.proximity_noise, size=k.shape), 0.0, 1.0)
+        cam = sensing.camera(scene, sens.camera_rays, sens.camera_fov, sens.camera_range)
+        _, gkinds, _ = sensing.grippable(scene, self.engine.physics.gripper_reach,
+                                         self.engine.physics.gripper_half_angle)
+        has_p = (gkinds == Kind.P).any(axis=1).tolist()
+        has_np = (gkinds == Kind.NP).any(axis=1).tolist()
+        beacons = [self._beacons(pose, s) for s in self._sinks]
+        kinds_t = [tuple(Kind(v) for v in row) for row in kinds.tolist()]
+        k_t = [tuple(row) for row in k.tolist()]
+        pi = self.pi.tolist()
+        carried = self._carried.tolist()
+        messages = self._messages
+        self._messages = [[] for _ in range(self.n_robots)]
+        out = []
+        for i in range(self.n_robots):
+            out.append(Perception(
+                proximity=k_t[i],
+                proximity_kinds=kinds_t[i],
+                camera=tuple(Detection(Kind(kd), b, d) for kd, b, d in cam[i]),
+                loadable=_LOADABLE[(has_p[i], has_np[i])],
+                sink_p=beacons[0][i],
+                sink_np=beacons[1][i],
+                carrying=Kind(carried[i]),
+                position=(pi[i][0], pi[i][1]),
+                heading=pi[i][2],
+                messages=tuple(messages[i]),
+            ))
+        return out
+
+    def _beacons(self, pose: np.ndarray, sink) -> list[Beacon]:
+        cx, cy = sink.centre
+        dx, dy = cx - pose[:, 0], cy - pose[:, 1]
+        dist = np.hypot(dx, dy)
+        bearing = (np.arctan2(dy, dx) - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        # Distance from the robot's centre to the sink's rectangle of cells.
+        gx = np.maximum(np.maximum(sink.x0 - pose[:, 0], 0.0), pose[:, 0] - sink.x1)
+        gy = np.maximum(np.maximum(sink.y0 - pose[:, 1], 0.0), pose[:, 1] - sink.y1)
+        at = (np.hypot(gx, gy) <= self.engine.physics.sink_reach).tolist()
+        return [Beacon(b, d, a) for b, d, a in zip(bearing.tolist(), dist.tolist(), at, strict=True)]
+
+    def step(self, actions: Sequence[Action]) -> None:
+        """Grips, releases and broadcasts, then ``ticks_per_step`` ticks of motion."""
+        pose = self.poses()
+        self._grip_and_release(actions, pose)
+        self._broadcast(actions, pose)
+        for i, a in enumerate(actions):
+            moving = a.heading is not None and a.speed > 0
+            self._moving[i] = moving
+            if moving:
+                self._goal[i] = pose[i, 2] + a.heading
+                self._avoid[i] = a.avoid
+                self._speed[i] = min(max(a.speed, 0.0), 1.0)
+        for _ in range(self.engine.physics.ticks_per_step):
+            self._tick()
+
+    def _grip_and_release(self, actions: Sequence[Action], pose: np.ndarray) -> None:
+        want = [i for i, a in enumerate(actions) if a.grip != Kind.NOTHING and not self._carried[i]]
+        if want:
+            scene = self._scene(pose)
+            cells, kinds, dist = sensing.grippable(scene, self.engine.physics.gripper_reach,
+                                                   self.engine.physics.gripper_half_angle)
+            for i in want:  # robot order: a conflict goes to the lower id, deterministically
+                k = actions[i].grip
+                d = np.where((kinds[i] == k) & (self.lattice.ravel()[np.maximum(cells[i], 0)] == k),
+                             dist[i], np.inf)
+                j = int(np.argmin(d))
+                if np.isfinite(d[j]):
+                    self._pick(i, int(cells[i, j]), Kind(k))
+        for i, a in enumerate(actions):
+            if a.release and self._carried[i]:
+                kind = Kind(int(self._carried[i]))
+                sink = self.world.sink(kind)
+                g = self._sink_gap(pose[i], sink)
+                here = kind if g <= self.engine.physics.sink_reach else None
+                if self.ledger.try_release(kind, here):
+                    self._drop(i)
+
+    @staticmethod
+    def _sink_gap(p: np.ndarray, sink) -> float:
+        gx = max(sink.x0 - p[0], 0.0, p[0] - sink.x1)
+        gy = max(sink.y0 - p[1], 0.0, p[1] - sink.y1)
+        return math.hypot(gx, gy)
+
+    def _pick(self, i: int, cell: int, kind: Kind) -> None:
+        self.space.remove(self._item_shapes.pop(cell))
+        self.lattice.ravel()[cell] = 0
+        self.ledger.pick(kind)
+        c = self.cell
+        h = self.half * c
+        front = self.engine.body.radius + h
+        body = self.bodies[i]
+        box = pymunk.Poly(body, [(front - h, -h), (front + h, -h), (front + h, h), (front - h, h)])
+        box.filter = pymunk.ShapeFilter(categories=_ROBOT_CAT)
+        box.friction = 0.0
+        self.space.add(box)
+        self._carried_shape[i] = box
+        self._carried[i] = int(kind)
+
+    def _drop(self, i: int) -> None:
+        shape = self._carried_shape[i]
+        if shape is not None:
+            self.space.remove(shape)
+        self._carried_shape[i] = None
+        self._carried[i] = 0
+
+    def _broadcast(self, actions: Sequence[Action], pose: np.ndarray) -> None:
+        senders = [i for i, a in enumerate(actions) if a.broadcast is not None]
+        if not senders:
+            return
+        radius = self.engine.sensors.comm_radius
+        for s in senders:
+            dx = pose[s, 0] - pose[:, 0]
+            dy = pose[s, 1] - pose[:, 1]
+            dist = np.hypot(dx, dy)
+            bearing = (np.arctan2(dy, dx) - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
+            for r in np.flatnonzero((dist <= radius)).tolist():
+                if r != s:
+                    self._messages[r].append(Message(actions[s].broadcast, float(bearing[r]),
+                                                     float(dist[r])))
+
+    def _tick(self) -> None:
+        eng = self.engine
+        nav, body, phys = eng.navigation, eng.body, eng.physics
+        pose = self.poses()
+        scene = self._scene(pose)
+        angles = self._goal[:, None] + self._offsets[None, :]
+        clear = sensing.clearance(scene, angles, nav.depth)
+        kappa = 1.0 - clear / nav.depth
+        choice = local_attractor(kappa, self._offsets, nav.field_of_view, nav.avoid_weight)
+        choice = np.where(self._avoid, choice, self._centre)
+        rows = np.arange(self.n_robots)
+        direction = angles[rows, choice]
+        free = clear[rows, choice]
+        blocked = self._moving & (kappa[rows, choice] >= nav.stop_clarity)
+        if blocked.any():
+            # Every direction in the field of view is blocked: back off along the clearest
+            # direction of the whole circle rather than wait (a crowd of waiting robots at
+            # the nest never clears).
+            b = np.flatnonzero(blocked)
+            around = pose[b, 2][:, None] + self._escape[None, :]
+            c2 = sensing.clearance(self._scene_subset(scene, b), around, nav.depth)
+            best = np.argmax(c2, axis=1)
+            direction[b] = around[np.arange(b.size), best]
+            free[b] = c2[np.arange(b.size), best]
+        speed = phys.cruise_speed * self._speed
+        speed = np.minimum(speed, free * self.cell / phys.brake_horizon)
+        err = (direction - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        half_axle = body.axle / 2.0
+        w = np.clip(phys.turn_gain * err, -body.max_wheel_speed / half_axle,
+                    body.max_wheel_speed / half_axle)
+        v = speed * np.maximum(np.cos(err), 0.0)
+        # Wheel-speed limit: scale both wheels together, keeping the curvature.
+        peak = np.maximum(np.abs(v - w * half_axle), np.abs(v + w * half_axle))
+        scale = np.where(peak > body.max_wheel_speed, body.max_wheel_speed / np.maximum(peak, 1e-12), 1.0)
+        v, w = v * scale, w * scale
+        v = np.where(self._moving, v, 0.0)
+        w = np.where(self._moving, w, 0.0)
+        dt = self.tick_seconds / self.substeps
+        for _ in range(self.substeps):
+            self._drive(v, w)
+            self.space.step(dt)
+        self._odometry(self.poses())
+
+    def _drive(self, v: np.ndarray, w: np.ndarray) -> None:
+        """Set every control body's velocity from the robot's current heading (one batch)."""
+        vals = self._read()
+        th = vals[self._robot_rows, 0]
+        rows = self._control_rows
+        vals[rows, 3] = v * np.cos(th)
+        vals[rows, 4] = v * np.sin(th)
+        vals[rows, 5] = w
+        out = np.ascontiguousarray(vals[:, 3:6])
+        self._set_buf = pymunk.batch.Buffer()
+        self._set_buf.set_float_buf(out)
+        pymunk.batch.set_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY
+                                      | pymunk.batch.BodyFields.ANGULAR_VELOCITY, self._set_buf)
+
+    def _odometry(self, pose: np.ndarray) -> None:
+        """Path integration from wheel odometry: the wheels measure rolling, not sliding."""
+        prev = self._odo_prev
+        dth = (pose[:, 2] - prev[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        mid = prev[:, 2] + dth / 2.0
+        dx = (pose[:, 0] - prev[:, 0]) * self.cell
+        dy = (pose[:, 1] - prev[:, 1]) * self.cell
+        forward = dx * np.cos(mid) + dy * np.sin(mid)  # metres along the body axis
+        half_axle = self.engine.body.axle / 2.0
+        left = forward - dth * half_axle
+        right = forward + dth * half_axle
+        sigma = self.engine.physics.odometry_noise
+        if sigma > 0:
+            left = left * (1.0 + self.rng.normal(0.0, sigma, size=left.shape))
+            right = right * (1.0 + self.rng.normal(0.0, sigma, size=right.shape))
+        fwd = (left + right) / 2.0 / self.cell
+        turn = (right - left) / (2.0 * half_axle)
+        h = self.pi[:, 2] + turn / 2.0
+        self.pi[:, 0] += fwd * np.cos(h)
+        self.pi[:, 1] += fwd * np.sin(h)
+        self.pi[:, 2] = (self.pi[:, 2] + turn + math.pi) % (2 * math.pi) - math.pi
+        self.travelled += np.hypot(dx, dy) / self.cell
+        self._odo_prev = pose
+
+    # --- checks for tests and the stress benchmark ---------------------------------------
+
+    def penetration(self) -> float:
+        """The deepest overlap of any robot body with an item, a wall or another robot,
+        as a fraction of the robot radius."""
+        pose = self.poses()
+        r = self.radius
+        x, y = pose[:, 0], pose[:, 1]
+        worst = np.maximum.reduce([r - x, r - y, x + r - self.size, y + r - self.size,
+                                   np.zeros_like(x)])
+        scene = self._scene(pose)
+        cells, _, _ = sensing.grippable(
+            sensing.Scene(scene.lattice, self.half, x, y, pose[:, 2], r, scene.circles,
+                          scene.owner), reach=1.5, half_angle=math.pi)
+        for i in range(self.n_robots):
+            for c in cells[i][cells[i] >= 0].tolist():
+                cx, cy = c // self.size + 0.5, c % self.size + 0.5
+                gx = max(abs(x[i] - cx) - self.half, 0.0)
+                gy = max(abs(y[i] - cy) - self.half, 0.0)
+                worst[i] = max(worst[i], r - math.hypot(gx, gy))
+        if self.n_robots > 1:
+            from .raycast import neighbour_pairs
+
+            a, b = neighbour_pairs(pose[:, :2], 2 * r)
+            if a.size:
+                d = np.hypot(x[a] - x[b], y[a] - y[b])
+                np.maximum.at(worst, a, 2 * r - d)
+        return float(worst.max() / r) if self.n_robots else 0.0

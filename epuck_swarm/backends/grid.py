@@ -1,0 +1,298 @@
+"""The grid backend: the source's grid world as a body for the same controllers.
+
+One object (robot or item) per cell; a robot moves to one of its 8 neighbours per step; an item
+a robot does not grip is an obstacle. Time: one step is one cell move (``step_seconds`` 1.0).
+
+Discretisation choices (each a documented default, see :class:`GridOptions`):
+
+- **Heading.** A grid robot faces the direction of its last move (initially a random multiple
+  of 45 degrees from the seed); bearings in the Perception are measured from it, and the
+  controller's ``Action.heading`` bearing is turned back into an absolute direction with it.
+- **Path integration** is exact: the position is the cell offset from the start cell and the
+  heading the true one, in the shared compass frame (east = 0, counter-clockwise).
+- **Distance sensors.** Sensor j reads the grid direction nearest its e-puck bearing
+  (:data:`.grid_tables.SENSOR_DIRECTIONS`): k = 1 for an adjacent obstacle, falling linearly
+  with the gap between the cells to 0 at ``sensors.proximity_range``.
+- **Camera.** Items and robots whose cell centre is within ``sensors.camera_range`` and whose
+  sight line (centre to centre) crosses no other occupied cell's interior; walls block sight.
+- **Beacons.** Bearing and distance to the sink's centre; ``at_sink`` when the robot's cell is
+  on or 8-adjacent to a cell of that sink.
+- **Gripper.** ``loadable`` = kinds of items in the 8 adjacent cells; ``Action(grip=k)`` takes
+  the adjacent item of kind k nearest the action's heading (the robot's own heading when the
+  action has none); the cell becomes free. Releases follow :class:`~epuck_swarm.rules.ItemLedger`.
+- **Avoidance** (``Action.avoid``): the flocking attractors over the 8 neighbour directions
+  inside the field of view f around the global attractor: clarity kappa_q from the nearest
+  obstacle along q within eta = ``navigation.depth``, directness iota_q = |offset| / (f/2),
+  d_q = lambda kappa_q + (1 - lambda) iota_q, the minimum wins. ``avoid=False`` moves to the
+  neighbour nearest the heading if it is free.
+- **Conflicts.** Moves are resolved in rounds: every waiting robot whose target cell is free
+  claims it, and of several claimants of one cell the first in this step's seeded random order
+  wins; a robot whose target was vacated by a move of this round tries again in the next
+  round, so a queue of robots advances together. Nothing ever shares a cell.
+- **Broadcasts** made in a step are heard in the next ``sense()`` by every other robot within
+  ``sensors.comm_radius`` (centre to centre), with the sender's bearing and distance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import Engine
+from ..contract import Action, Dance, Kind, Perception
+from ..errors import ConfigError
+from ..rules import ItemLedger
+from ..seeding import BACKEND, stream
+from ..world import World
+from .grid_perception import PerceptionBuilder
+from .grid_tables import DIR_ANGLES, N_DIR, GridTables, linear_reading, wrap_array
+
+#: What a grid step is, for every result.
+TIME_MAPPING = "grid: one step = one cell move"
+
+_ROBOT = np.int8(Kind.ROBOT)
+
+
+@dataclass(frozen=True)
+class GridOptions:
+    """Choices of the discretisation that the source does not fix.
+
+    Attributes:
+        skip_blocked: an occupied neighbour (kappa = 1) is a direction the robot cannot take
+            on the grid, so the flocking attractors choose among the free directions of the
+            field of view and stay put only when all are blocked. False takes the literal
+            minimum d_q even when it points at an occupied cell (the robot then waits).
+        tie_break: weight of |offset| added to d_q so that equal d_q go to the direction
+            nearest the goal (small enough never to override a real difference).
+        beacon_cache: how many (cell, heading) beacon pairs to keep before the cache is
+            cleared; bounds memory on the largest arenas.
+    """
+
+    skip_blocked: bool = True
+    tie_break: float = 1e-6
+    beacon_cache: int = 200_000
+
+
+class GridBackend:
+    """The swarm's body on the grid (implements :class:`~epuck_swarm.backends.Backend`).
+
+    Args:
+        world: the arena; its item lattice is copied, never changed.
+        engine: sensor ranges (``sensors``) and the avoidance (``navigation``); ``physics``
+            and ``body`` are continuous-only and ignored here.
+        n_robots: swarm size, at most the number of start cells.
+        seed: the run's seed; every draw (start cells, headings, conflict order, noise)
+            comes from its BACKEND stream.
+        options: discretisation choices (:class:`GridOptions` defaults).
+    """
+
+    time_mapping = TIME_MAPPING
+
+    def __init__(self, world: World, engine: Engine, n_robots: int, seed: int,
+                 options: GridOptions | None = None):
+        starts = np.asarray(world.start_cells)
+        if isinstance(n_robots, bool) or not isinstance(n_robots, int | np.integer) \
+                or not 1 <= n_robots <= len(starts):
+            raise ConfigError("robots", n_robots, f"an integer in [1, {len(starts)}] "
+                              "(the world's start cells)")
+        self.world = world
+        self.engine = engine
+        self.options = options or GridOptions()
+        self.n_robots = int(n_robots)
+        self.step_seconds = 1.0
+        self._rng = stream(seed, BACKEND)
+        size = world.size
+        t = self.tables = GridTables.build(size, engine.sensors, engine.navigation.depth)
+        self._items = np.array(world.items, dtype=np.int8)
+        occ = np.full((t.width, t.width), Kind.WALL, dtype=np.int8)
+        occ[t.pad:t.pad + size, t.pad:t.pad + size] = self._items
+        self._occ = occ
+        self._flat = occ.reshape(-1)
+        cells = starts[self._rng.choice(len(starts), size=self.n_robots, replace=False)]
+        cells = cells.astype(np.int64)
+        if self._items[cells[:, 0], cells[:, 1]].any():
+            raise ConfigError("world start cells", "an item on a start cell", "free start cells")
+        self._start = cells
+        self._loc = (cells[:, 0] + t.pad) * t.width + (cells[:, 1] + t.pad)
+        self._flat[self._loc] = _ROBOT
+        self._h = self._rng.integers(0, N_DIR, size=self.n_robots).astype(np.int64)
+        self._carry = np.zeros(self.n_robots, dtype=np.int8)
+        self.ledger = ItemLedger({Kind.P: world.count(Kind.P), Kind.NP: world.count(Kind.NP)})
+        self._sinks = {s.kind: s for s in world.sinks}
+        self._outbox: list[tuple[int, Dance]] = []
+        self._builder = PerceptionBuilder(self)
+
+    # ----------------------------------------------------------------- geometry helpers
+    def cells(self) -> np.ndarray:
+        """``(n, 2)`` int cell of every robot."""
+        t = self.tables
+        return np.stack([self._loc // t.width - t.pad, self._loc % t.width - t.pad], axis=1)
+
+    def headings(self) -> np.ndarray:
+        """``(n,)`` heading index (0..7, multiples of 45 degrees) of every robot."""
+        return self._h.copy()
+
+    def at_sink(self, kind: Kind, cells: np.ndarray | None = None) -> np.ndarray:
+        """Whether each robot is on or 8-adjacent to a cell of the sink of ``kind``."""
+        c = self.cells() if cells is None else cells
+        s = self._sinks[kind]
+        return ((c[:, 0] >= s.x0 - 1) & (c[:, 0] <= s.x1) & (c[:, 1] >= s.y0 - 1)
+                & (c[:, 1] <= s.y1))
+
+    def _scan(self, loc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Steps to, and codes of, the first occupied cell along each absolute direction.
+
+        Returns:
+            ``(n, 8)`` steps (0 = nothing within the scan) and ``(n, 8, steps)`` raw codes.
+        """
+        rays = self._flat[loc[:, None, None] + self.tables.ray_offsets[None]]
+        hit = rays != 0
+        first = hit.argmax(axis=2)
+        steps = np.where(hit.any(axis=2), first + 1, 0)
+        return steps, rays
+
+    # ----------------------------------------------------------------- Backend protocol
+    def sense(self) -> list[Perception]:
+        """Every robot's Perception, computed for the whole swarm at once."""
+        return self._builder.build()
+
+    def take_outbox(self) -> list[tuple[int, Dance]]:
+        """The broadcasts of the last step (sender, dance), emptied (used by sense)."""
+        out, self._outbox = self._outbox, []
+        return out
+
+    def step(self, actions: Sequence[Action]) -> None:
+        """Grips (seeded random order), releases, broadcasts, then motion."""
+        if len(actions) != self.n_robots:
+            raise ValueError(f"{len(actions)} actions for {self.n_robots} robots")
+        special = [i for i, a in enumerate(actions)
+                   if a.grip or a.release or a.broadcast is not None]
+        if special:
+            self._special(actions, special)
+        self._move(actions)
+
+    def _special(self, actions: Sequence[Action], special: list[int]) -> None:
+        grippers = [i for i in special if actions[i].grip and not self._carry[i]]
+        if len(grippers) > 1:
+            grippers = [grippers[j] for j in self._rng.permutation(len(grippers)).tolist()]
+        for i in grippers:
+            self._grip(i, actions[i])
+        for i in special:
+            a = actions[i]
+            if a.release and self._carry[i]:
+                carried = Kind(int(self._carry[i]))
+                cell = self.cells()[i:i + 1]
+                here = next((k for k in (carried, _other(carried))
+                             if self.at_sink(k, cell)[0]), None)
+                if self.ledger.try_release(carried, here):
+                    self._carry[i] = 0
+            if a.broadcast is not None:
+                self._outbox.append((i, a.broadcast))
+
+    def _grip(self, i: int, action: Action) -> None:
+        """Take the adjacent item of the asked kind nearest the heading, if there is one."""
+        kind = int(action.grip)
+        q0 = int(self._h[i])
+        goal = q0 * math.pi / 4 + (action.heading or 0.0)
+        order = np.argsort(np.abs(wrap_array(DIR_ANGLES - goal)), kind="stable")
+        for q in order.tolist():
+            cell = int(self._loc[i] + self.tables.neighbour_offsets[q])
+            if self._flat[cell] == kind:
+                self._flat[cell] = 0
+                t = self.tables
+                self._items[cell // t.width - t.pad, cell % t.width - t.pad] = 0
+                self.ledger.pick(Kind(kind))
+                self._carry[i] = kind
+                return
+
+    def _move(self, actions: Sequence[Action]) -> None:
+        bearing = np.array([np.nan if a.heading is None or a.speed <= 0 else a.heading
+                            for a in actions], dtype=float)
+        idx = np.flatnonzero(~np.isnan(bearing))
+        if idx.size == 0:
+            return
+        theta = self._h[idx] * (math.pi / 4) + bearing[idx]
+        avoid = np.fromiter((actions[i].avoid for i in idx.tolist()), dtype=bool, count=idx.size)
+        q = np.rint(theta / (math.pi / 4)).astype(np.int64) % N_DIR
+        if avoid.any():
+            q[avoid] = self._attractor(idx[avoid], theta[avoid])
+        self._resolve(idx, q)
+
+    def _attractor(self, idx: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """The local attractor (a direction 0..7) of each avoiding robot (SPEC 3)."""
+        nav = self.engine.navigation
+        opt = self.options
+        half = nav.field_of_view / 2
+        offset = np.abs(wrap_array(DIR_ANGLES[None, :] - theta[:, None]))
+        in_fov = offset <= half + 1e-9
+        in_fov[np.arange(idx.size), offset.argmin(axis=1)] = True  # f narrower than 45 deg
+        steps, rays = self._scan(self._loc[idx])
+        clarity = linear_reading(steps, nav.depth)
+        directness = np.minimum(offset / max(half, 1e-12), 1.0)
+        d = nav.avoid_weight * clarity + (1 - nav.avoid_weight) * directness
+        d += opt.tie_break * offset
+        if opt.skip_blocked:
+            d[rays[:, :, 0] != 0] += 2.0  # worse than any free direction (d <= 1 + tie)
+        d[~in_fov] = np.inf
+        return d.argmin(axis=1)
+
+    def _resolve(self, idx: np.ndarray, q: np.ndarray) -> None:
+        """Carry out the moves in rounds, conflicts settled by a seeded random order."""
+        priority = self._rng.permutation(self.n_robots)
+        flat, loc = self._flat, self._loc
+        target = loc[idx] + self.tables.neighbour_offsets[q]
+        while idx.size:
+            free = flat[target] == 0
+            if not free.any():
+                return
+            cand, ctgt, cq = idx[free], target[free], q[free]
+            order = np.lexsort((priority[cand], ctgt))
+            ctgt = ctgt[order]
+            first = np.ones(order.size, dtype=bool)
+            first[1:] = ctgt[1:] != ctgt[:-1]
+            win = cand[order][first]
+            flat[loc[win]] = 0
+            flat[ctgt[first]] = _ROBOT
+            loc[win] = ctgt[first]
+            self._h[win] = cq[order][first]
+            keep = ~free
+            idx, target, q = idx[keep], target[keep], q[keep]
+
+    def poses(self) -> np.ndarray:
+        """``(n, 3)``: cell centres (x + 0.5, y + 0.5) and heading (rad)."""
+        c = self.cells().astype(float) + 0.5
+        return np.column_stack([c, wrap_array(self._h * (math.pi / 4))])
+
+    def carried(self) -> np.ndarray:
+        """``(n,)`` Kind value carried by each robot (0 for none)."""
+        return self._carry.copy()
+
+    def lattice(self) -> np.ndarray:
+        """The current item lattice, read-only."""
+        v = self._items.view()
+        v.setflags(write=False)
+        return v
+
+    def world_counts(self) -> dict[Kind, int]:
+        """Items of each kind on the lattice, counted from the padded occupancy grid."""
+        t = self.tables
+        inner = self._occ[t.pad:-t.pad, t.pad:-t.pad]
+        counts = {k: int(np.count_nonzero(inner == k)) for k in (Kind.P, Kind.NP)}
+        if any(counts[k] != int(np.count_nonzero(self._items == k)) for k in counts):
+            raise AssertionError("grid occupancy and item lattice disagree")
+        return counts
+
+    def occupancy(self) -> np.ndarray:
+        """The ``(size, size)`` occupancy (items and robots, Kind values), read-only."""
+        t = self.tables
+        v = self._occ[t.pad:-t.pad, t.pad:-t.pad].view()
+        v.setflags(write=False)
+        return v
+
+
+def _other(kind: Kind) -> Kind:
+    return Kind.NP if kind == Kind.P else Kind.P
+

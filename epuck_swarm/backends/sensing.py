@@ -1,0 +1,232 @@
+"""Continuous sensing for all robots at once: clearance fan, distance sensors, camera, gripper.
+
+Pure numpy over the robots' true poses, the item lattice and the circles of robots and
+carried items; all lengths in cells. The continuous backend calls it; tests check it against
+analytic geometry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..contract import Kind
+from .raycast import circle_hits, march_lattice, neighbour_pairs, walls
+
+#: Lateral offsets of the parallel rays that sweep the robot's disc, as fractions of its
+#: radius: with items of half a cell (the radius) no item can fall between them.
+SWEEP_OFFSETS = (0.0, -0.8, 0.8)
+
+
+@dataclass
+class Scene:
+    """What the sensors look at this instant (cells, radians).
+
+    Attributes:
+        lattice: ``(size, size)`` item kinds.
+        half: half the side of an item square.
+        x, y, theta: true poses of the robots.
+        radius: robot radius.
+        circles: ``(m, 3)`` x, y, radius of every body a ray can hit other than items and
+            walls: the robots first (row i = robot i), then carried items.
+        owner: ``(m,)`` the robot each circle belongs to.
+    """
+
+    lattice: np.ndarray
+    half: float
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    radius: float
+    circles: np.ndarray
+    owner: np.ndarray
+
+    @property
+    def size(self) -> int:
+        """Lambda."""
+        return self.lattice.shape[0]
+
+
+def _pairs_within(scene: Scene, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """(robot, circle) pairs whose centres are within ``reach``, excluding the robot's own."""
+    i, j = neighbour_pairs(scene.circles[:, :2], reach)
+    n = scene.x.shape[0]
+    keep = (i < n) & (scene.owner[j] != i)
+    return i[keep], j[keep]
+
+
+def clearance(scene: Scene, angles: np.ndarray, depth: float) -> np.ndarray:
+    """How far each robot's disc can travel along each direction before touching (cells).
+
+    Args:
+        angles: ``(n, k)`` world directions.
+        depth: eta; results are capped there.
+
+    Returns:
+        ``(n, k)`` travel distances in [0, depth].
+    """
+    n, k = angles.shape
+    r = scene.radius
+    ux, uy = np.cos(angles), np.sin(angles)
+    px, py = scene.x[:, None], scene.y[:, None]
+    offs = np.array(SWEEP_OFFSETS) * r
+    surface = np.sqrt(r * r - offs * offs)  # where the body's edge is along each parallel ray
+    ox = (px[None] - offs[:, None, None] * uy[None]).ravel()
+    oy = (py[None] + offs[:, None, None] * ux[None]).ravel()
+    reps = len(offs)
+    t_max = np.repeat(depth + surface, n * k)
+    t, _ = march_lattice(scene.lattice, ox, oy, np.tile(ux.ravel(), reps),
+                         np.tile(uy.ravel(), reps), t_max, scene.half)
+    best = (t.reshape(reps, n, k) - surface[:, None, None]).min(axis=0)
+    best = np.minimum(best, float(depth))
+    best = np.minimum(best, walls(np.broadcast_to(px, (n, k)), np.broadcast_to(py, (n, k)),
+                                  ux, uy, scene.size, inset=r))
+    if len(scene.circles) > 1:
+        reach = depth + 2 * r + float(scene.circles[:, 2].max())
+        i, j = _pairs_within(scene, reach)
+        if i.size:
+            c = scene.circles[j]
+            t = circle_hits(np.repeat(scene.x[i], k), np.repeat(scene.y[i], k),
+                            ux[i].ravel(), uy[i].ravel(), np.repeat(c[:, 0], k),
+                            np.repeat(c[:, 1], k), np.repeat(c[:, 2] + r, k)).reshape(-1, k)
+            np.minimum.at(best, i, t)
+    return np.clip(best, 0.0, depth)
+
+
+def _first_hits(scene: Scene, angles: np.ndarray, t_max: float, inflate: float,
+                circle_kind: int = Kind.ROBOT):
+    """Nearest hit along thin rays from robot centres: distance, kind, and what was hit.
+
+    Returns:
+        ``(t, kind, cell, circle)`` each ``(n, k)``: distance (inf if none), Kind value,
+        lattice cell index (-1) and circle index (-1).
+    """
+    n, k = angles.shape
+    ux, uy = np.cos(angles), np.sin(angles)
+    px = np.repeat(scene.x, k)
+    py = np.repeat(scene.y, k)
+    t_item, cell = march_lattice(scene.lattice, px, py, ux.ravel(), uy.ravel(), t_max, scene.half)
+    t_item = t_item.reshape(n, k)
+    cell = cell.reshape(n, k)
+    t_wall = walls(px, py, ux.ravel(), uy.ravel(), scene.size).reshape(n, k)
+    t_wall = np.where(t_wall <= t_max, t_wall, np.inf)
+    t_circ = np.full((n, k), np.inf)
+    circ = np.full((n, k), -1, dtype=np.int64)
+    if len(scene.circles) > 1:
+        reach = t_max + float(scene.circles[:, 2].max()) + inflate
+        i, j = _pairs_within(scene, reach)
+        if i.size:
+            c = scene.circles[j]
+            t = circle_hits(np.repeat(scene.x[i], k), np.repeat(scene.y[i], k),
+                            ux[i].ravel(), uy[i].ravel(), np.repeat(c[:, 0], k),
+                            np.repeat(c[:, 1], k), np.repeat(c[:, 2] + inflate, k)).reshape(-1, k)
+            t = np.where(t <= t_max, t, np.inf)
+            # Keep, per (robot, ray), the nearest circle: sort pairs by distance, first wins.
+            rows = np.repeat(i, k)
+            cols = np.tile(np.arange(k), i.size)
+            tv = t.ravel()
+            jv = np.repeat(j, k)
+            hit = np.isfinite(tv)
+            rows, cols, tv, jv = rows[hit], cols[hit], tv[hit], jv[hit]
+            order = np.lexsort((tv, cols, rows))
+            rows, cols, tv, jv = rows[order], cols[order], tv[order], jv[order]
+            first = np.ones(rows.size, dtype=bool)
+            first[1:] = (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])
+            t_circ[rows[first], cols[first]] = tv[first]
+            circ[rows[first], cols[first]] = jv[first]
+    flat_kinds = scene.lattice.ravel()
+    item_kind = np.where(cell >= 0, flat_kinds[np.maximum(cell, 0)], 0)
+    t = np.minimum(np.minimum(t_item, t_wall), t_circ)
+    kind = np.full((n, k), int(Kind.NOTHING), dtype=np.int64)
+    kind = np.where(np.isfinite(t) & (t == t_wall), int(Kind.WALL), kind)
+    kind = np.where(np.isfinite(t) & (t == t_circ), circle_kind, kind)
+    kind = np.where(np.isfinite(t) & (t == t_item), item_kind, kind)
+    cell = np.where((kind == int(Kind.P)) | (kind == int(Kind.NP)), cell, -1)
+    circ = np.where(kind == circle_kind, circ, -1)
+    return t, kind, cell, circ
+
+
+def proximity(scene: Scene, bearings: np.ndarray, sensor_range: float):
+    """The 8 distance sensors: k_j in [0, 1] and what each sees.
+
+    Rays start at the body surface; k = 1 touching, falling linearly to 0 at the range.
+
+    Returns:
+        ``(k, kind)`` each ``(n, len(bearings))``.
+    """
+    angles = scene.theta[:, None] + bearings[None, :]
+    t, kind, _, _ = _first_hits(scene, angles, sensor_range + scene.radius, 0.0)
+    s = t - scene.radius
+    k = np.where(np.isfinite(t), np.clip(1.0 - s / sensor_range, 0.0, 1.0), 0.0)
+    kind = np.where(np.isfinite(t), kind, int(Kind.NOTHING))
+    return k, kind
+
+
+def camera(scene: Scene, n_rays: int, fov: float, camera_range: float):
+    """Unoccluded objects within range of each robot's camera.
+
+    A ray is cast every fov / n_rays; an object is seen if some ray's first hit is on it
+    and its centre is within range.
+
+    Returns:
+        A list per robot of ``(kind, bearing, distance)`` tuples, nearest first.
+    """
+    n = scene.x.shape[0]
+    if fov >= 2 * np.pi - 1e-9:
+        rel = np.arange(n_rays) * (2 * np.pi / n_rays)
+    else:
+        rel = np.linspace(-fov / 2, fov / 2, n_rays)
+    angles = scene.theta[:, None] + rel[None, :]
+    reach = camera_range + scene.half * np.sqrt(2.0)
+    _, kind, cell, circ = _first_hits(scene, angles, reach, 0.0)
+    size = scene.size
+    out: list[list[tuple[int, float, float]]] = [[] for _ in range(n)]
+    robot_idx = np.repeat(np.arange(n), n_rays)
+    for ids, is_item in ((cell.ravel(), True), (circ.ravel(), False)):
+        hit = ids >= 0
+        if not hit.any():
+            continue
+        pairs = np.unique(np.stack([robot_idx[hit], ids[hit]], axis=1), axis=0)
+        rob, obj = pairs[:, 0], pairs[:, 1]
+        if is_item:
+            ox, oy = obj // size + 0.5, obj % size + 0.5
+            kinds = scene.lattice.ravel()[obj]
+        else:
+            ox, oy = scene.circles[obj, 0], scene.circles[obj, 1]
+            kinds = np.full(obj.size, int(Kind.ROBOT))
+        dx, dy = ox - scene.x[rob], oy - scene.y[rob]
+        dist = np.hypot(dx, dy)
+        bearing = (np.arctan2(dy, dx) - scene.theta[rob] + np.pi) % (2 * np.pi) - np.pi
+        ok = dist <= camera_range
+        for r, kd, b, d in zip(rob[ok].tolist(), kinds[ok].tolist(), bearing[ok].tolist(),
+                               dist[ok].tolist(), strict=True):
+            out[r].append((kd, b, d))
+    for lst in out:
+        lst.sort(key=lambda e: e[2])
+    return out
+
+
+#: Offsets of the lattice cells around a robot that the gripper can possibly reach.
+_GRIP_WINDOW = np.array([(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3)])
+
+
+def grippable(scene: Scene, reach: float, half_angle: float):
+    """Items the gripper could take: centre within ``radius + reach``, within the cone.
+
+    Returns:
+        ``(cells, kinds, dist)`` each ``(n, 25)``: flat cell index (-1 where nothing
+        grippable), Kind value (0) and centre distance (inf).
+    """
+    size = scene.size
+    cx = np.floor(scene.x).astype(np.int64)[:, None] + _GRIP_WINDOW[None, :, 0]
+    cy = np.floor(scene.y).astype(np.int64)[:, None] + _GRIP_WINDOW[None, :, 1]
+    inside = (cx >= 0) & (cx < size) & (cy >= 0) & (cy < size)
+    cell = np.where(inside, cx * size + cy, 0)
+    kinds = np.where(inside, scene.lattice.ravel()[cell], 0)
+    dx = cx + 0.5 - scene.x[:, None]
+    dy = cy + 0.5 - scene.y[:, None]
+    dist = np.hypot(dx, dy)
+    bearing = (np.arctan2(dy, dx) - scene.theta[:, None] + np.pi) % (2 * np.pi) - np.pi
+    ok = (kinds > 0) & (dist <= scene.radius + reach) & (np.abs(bearing) <= half_angle)
+    return np.where(ok, cell, -1), np.where(ok, kinds, 0), np.where(ok, dist, np.inf)

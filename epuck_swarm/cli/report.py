@@ -1,0 +1,70 @@
+"""``epuck-swarm report``: the SPEC 7 measures of a sweep as Markdown, PNGs and CSVs."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..design import load_design
+from ..errors import ConfigError
+from ..results import read_results
+from .common import print_json
+
+
+def add_parser(sub) -> None:
+    """Register the ``report`` subcommand."""
+    p = sub.add_parser(
+        "report", help="analyse a sweep directory (Markdown, PNG, CSV)",
+        description="Wins and losses, F_r and F_epsilon, S_c and S_p, behaviour over time, "
+        "time budgets: a Markdown report with its figures and every table as CSV. Works on a "
+        "partial sweep: missing configurations are listed and skipped.",
+    )
+    p.add_argument("directory", type=Path, metavar="DIR", help="a sweep directory "
+                   "(epuck-swarm sweep --out), or a folder of Parquet result files")
+    p.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR",
+                   help="where report.md, the PNGs and the CSVs go")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=cmd_report)
+
+
+def cmd_report(args) -> int:
+    """Read the parts, the errors and the design; write the report."""
+    from analysis.report import build_report
+
+    if not args.directory.is_dir():
+        raise ConfigError("DIR", str(args.directory), "an existing sweep directory")
+    rows = read_results(args.directory)
+    errors = read_results(args.directory, kind="errors")
+    design_file = args.directory / "design.toml"
+    planned = runs = None
+    header = [f"Results: `{args.directory}`."]
+    extra = 0
+    if design_file.is_file():
+        design = load_design(design_file)
+        configs = design.configurations()
+        planned = [c.canonical() for c in configs]
+        runs = design.runs
+        header.append(f"Design: {design.description or '(no description)'}; "
+                      f"{len(configs)} configurations × {design.runs} runs, {design.steps} "
+                      f"steps, base seed {design.seed}.")
+        if len(rows) and "run_id" in rows.columns:
+            ids = {r.run_id for r in design.runs_of(configs)}
+            keep = rows["run_id"].isin(ids)
+            extra = int((~keep).sum())
+            rows = rows[keep].reset_index(drop=True)
+            if len(errors) and "run_id" in errors.columns:
+                errors = errors[errors["run_id"].isin(ids)].reset_index(drop=True)
+        if extra:
+            header.append(f"{extra} result rows from an earlier design are not in this one "
+                          "and are left out.")
+    else:
+        header.append("No design.toml: the planned configurations are unknown, so missing "
+                      "cells are not listed.")
+    path = build_report(rows, args.out, errors=errors, planned=planned, runs=runs,
+                        title=f"Sweep report: {args.directory.name}", header=header)
+    if args.json:
+        print_json({"report": str(path), "runs": len(rows), "errors": len(errors),
+                    "left_out": extra, "files": sorted(p.name for p in args.out.iterdir())})
+    else:
+        print(f"report: {path} ({len(rows)} runs, {len(errors)} errors)", file=sys.stderr)
+    return 0

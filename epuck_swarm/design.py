@@ -1,0 +1,316 @@
+"""Experiment designs (TOML): factors crossed into configurations, each run ``runs`` times.
+
+A design file holds ``runs`` (per configuration), ``steps``, an optional base ``seed`` (0),
+``record_every`` and ``description``, and a ``[factors]`` table whose keys are the ``run``
+flags in snake case (``algorithm``, ``backend``, ``size``, ``density``, ``ratio``,
+``distribution``, ``tau``, ``swarm_density``, ``world``) or ``"param.<section>.<name>"`` for
+an engine or controller parameter, each a non-empty list. A factor left out takes the RunSpec
+default.
+
+Seeds and run ids are a hash of the base seed, the canonical configuration and the run index,
+so a run means the same trial whatever the worker count, the execution order or the other
+configurations of the design: adding a factor value never changes an existing run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+import typing
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .config import ENGINE_SECTIONS
+from .errors import ConfigError
+from .runspec import RunSpec
+from .seeding import check_seed
+
+#: The SPEC 6 factors: always part of a configuration's identity (defaults filled in), so a
+#: design that leaves one out and one that lists its default describe the same runs.
+CORE_FACTORS = ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
+                "swarm_density")
+
+#: RunSpec fields that are not factors (``steps`` and ``record_every`` are top-level keys).
+_NOT_FACTORS = ("params", "steps", "record_every")
+
+TOP_KEYS = ("runs", "steps", "seed", "record_every", "description", "factors")
+
+_HINTS = typing.get_type_hints(RunSpec)
+
+
+@functools.cache
+def factor_keys() -> tuple[str, ...]:
+    """Every RunSpec field usable as a factor, core factors first (new fields join freely)."""
+    extra = [f.name for f in dataclasses.fields(RunSpec)
+             if f.name not in CORE_FACTORS and f.name not in _NOT_FACTORS]
+    return CORE_FACTORS + tuple(extra)
+
+
+def _is_param(key: str) -> bool:
+    parts = key.split(".")
+    return len(parts) == 3 and parts[0] == "param" and all(parts)
+
+
+def _order(key: str) -> tuple[int, str]:
+    keys = factor_keys()
+    return (keys.index(key), "") if key in keys else (len(keys), key)
+
+
+def _normalise(key: str, value: Any, where: str) -> Any:
+    """One factor value, typed like its RunSpec field (ints become floats for float fields)."""
+    if isinstance(value, dict | list):
+        raise ConfigError(where, value, "a list of scalars (string, number or boolean)")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(where, value, "a finite number")
+    hint = _HINTS.get(key)
+    if hint is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """One cell of the design: factor values (defaults filled for the core factors).
+
+    Attributes:
+        values: ``(key, value)`` pairs in canonical key order; keys as in the design file.
+        steps: trial length.
+        record_every: time-series period.
+    """
+
+    values: tuple[tuple[str, Any], ...]
+    steps: int
+    record_every: int
+
+    def as_dict(self) -> dict[str, Any]:
+        """The factor values by key."""
+        return dict(self.values)
+
+    def canonical(self) -> str:
+        """The identity of the configuration as compact, sorted JSON (what seeds hash)."""
+        body = {"factors": self.as_dict(), "steps": self.steps, "record_every": self.record_every}
+        return json.dumps(body, sort_keys=True, separators=(",", ":"))
+
+    @property
+    def config_id(self) -> str:
+        """A short content hash naming the configuration (stable across designs)."""
+        return hashlib.sha256(self.canonical().encode()).hexdigest()[:12]
+
+    def spec(self) -> RunSpec:
+        """The RunSpec of this configuration (validated; raises ConfigError)."""
+        kw: dict[str, Any] = {}
+        params: dict[str, dict[str, Any]] = {}
+        for key, value in self.values:
+            if _is_param(key):
+                _, section, name = key.split(".")
+                params.setdefault(section, {})[name] = value
+            else:
+                kw[key] = value
+        return RunSpec(**kw, steps=self.steps, record_every=self.record_every, params=params)
+
+    def label(self) -> str:
+        """A readable one-line description."""
+        return " ".join(f"{k}={v}" for k, v in self.values)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One planned run: a configuration, its index and the seed derived from both.
+
+    Attributes:
+        run_id: hex id, unique per (base seed, configuration, index); names the result part.
+        config: the configuration.
+        index: run index within the configuration, 0-based.
+        seed: the trial seed, in [0, 2**63).
+    """
+
+    run_id: str
+    config: Configuration
+    index: int
+    seed: int
+
+
+def _prefix(base_seed: int, config: Configuration) -> Any:
+    return hashlib.sha256(f"epuck-swarm/run/v1|{base_seed}|{config.canonical()}|".encode())
+
+
+def _finish(prefix: Any, index: int) -> tuple[str, int]:
+    h = prefix.copy()
+    h.update(str(index).encode())
+    digest = h.digest()
+    return digest[:10].hex(), int.from_bytes(digest[:8], "big") & (2**63 - 1)
+
+
+def derive(base_seed: int, config: Configuration, index: int) -> tuple[str, int]:
+    """The run id and seed of run ``index`` of ``config``.
+
+    SHA-256 of the base seed, the canonical configuration and the index: the seed is the
+    first 8 bytes reduced into [0, 2**63), the id the first 10 bytes in hex.
+    """
+    return _finish(_prefix(base_seed, config), index)
+
+
+@dataclass(frozen=True)
+class Design:
+    """A parsed design: factors, runs per configuration, trial length, base seed.
+
+    Attributes:
+        factors: ``(key, values)`` pairs in canonical key order; values in file order.
+        runs: runs per configuration.
+        steps: trial length of every run.
+        seed: base seed mixed into every run's seed.
+        record_every: time-series period (the RunSpec default, 200, if not given).
+        description: free text.
+    """
+
+    factors: tuple[tuple[str, tuple[Any, ...]], ...]
+    runs: int
+    steps: int
+    seed: int = 0
+    record_every: int = RunSpec.record_every
+    description: str = ""
+
+    @property
+    def n_configurations(self) -> int:
+        """Configurations before dropping duplicates (the product of the level counts)."""
+        return math.prod(len(v) for _, v in self.factors)
+
+    def configurations(self) -> list[Configuration]:
+        """The cross product in deterministic order (the first factor varies slowest).
+
+        A controller parameter applies only to its own algorithm: on the others it is dropped,
+        and the duplicates this makes are removed (the first one is kept), so crossing
+        ``param.honey_bee.t_wait`` with three algorithms does not repeat the naive runs.
+        """
+        keys = [k for k, _ in self.factors]
+        defaults = {k: getattr(RunSpec, k) for k in CORE_FACTORS if k not in keys}
+        order = sorted([*keys, *defaults], key=_order)
+        owner = {k: k.split(".")[1] for k in keys
+                 if _is_param(k) and k.split(".")[1] not in ENGINE_SECTIONS}
+        seen: set[tuple] = set()
+        out = []
+        for combo in itertools.product(*(v for _, v in self.factors)):
+            values = dict(defaults)
+            values.update(zip(keys, combo, strict=True))
+            algorithm = values["algorithm"]
+            items = tuple((k, values[k]) for k in order
+                          if k not in owner or owner[k] == algorithm)
+            if items not in seen:
+                seen.add(items)
+                out.append(Configuration(items, self.steps, self.record_every))
+        return out
+
+    def runs_of(self, configs: list[Configuration] | None = None) -> Iterator[Run]:
+        """Every planned run, configuration by configuration."""
+        for cfg in configs if configs is not None else self.configurations():
+            prefix = _prefix(self.seed, cfg)
+            for i in range(self.runs):
+                run_id, seed = _finish(prefix, i)
+                yield Run(run_id, cfg, i, seed)
+
+    def check(self) -> None:
+        """Validate every factor value against RunSpec, one factor at a time.
+
+        Combinations are checked when they run (a failing one is recorded, not fatal).
+
+        Raises:
+            ConfigError: naming the factor and the allowed values.
+        """
+        for key, values in self.factors:
+            for value in values:
+                try:
+                    if _is_param(key):
+                        _, section, name = key.split(".")
+                        kw = {} if section in ENGINE_SECTIONS else {"algorithm": section}
+                        RunSpec(**kw, params={section: {name: value}})
+                    else:
+                        RunSpec(**{key: value})
+                except ConfigError as e:
+                    raise ConfigError(f"factors.{key}", value, e.allowed) from None
+
+    def to_toml(self) -> str:
+        """The design as canonical TOML (what a sweep directory keeps as ``design.toml``)."""
+        lines = [f"runs = {self.runs}", f"steps = {self.steps}", f"seed = {self.seed}",
+                 f"record_every = {self.record_every}",
+                 f"description = {json.dumps(self.description)}", "", "[factors]"]
+        for key, values in self.factors:
+            items = ", ".join(_toml_scalar(v) for v in values)
+            lines.append(f"{json.dumps(key) if '.' in key else key} = [{items}]")
+        return "\n".join(lines) + "\n"
+
+
+def _toml_scalar(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)
+    return json.dumps(str(v))
+
+
+def _positive_int(data: dict, key: str, default: int | None, where: str) -> int:
+    value = data.get(key, default)
+    if value is None:
+        raise ConfigError(f"{where}: {key}", "missing", "an integer >= 1")
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{where}: {key}", value, "an integer >= 1")
+    return value
+
+
+def parse_design(data: dict[str, Any], where: str = "design",
+                 root: Path | None = None) -> Design:
+    """A Design from parsed TOML data; one-line ConfigErrors for every problem.
+
+    Args:
+        data: the TOML document as a dict.
+        where: how to name the source in errors (the file name).
+        root: directory that relative ``world`` paths are relative to.
+    """
+    for key in data:
+        if key not in TOP_KEYS:
+            raise ConfigError(f"{where}: {key}", data[key], "a key among " + ", ".join(TOP_KEYS))
+    runs = _positive_int(data, "runs", None, where)
+    steps = _positive_int(data, "steps", None, where)
+    record_every = _positive_int(data, "record_every", RunSpec.record_every, where)
+    seed = check_seed(data.get("seed", 0), f"{where}: seed")
+    factors = data.get("factors", {})
+    if not isinstance(factors, dict):
+        raise ConfigError(f"{where}: factors", factors, "a table [factors]")
+    allowed = factor_keys()
+    parsed = []
+    for key, values in factors.items():
+        field = f"{where}: factors.{key}"
+        if key not in allowed and not _is_param(key):
+            raise ConfigError(field, values, "a factor among " + ", ".join(allowed)
+                              + ' or "param.<section>.<name>"')
+        if not isinstance(values, list) or not values:
+            raise ConfigError(field, values, "a non-empty list of values")
+        values = [_normalise(key, v, field) for v in values]
+        if key == "world":
+            values = [str(Path(str(v)) if Path(str(v)).is_absolute() or root is None
+                          else (root / str(v)).resolve()) for v in values]
+        if len(set(map(repr, values))) != len(values):
+            raise ConfigError(field, values, "a list without repeated values")
+        parsed.append((key, tuple(values)))
+    parsed.sort(key=lambda kv: _order(kv[0]))
+    return Design(factors=tuple(parsed), runs=runs, steps=steps, seed=seed,
+                  record_every=record_every, description=str(data.get("description", "")))
+
+
+def load_design(path: str | Path) -> Design:
+    """Read and parse a design file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("DESIGN", str(path), "an existing design file (.toml)")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        msg = str(e).splitlines()[0] if str(e) else "invalid TOML"
+        raise ConfigError(f"design file {path}", msg, "valid TOML") from None
+    return parse_design(data, where=path.name, root=path.parent)

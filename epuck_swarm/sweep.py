@@ -1,0 +1,280 @@
+"""Resumable sweeps: every planned run of a design, one Parquet part per finished run.
+
+The sweep directory holds ``design.toml`` (the canonical design, what ``report`` plans from),
+``design.source.toml`` (the file as written), ``parts/<id[:2]>/<run id>.parquet`` (one row per
+finished run) and ``errors/<id[:2]>/<run id>.parquet`` (one row per run that raised, with the
+message and traceback). Run ids are content hashes, so running the same command again skips
+every finished run, retries the failed ones, and never duplicates a row.
+
+Workers receive only a :class:`~epuck_swarm.design.Run` (a configuration and a seed) and
+build the trial themselves; only the result row travels back. The parent process writes the
+parts, so there is one writer and every write is atomic (a temporary file, then a rename).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import socket
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .design import Design, Run, load_design
+from .results import to_row, write_parquet
+from .trial import run_one
+
+#: ``--scheduler local`` starts a Dask LocalCluster on this machine instead of connecting.
+LOCAL_DASK = "local"
+
+
+def part_path(out: Path, run_id: str, kind: str = "parts") -> Path:
+    """Where the part of a run lives (sharded by the id's first two hex digits)."""
+    return Path(out) / kind / run_id[:2] / f"{run_id}.parquet"
+
+
+def finished_ids(out: Path, kind: str = "parts") -> set[str]:
+    """Run ids that already have a part in ``out`` (``kind``: parts or errors)."""
+    root = Path(out) / kind
+    return {p.stem for p in root.glob("*/*.parquet")} if root.is_dir() else set()
+
+
+def identity(run: Run) -> dict[str, Any]:
+    """The columns that tie a result row to its place in the design."""
+    row: dict[str, Any] = {"run_id": run.run_id, "config_id": run.config.config_id,
+                           "run_index": run.index, "design_config": run.config.canonical()}
+    for key, value in run.config.values:
+        row[f"factor.{key}"] = value
+    return row
+
+
+def execute(run: Run) -> dict[str, Any]:
+    """Run one trial in a worker and return its row (an error row if it raised).
+
+    Everything is built here from the configuration and the seed; nothing but this small
+    task is shipped to the worker, and only a dict of plain values comes back.
+    """
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    try:
+        result = run_one(run.config.spec(), run.seed)
+        return to_row(result, **identity(run), status="ok", worker=worker)
+    except Exception as e:  # noqa: BLE001  (any failure of one run is recorded, not fatal)
+        return error_row(run, e, traceback.format_exc(), worker)
+
+
+def error_row(run: Run, error: BaseException, tb: str = "", worker: str = "") -> dict[str, Any]:
+    """The row recorded for a run that raised."""
+    message = f"{type(error).__name__}: {error}".splitlines()[0] if str(error) else \
+        type(error).__name__
+    return {**identity(run), "seed": run.seed, "status": "error", "error": message,
+            "traceback": tb, "worker": worker}
+
+
+def schedule(design: Design, done: set[str]) -> tuple[int, int, Iterator[Run]]:
+    """Planned and finished counts, and the runs still to do, costliest first.
+
+    Costliest (robots = c x Lambda) first, so that no long run is left to finish alone at
+    the end; the order never changes a result. Runs are generated lazily: the full design
+    has 3.6 million of them.
+    """
+    def cost(cfg) -> float:
+        v = cfg.as_dict()
+        return float(v.get("size", 50)) * float(v.get("swarm_density", 0.5))
+
+    configs = sorted(design.configurations(), key=cost, reverse=True)
+    finished = sum(r.run_id in done for r in design.runs_of(configs)) if done else 0
+    todo = (r for r in design.runs_of(configs) if r.run_id not in done)
+    return len(configs) * design.runs, finished, todo
+
+
+def _serial(runs: Iterable[Run], fn: Callable[[Run], dict]) -> Iterator[tuple[Run, dict]]:
+    for run in runs:
+        yield run, fn(run)
+
+
+def _pool(runs: Iterable[Run], fn: Callable[[Run], dict], workers: int
+          ) -> Iterator[tuple[Run, dict]]:
+    """A spawn-context process pool with a bounded number of runs in flight."""
+    pending = iter(runs)
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        inflight = {}
+        for run in pending:
+            inflight[pool.submit(fn, run)] = run
+            if len(inflight) >= 2 * workers:
+                break
+        while inflight:
+            done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+            for fut in done:
+                run = inflight.pop(fut)
+                try:
+                    row = fut.result()
+                except BrokenProcessPool as e:
+                    yield run, error_row(run, e, traceback.format_exc())
+                    yield from _pool((inflight.pop(f) for f in list(inflight)), fn, workers)
+                    yield from _pool(pending, fn, workers)
+                    return
+                except Exception as e:  # noqa: BLE001
+                    row = error_row(run, e, traceback.format_exc())
+                yield run, row
+                nxt = next(pending, None)
+                if nxt is not None:
+                    inflight[pool.submit(fn, nxt)] = nxt
+
+
+def _dask(runs: Iterable[Run], fn: Callable[[Run], dict], address: str, workers: int,
+          window: int) -> Iterator[tuple[Run, dict]]:
+    """Runs on a Dask cluster (or a LocalCluster for ``local``), ``window`` in flight."""
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:  # pragma: no cover - the dist extra is missing
+        from .errors import ConfigError
+
+        raise ConfigError("--scheduler", address, "an address, after installing the dist "
+                          "extra: pip install 'epuck-swarm[dist]'") from None
+    cluster = None
+    if address == LOCAL_DASK:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    try:
+        pending = iter(runs)
+        owner: dict[str, Run] = {}
+        ac = as_completed()
+        for run in pending:
+            fut = client.submit(fn, run, pure=False)
+            owner[fut.key] = run
+            ac.add(fut)
+            if len(owner) >= window:
+                break
+        for fut in ac:
+            run = owner.pop(fut.key)
+            try:
+                row = fut.result()
+            except Exception as e:  # noqa: BLE001  (a lost worker fails one run, not all)
+                row = error_row(run, e, traceback.format_exc())
+            fut.release()
+            yield run, row
+            nxt = next(pending, None)
+            if nxt is not None:
+                f2 = client.submit(fn, nxt, pure=False)
+                owner[f2.key] = nxt
+                ac.add(f2)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What one invocation of a sweep did.
+
+    Attributes:
+        planned: runs in the design.
+        skipped: runs already finished before this invocation.
+        executed: runs executed now.
+        ok: runs of this invocation that finished.
+        failed: runs of this invocation that raised (recorded under ``errors/``).
+        wall_seconds: time spent executing (set-up of the workers included).
+        mode: serial, processes or dask.
+        workers: local worker count (None when a remote cluster decides).
+        notes: things the user should know (a replaced design, for instance).
+    """
+
+    planned: int
+    skipped: int
+    executed: int
+    ok: int
+    failed: int
+    wall_seconds: float
+    mode: str
+    workers: int | None
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+
+def default_workers() -> int:
+    """The CPUs this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def prepare(design: Design, out: Path, source: Path | None = None) -> list[str]:
+    """Create ``out`` and copy the design into it; notes if it held a different design."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    notes = []
+    copy = out / "design.toml"
+    if copy.is_file() and load_design(copy) != design:
+        notes.append(f"{out} held a different design; it is replaced (finished runs that the "
+                     "new design shares are kept and skipped)")
+    _write_text(copy, "# The design of this sweep, canonical form (written by epuck-swarm "
+                "sweep).\n" + design.to_toml())
+    if source is not None:
+        _write_text(out / "design.source.toml", Path(source).read_text(encoding="utf-8"))
+    for tmp in out.glob("*/*/.*.tmp"):  # left by a killed sweep mid-write
+        tmp.unlink(missing_ok=True)
+    return notes
+
+
+def run_sweep(design: Design, out: str | os.PathLike, *, workers: int | None = None,
+              scheduler: str | None = None, source: Path | None = None,
+              on_result: Callable[[Run, dict], None] | None = None,
+              on_start: Callable[[int, int], None] | None = None,
+              fn: Callable[[Run], dict] = execute) -> SweepSummary:
+    """Run every unfinished run of ``design``, writing each part as soon as it lands.
+
+    Args:
+        design: the design (already checked).
+        out: the sweep directory.
+        workers: local processes (default: the usable CPUs); 1 runs in this process.
+        scheduler: a Dask scheduler address, or ``local`` for a LocalCluster of ``workers``.
+        source: the design file, copied verbatim beside the canonical copy.
+        on_result: called after each part is written (progress bars).
+        on_start: called with (planned, already finished) before the first run.
+        fn: the per-run function (picklable, top-level); :func:`execute` unless testing.
+    """
+    out = Path(out)
+    notes = prepare(design, out, source)
+    planned, skipped, runs = schedule(design, finished_ids(out))
+    n_todo = planned - skipped
+    if on_start:
+        on_start(planned, skipped)
+    workers = workers or default_workers()
+    t0 = time.perf_counter()
+    if scheduler:
+        mode, stream = "dask", _dask(runs, fn, scheduler, workers, window=max(64, 4 * workers))
+    elif workers == 1 or n_todo <= 1:
+        mode, stream = "serial", _serial(runs, fn)
+    else:
+        mode, stream = "processes", _pool(runs, fn, min(workers, n_todo))
+    ok = failed = 0
+    for run, row in stream:
+        if row.get("status") == "ok":
+            write_parquet([row], part_path(out, run.run_id))
+            part_path(out, run.run_id, "errors").unlink(missing_ok=True)
+            ok += 1
+        else:
+            write_parquet([row], part_path(out, run.run_id, "errors"))
+            failed += 1
+        if on_result:
+            on_result(run, row)
+    return SweepSummary(planned=planned, skipped=skipped, executed=ok + failed, ok=ok,
+                        failed=failed, wall_seconds=time.perf_counter() - t0, mode=mode,
+                        workers=None if scheduler and scheduler != LOCAL_DASK else workers,
+                        notes=tuple(notes))
