@@ -42,7 +42,8 @@ def mean_series(df: pd.DataFrame, by: Sequence[str] = ("variant",),
     """Series averaged over runs at each sample time, per group (long form).
 
     Returns columns ``by..., t, runs, <column>...``; NaN samples (E_P with no P item) are
-    left out of a mean, and a run missing a column does not count for it.
+    left out of a mean, and a run missing a column does not count for it (except state and
+    role shares: a state a run never visited has share 0 in it).
     """
     columns = [c for c in (columns or series_columns(df)) if f"series.{c}" in df.columns]
     records = []
@@ -53,7 +54,9 @@ def mean_series(df: pd.DataFrame, by: Sequence[str] = ("variant",),
         for c in columns:
             v = row[f"series.{c}"]
             ok = _is_list(v) and len(v) == len(t)
-            block[c] = np.asarray(v, dtype=float) if ok else np.nan
+            # a state or role never seen in a run has share 0 there, not "unknown"
+            share = c.startswith(("state:", "role:"))
+            block[c] = np.asarray(v, dtype=float) if ok else (0.0 if share else np.nan)
         for k, val in base.items():
             block[k] = val
         records.append(block)

@@ -43,7 +43,7 @@ def tidy(rows: pd.DataFrame) -> pd.DataFrame:
         def label(row) -> str:
             own = [(c.split(".", 2)[2], row[c]) for c in ctrl
                    if c.split(".")[1] == row["algorithm"] and pd.notna(row[c])]
-            inner = ", ".join(f"{k}={v}" for k, v in own)
+            inner = ", ".join(f"{k}={_fmt(v)}" for k, v in own)
             return f"{row['algorithm']} ({inner})" if inner else row["algorithm"]
         df["variant"] = df.apply(label, axis=1) if ctrl else df["algorithm"]
     return df

@@ -74,6 +74,11 @@ class HoneyBeeParams:
         arrival_radius: the PI vector counts as exhausted within this distance of omega
             (cells). 1.5: wider than the e-puck's turning circle at cruise speed (about 1.3
             cells), inside the 5-cell camera range.
+        make_way_touch: a waiting or dancing robot steps away from a robot whose distance
+            reading k_j is at least this, so that robots delivering through the crowd at the
+            sink are not walled in. 0.9: within half a cell of its body (k falls linearly
+            over the 5-cell sensor range), i.e. pressing on it; waiting robots then settle
+            about half a cell apart instead of jostling.
         empty_scout_role: SPEC 10 - what an unloaded scout reaching the sink after t_explore
             becomes: ``unemployed`` (default: waits for a dance, as a bee that found nothing
             would) or ``scout`` (explores again at once).
@@ -98,6 +103,7 @@ class HoneyBeeParams:
     walk_max_length: float = 20.0
     search_max_length: float = 5.0
     arrival_radius: float = 1.5
+    make_way_touch: float = 0.9
     empty_scout_role: str = "unemployed"
     empty_scout_p: bool = True
     refresh_site: bool = True
@@ -105,7 +111,7 @@ class HoneyBeeParams:
     def __post_init__(self):
         checks.steps(SECTION, self, "t_wait", "f_max", "t_explore", "t_dance", "t_ls",
                      "t_forage", "t_load")
-        checks.unit(SECTION, self, "phi", "rho", "alpha", "scout_share")
+        checks.unit(SECTION, self, "phi", "rho", "alpha", "scout_share", "make_way_touch")
         checks.positive(SECTION, self, "walk_max_length", "search_max_length", "arrival_radius")
         checks.choice(SECTION, self, "empty_scout_role", EMPTY_SCOUT_ROLES)
         checks.flag(SECTION, self, "empty_scout_p", "refresh_site")
@@ -212,7 +218,7 @@ class HoneyBee:
         x, y = p.position
         dance = Dance(site_offset=(self.site[0] - x, self.site[1] - y), quality=self.quality,
                       kind=self.item_type)
-        return replace(moves.clear_of_sinks(p), broadcast=dance)
+        return replace(moves.make_way(p, self.params.make_way_touch), broadcast=dance)
 
     # -- scout and employed forager ----------------------------------------------------
 
@@ -280,7 +286,7 @@ class HoneyBee:
             if self.rng.random() < self.params.alpha:
                 self._accept(message, p)
                 return self._enter(State.LOCATE, p, Role.EMPLOYED)
-        return moves.clear_of_sinks(p)
+        return moves.make_way(p, self.params.make_way_touch)
 
     def _accept(self, message: Message, p: Perception) -> None:
         """Take the dance's site, re-expressed in this robot's own PI frame, mu and type."""

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from epuck_swarm.contract import STOP, Action, Kind, Perception
+from epuck_swarm.contract import PROXIMITY_BEARINGS, STOP, Action, Kind, Perception
 from epuck_swarm.navigation import bearing_of, vector_to, wrap
 
 
@@ -50,16 +50,25 @@ def home(p: Perception, kind: Kind) -> Action:
     return Action(heading=p.beacon(kind).bearing)
 
 
-def clear_of_sinks(p: Perception) -> Action:
-    """Stay put, but first step out of any sink's delivery zone.
+def make_way(p: Perception, touch: float) -> Action:
+    """Stay put near the sink, but out of the way of the robots delivering items.
 
-    Robots that wait or dance stand near the sinks for hundreds of steps; standing inside a
-    delivery zone would block the robots bringing items in, so they back away from the sink
-    until they are just outside it (well within the 5-cell communication radius).
+    Robots that wait or dance stand near the sinks for hundreds of steps. Standing inside a
+    delivery zone, or in a crowd that walls the sinks in, would block the robots bringing
+    items. So such a robot first steps out of any delivery zone (away from that sink), and
+    steps away from any robot pressing on it (a distance reading of a robot at least
+    ``touch``), so that a homing robot can push its way through a waiting crowd.
     """
     for beacon in (p.sink_p, p.sink_np):
         if beacon.at_sink:
             return Action(heading=wrap(beacon.bearing + math.pi))
+    push_x = push_y = 0.0
+    for bearing, k, kind in zip(PROXIMITY_BEARINGS, p.proximity, p.proximity_kinds, strict=True):
+        if kind == Kind.ROBOT and k >= touch:
+            push_x -= k * math.cos(bearing)
+            push_y -= k * math.sin(bearing)
+    if push_x or push_y:
+        return Action(heading=math.atan2(push_y, push_x))
     return STOP
 
 

@@ -66,8 +66,9 @@ class Sensors:
         camera_range: camera range, centre to centre (cells); the source's 5 robot sizes.
         camera_fov: camera field of view (rad); 2 pi is the source's 360-degree camera, less
             gives a forward cone.
-        camera_rays: rays cast over the field of view; 120 over 360 degrees resolves one item
-            (half a cell) at the full 5-cell range.
+        camera_rays: rays cast over the field of view; 72 over 360 degrees (5-degree steps)
+            are 0.44 cells apart at the full 5-cell range, less than an item's half-cell side,
+            so every unoccluded item in range is hit by at least one ray.
         comm_radius: local broadcast radius (cells); the source's 5 robot sizes.
         proximity_noise: standard deviation of Gaussian noise added to each k_j (then kept in
             [0, 1]); 0 is the source's noiseless sensor.
@@ -76,20 +77,33 @@ class Sensors:
     proximity_range: float = 5.0
     camera_range: float = 5.0
     camera_fov: float = 2 * math.pi
-    camera_rays: int = 120
+    camera_rays: int = 72
     comm_radius: float = 5.0
     proximity_noise: float = 0.0
 
     def __post_init__(self):
         _positive("sensors", self, "proximity_range", "camera_range", "camera_fov", "comm_radius")
-        _require("sensors", "camera_fov", self.camera_fov, self.camera_fov <= 2 * math.pi + 1e-9,
-                 "(0, 2 pi]")
-        _require("sensors", "camera_rays", self.camera_rays,
-                 isinstance(self.camera_rays, int) and 1 <= self.camera_rays <= 4096,
-                 "an integer in [1, 4096]")
-        _require("sensors", "proximity_noise", self.proximity_noise,
-                 isinstance(self.proximity_noise, int | float) and self.proximity_noise >= 0,
-                 ">= 0")
+        _require(
+            "sensors",
+            "camera_fov",
+            self.camera_fov,
+            self.camera_fov <= 2 * math.pi + 1e-9,
+            "(0, 2 pi]",
+        )
+        _require(
+            "sensors",
+            "camera_rays",
+            self.camera_rays,
+            isinstance(self.camera_rays, int) and 1 <= self.camera_rays <= 4096,
+            "an integer in [1, 4096]",
+        )
+        _require(
+            "sensors",
+            "proximity_noise",
+            self.proximity_noise,
+            isinstance(self.proximity_noise, int | float) and self.proximity_noise >= 0,
+            ">= 0",
+        )
 
 
 @dataclass(frozen=True)
@@ -118,11 +132,20 @@ class Navigation:
     def __post_init__(self):
         _unit("navigation", self, "avoid_weight", "stop_clarity")
         _positive("navigation", self, "field_of_view", "depth")
-        _require("navigation", "field_of_view", self.field_of_view,
-                 self.field_of_view <= 2 * math.pi + 1e-9, "(0, 2 pi]")
-        _require("navigation", "candidates", self.candidates,
-                 isinstance(self.candidates, int) and self.candidates >= 1 and self.candidates % 2,
-                 "an odd integer >= 1")
+        _require(
+            "navigation",
+            "field_of_view",
+            self.field_of_view,
+            self.field_of_view <= 2 * math.pi + 1e-9,
+            "(0, 2 pi]",
+        )
+        _require(
+            "navigation",
+            "candidates",
+            self.candidates,
+            isinstance(self.candidates, int) and self.candidates >= 1 and self.candidates % 2,
+            "an odd integer >= 1",
+        )
 
 
 @dataclass(frozen=True)
@@ -145,6 +168,9 @@ class Physics:
         sink_reach: a robot offloads when its centre is within this distance of its sink's
             cells (cells).
         turn_gain: heading controller gain (1/s): commanded turn rate per radian of error.
+        replan_every: ticks between flocking-attractor decisions. 7 (with 7 ticks per step)
+            decides once per cell crossed, the source's decision rate, while the heading
+            controller and the brake run every tick; 1 decides every tick.
         drive_force: the most force the wheels exert to follow the commanded velocity (N);
             enough to reach cruise speed within one substep, far below what contacts resist.
         drive_torque: the same for the commanded turn rate (N m).
@@ -167,23 +193,42 @@ class Physics:
     gripper_half_angle: float = 0.6
     sink_reach: float = 1.0
     turn_gain: float = 4.0
+    replan_every: int = 7
     drive_force: float = 2.0
     drive_torque: float = 0.05
     brake_horizon: float = 0.3
-    substep_travel: float = 0.1
+    substep_travel: float = 0.025
     odometry_noise: float = 0.0
 
     def __post_init__(self):
-        _positive("physics", self, "cruise_speed", "collision_slop", "item_size",
-                  "gripper_reach", "gripper_half_angle", "sink_reach", "turn_gain",
-                  "brake_horizon", "substep_travel", "drive_force", "drive_torque")
-        for n in ("ticks_per_step", "solver_iterations"):
+        _positive(
+            "physics",
+            self,
+            "cruise_speed",
+            "collision_slop",
+            "item_size",
+            "gripper_reach",
+            "gripper_half_angle",
+            "sink_reach",
+            "turn_gain",
+            "brake_horizon",
+            "substep_travel",
+            "drive_force",
+            "drive_torque",
+        )
+        for n in ("ticks_per_step", "solver_iterations", "replan_every"):
             v = getattr(self, n)
-            _require("physics", n, v, isinstance(v, int) and 1 <= v <= 1000,
-                     "an integer in [1, 1000]")
+            _require(
+                "physics", n, v, isinstance(v, int) and 1 <= v <= 1000, "an integer in [1, 1000]"
+            )
         _require("physics", "item_size", self.item_size, self.item_size < 1, "(0, 1)")
-        _require("physics", "odometry_noise", self.odometry_noise,
-                 isinstance(self.odometry_noise, int | float) and self.odometry_noise >= 0, ">= 0")
+        _require(
+            "physics",
+            "odometry_noise",
+            self.odometry_noise,
+            isinstance(self.odometry_noise, int | float) and self.odometry_noise >= 0,
+            ">= 0",
+        )
 
 
 @dataclass(frozen=True)
@@ -237,8 +282,9 @@ def replace_fields(obj: Any, section: str, values: dict[str, Any]) -> Any:
     parsed = {}
     for name, value in values.items():
         if name not in fields:
-            raise ConfigError(f"{section}.{name}", value,
-                              f"a field of {section}: {', '.join(sorted(fields))}")
+            raise ConfigError(
+                f"{section}.{name}", value, f"a field of {section}: {', '.join(sorted(fields))}"
+            )
         hint = typing.get_type_hints(type(obj)).get(name, fields[name].type)
         if isinstance(value, str) and hint is not str:
             value = parse_value(value, hint, f"{section}.{name}")

@@ -20,6 +20,8 @@ WAITING = "wait"
 DANCING = "dance"
 #: The state a recruit walks to its advertised site in (the recruit's side).
 LOCATING = "locate"
+#: The roles of a robot before and after it accepts a dance.
+UNEMPLOYED, EMPLOYED = "unemployed", "employed"
 #: Algorithms whose robots wait and recruit, for which the time budgets are recorded.
 RECRUITING_ALGORITHMS = ("honey_bee",)
 
@@ -47,8 +49,8 @@ class Recorder:
       - ``t_wait``: the mean over robots of the share of steps spent waiting;
       - ``t_recruitment``: the mean share of steps spent recruiting, where a robot is
         recruiting while it dances (the recruiter) and while, having accepted a dance, it
-        walks to the advertised site (the recruit: from leaving ``wait`` for ``locate``
-        until it first leaves ``locate``);
+        walks to the advertised site (the recruit: its steps in ``locate`` from the step
+        its role turns from unemployed to employed until it first leaves ``locate``);
       - ``t_wait_per_item`` and ``t_recruitment_per_item``: the robot-steps spent waiting
         and recruiting per item delivered (P and NP; NaN before the first delivery).
 
@@ -71,7 +73,7 @@ class Recorder:
         self._waited = 0  # robot-steps spent waiting so far
         self._recruiting = 0  # robot-steps spent recruiting so far
         self._recruits: set[int] = set()  # robots walking to a site they were danced
-        self._previous: list[str] = []  # each robot's state after the last step
+        self._roles: list[str] = []  # each robot's role after the last step
 
     def start(self, trial: Trial) -> None:
         """Take the t = 0 sample and the initial carried items and states."""
@@ -80,7 +82,7 @@ class Recorder:
         if self._budgets:
             for key in ("t_wait", "t_recruitment", "t_wait_per_item", "t_recruitment_per_item"):
                 self.series[key] = []
-            self._previous = [c.state for c in trial.controllers]
+            self._roles = [c.role for c in trial.controllers]
         self._sample(trial)
 
     def after_step(self, trial: Trial) -> None:
@@ -113,16 +115,17 @@ class Recorder:
 
     def _count_budgets(self, trial: Trial) -> None:
         states = [c.state for c in trial.controllers]
+        roles = [c.role for c in trial.controllers]
         self._waited += states.count(WAITING)
         self._recruiting += states.count(DANCING)
         recruits = self._recruits
-        for i, (was, now) in enumerate(zip(self._previous, states, strict=False)):
-            if now != LOCATING:
+        for i, (was, role, state) in enumerate(zip(self._roles, roles, states, strict=False)):
+            if state != LOCATING:
                 recruits.discard(i)
-            elif was == WAITING:
+            elif was == UNEMPLOYED and role == EMPLOYED:
                 recruits.add(i)
         self._recruiting += len(recruits)
-        self._previous = states
+        self._roles = roles
 
     def _sample(self, trial: Trial) -> None:
         led = trial.backend.ledger

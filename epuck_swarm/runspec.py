@@ -26,8 +26,11 @@ def _integer(name: str, value: object, lo: int, hi: int | None = None) -> int:
     ok = isinstance(value, int) and not isinstance(value, bool) and value >= lo
     ok = ok and (hi is None or value <= hi)
     if not ok:
-        raise ConfigError(f"--{name}", value, f"an integer >= {lo}" if hi is None
-                          else f"an integer in [{lo}, {hi}]")
+        raise ConfigError(
+            f"--{name}",
+            value,
+            f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]",
+        )
     return int(value)
 
 
@@ -90,8 +93,9 @@ class RunSpec:
     def controller_params(self) -> Any:
         """The controller's parameter dataclass with this run's overrides."""
         spec = registry.get(self.algorithm)
-        return replace_fields(spec.params_type(), self.algorithm,
-                              self.params.get(self.algorithm, {}))
+        return replace_fields(
+            spec.params_type(), self.algorithm, self.params.get(self.algorithm, {})
+        )
 
     def load_world(self, seed: int) -> World:
         """The world of a run: the file if given, else generated from the seed."""
@@ -105,14 +109,19 @@ class RunSpec:
         """round(c * Lambda) robots, at least one, at most the start cells."""
         n = max(1, int(round(self.swarm_density * world.size)))
         if n > len(world.start_cells):
-            raise ConfigError("--swarm-density", self.swarm_density,
-                              f"at most {len(world.start_cells) / world.size:.3f} for this world "
-                              f"({len(world.start_cells)} start cells)")
+            raise ConfigError(
+                "--swarm-density",
+                self.swarm_density,
+                f"at most {len(world.start_cells) / world.size:.3f} for this world "
+                f"({len(world.start_cells)} start cells)",
+            )
         return n
 
     def resolved(self) -> dict[str, Any]:
         """Every setting of the run, defaults included (for JSON output and result rows)."""
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "params"}
+        out = {
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "params"
+        }
         engine = self.engine()
         for section in ENGINE_SECTIONS:
             out[section] = dataclasses.asdict(getattr(engine, section))

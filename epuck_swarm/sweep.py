@@ -128,8 +128,13 @@ def _pool(runs: Iterable[Run], fn: Callable[[Run], dict], workers: int
 
 
 def _dask(runs: Iterable[Run], fn: Callable[[Run], dict], address: str, workers: int,
-          window: int) -> Iterator[tuple[Run, dict]]:
-    """Runs on a Dask cluster (or a LocalCluster for ``local``), ``window`` in flight."""
+          ) -> Iterator[tuple[Run, dict]]:
+    """Runs on a Dask cluster (or a LocalCluster for ``local``).
+
+    A few runs per worker thread are in flight (at least 64), re-read every few seconds so
+    that a cluster that scales up is used, and the 3.6-million-run design is never
+    submitted at once.
+    """
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:  # pragma: no cover - the dist extra is missing
@@ -148,12 +153,22 @@ def _dask(runs: Iterable[Run], fn: Callable[[Run], dict], address: str, workers:
         pending = iter(runs)
         owner: dict[str, Run] = {}
         ac = as_completed()
-        for run in pending:
-            fut = client.submit(fn, run, pure=False)
-            owner[fut.key] = run
-            ac.add(fut)
-            if len(owner) >= window:
-                break
+        checked, window = 0.0, 64
+
+        def top_up() -> None:
+            nonlocal checked, window
+            if time.monotonic() - checked > 5.0:
+                window = max(64, 4 * sum(client.nthreads().values()))
+                checked = time.monotonic()
+            while len(owner) < window:
+                run = next(pending, None)
+                if run is None:
+                    return
+                fut = client.submit(fn, run, pure=False)
+                owner[fut.key] = run
+                ac.add(fut)
+
+        top_up()
         for fut in ac:
             run = owner.pop(fut.key)
             try:
@@ -162,11 +177,7 @@ def _dask(runs: Iterable[Run], fn: Callable[[Run], dict], address: str, workers:
                 row = error_row(run, e, traceback.format_exc())
             fut.release()
             yield run, row
-            nxt = next(pending, None)
-            if nxt is not None:
-                f2 = client.submit(fn, nxt, pure=False)
-                owner[f2.key] = nxt
-                ac.add(f2)
+            top_up()
     finally:
         client.close()
         if cluster is not None:
@@ -258,7 +269,7 @@ def run_sweep(design: Design, out: str | os.PathLike, *, workers: int | None = N
     workers = workers or default_workers()
     t0 = time.perf_counter()
     if scheduler:
-        mode, stream = "dask", _dask(runs, fn, scheduler, workers, window=max(64, 4 * workers))
+        mode, stream = "dask", _dask(runs, fn, scheduler, workers)
     elif workers == 1 or n_todo <= 1:
         mode, stream = "serial", _serial(runs, fn)
     else:

@@ -41,6 +41,7 @@ class Trial:
     t: int = 0
     actions: Sequence[Action] = ()
     observers: list[Any] = field(default_factory=list)
+    controller_seconds: float = 0.0
 
     @classmethod
     def build(cls, spec: RunSpec, seed: int, world: World | None = None,
@@ -57,7 +58,9 @@ class Trial:
     def step(self) -> None:
         """One source step: sense, decide, act."""
         perceptions = self.backend.sense()
+        t0 = time.perf_counter()
         self.actions = [c.act(p) for c, p in zip(self.controllers, perceptions, strict=True)]
+        self.controller_seconds += time.perf_counter() - t0
         self.backend.step(self.actions)
         self.t += 1
         for obs in self.observers:
@@ -82,7 +85,7 @@ class Trial:
 
     @property
     def tau(self) -> float:
-        """tau(t): the fraction of robots whose item type is P."""
+        """The specialization ratio: the fraction of robots whose item type is P."""
         n = len(self.controllers)
         return sum(c.item_type == Kind.P for c in self.controllers) / n if n else float("nan")
 

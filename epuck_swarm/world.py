@@ -163,7 +163,9 @@ def load_world(path: str | os.PathLike, field_name: str = "world file") -> World
     """Read a world file, with a one-line ConfigError for a missing or corrupt file."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(field_name, str(path), "an existing world file (epuck-swarm world generate)")
+        raise ConfigError(
+            field_name, str(path), "an existing world file (epuck-swarm world generate)"
+        )
     try:
         with np.load(path, allow_pickle=False) as z:
             header = json.loads(bytes(z["header"]).decode())
@@ -194,5 +196,10 @@ def load_world(path: str | os.PathLike, field_name: str = "world file") -> World
     )
     if not ok or items[start[:, 0], start[:, 1]].any():
         raise ConfigError(field_name, str(path), "a consistent world (items, sinks, start cells)")
-    return World(items=items, sinks=sinks, start_cells=start, cell_size=cell,
-                 meta=dict(header.get("meta", {})))
+    return World(
+        items=items,
+        sinks=sinks,
+        start_cells=start,
+        cell_size=cell,
+        meta=dict(header.get("meta", {})),
+    )

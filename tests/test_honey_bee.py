@@ -228,6 +228,18 @@ def test_wait_stays_put_outside_the_sink_and_steps_out_of_it():
     assert (b.state, b.role) == ("wait", "unemployed")
 
 
+def test_wait_makes_way_for_a_robot_pressing_on_it():
+    b = bee(Kind.P, Role.UNEMPLOYED)
+    kinds = [Kind.NOTHING] * 8
+    prox = [0.0] * 8
+    kinds[2], prox[2] = Kind.ROBOT, 0.95  # a robot at 90 degrees, touching
+    kinds[0], prox[0] = Kind.ROBOT, 0.5  # one further off at 17 degrees: ignored
+    kinds[5], prox[5] = Kind.NP, 1.0  # an item behind-right: not a robot
+    act = b.act(perceive(proximity=prox, proximity_kinds=kinds))
+    assert act == Action(heading=pytest.approx(-math.pi / 2))
+    assert (b.state, b.role) == ("wait", "unemployed")
+
+
 def test_wait_times_out_into_a_p_scout_at_t_wait_exactly():
     b = bee(Kind.NP, Role.UNEMPLOYED, t_wait=5)
     run(b, perceive(), 4)

@@ -90,6 +90,16 @@ def test_time_budgets_count_waiting_dancing_and_recruits_walking_to_the_site():
     assert s["t_recruitment_per_item"][1] == pytest.approx(4 / 2)
 
 
+def test_a_recruit_that_loads_at_once_spends_no_recruitment_walking():
+    bots = [Bot("wait", "unemployed", Kind.P)]
+    rec = Recorder(every=2)
+    tr = trial("honey_bee", bots)
+    rec.start(tr)
+    step(rec, tr, r0=("load", "employed"))  # accepted, saw an item at once
+    step(rec, tr, r0=("locate", "employed"))  # an offload later: not recruitment
+    assert rec.series["t_recruitment"][1] == 0.0
+
+
 def test_locate_after_an_offload_is_not_recruitment():
     bots = [Bot("offload", "employed", Kind.P)]
     rec = Recorder(every=2)

@@ -23,7 +23,6 @@ def uniform(size: int, n: int, ratio: float, rng: np.random.Generator,
     empty cell" loop, without the loop.
     """
     n_p = math.floor(ratio * n + _EPS)
-    n_np = n - n_p
     cells = np.flatnonzero(free.ravel())
     chosen = rng.choice(cells, size=n, replace=False)
     items = np.zeros(size * size, dtype=np.int8)

@@ -12,6 +12,8 @@ in front of its robot as part of its body. Sensing is numpy over all robots at o
 from __future__ import annotations
 
 import math
+import time
+from collections import defaultdict
 from collections.abc import Sequence
 
 import numpy as np
@@ -39,6 +41,8 @@ _ROBOT_CAT = 0b001
 _ITEM_CAT = 0b010
 _WALL_CAT = 0b100
 
+_KIND_OF = tuple(Kind)  # Kind by value without the Enum call (hot loop)
+
 _LOADABLE = {
     (False, False): frozenset(),
     (True, False): frozenset({Kind.P}),
@@ -61,13 +65,16 @@ class ContinuousBackend:
         self.half = phys.item_size / 2.0  # item half side in cells
         self.step_seconds = engine.step_seconds(self.cell)
         self.tick_seconds = self.step_seconds / phys.ticks_per_step
-        max_travel = body.max_wheel_speed * self.tick_seconds
+        max_travel = phys.cruise_speed * self.tick_seconds
         self.substeps = max(1, math.ceil(max_travel / (phys.substep_travel * body.radius)))
         self.rng = stream(seed, BACKEND)
-        self.lattice = np.array(world.items, dtype=np.int8)
-        self.ledger = ItemLedger({k: int(np.count_nonzero(self.lattice == k)) for k in ITEM_KINDS})
-        self._offsets = candidate_offsets(engine.navigation.field_of_view,
-                                          engine.navigation.candidates)
+        self.grid_items = np.array(world.items, dtype=np.int8)
+        self.ledger = ItemLedger(
+            {k: int(np.count_nonzero(self.grid_items == k)) for k in ITEM_KINDS}
+        )
+        self._offsets = candidate_offsets(
+            engine.navigation.field_of_view, engine.navigation.candidates
+        )
         self._centre = int(np.argmin(np.abs(self._offsets)))
         n_esc = engine.navigation.candidates * 2
         self._escape = np.arange(n_esc) * (2 * math.pi / n_esc)
@@ -79,6 +86,9 @@ class ContinuousBackend:
         self._speed = np.ones(n_robots)
         self._messages: list[list[Message]] = [[] for _ in range(n_robots)]
         self._sinks = [world.sink(k) for k in ITEM_KINDS]
+        #: Seconds spent per part (sensing, avoidance, physics), for ``epuck-swarm bench``.
+        self.timing: dict[str, float] = defaultdict(float)
+        self.ticks = 0
 
     # --- construction -------------------------------------------------------------------
 
@@ -92,21 +102,29 @@ class ContinuousBackend:
         side = self.size * c
         wall_filter = pymunk.ShapeFilter(categories=_WALL_CAT)
         thick = c  # walls are one cell thick, outside the arena
-        for a, b in (((-thick, -thick), (side + thick, 0)), ((-thick, side), (side + thick, side + thick)),
-                     ((-thick, 0), (0, side)), ((side, 0), (side + thick, side))):
-            wall = pymunk.Poly(space.static_body, [(a[0], a[1]), (b[0], a[1]), (b[0], b[1]), (a[0], b[1])])
+        for a, b in (
+            ((-thick, -thick), (side + thick, 0)),
+            ((-thick, side), (side + thick, side + thick)),
+            ((-thick, 0), (0, side)),
+            ((side, 0), (side + thick, side)),
+        ):
+            wall = pymunk.Poly(
+                space.static_body, [(a[0], a[1]), (b[0], a[1]), (b[0], b[1]), (a[0], b[1])]
+            )
             wall.filter = wall_filter
             wall.friction = 0.0
             space.add(wall)
         h = self.half * c
         item_filter = pymunk.ShapeFilter(categories=_ITEM_CAT)
         self._item_shapes: dict[int, pymunk.Shape] = {}
-        xs, ys = np.nonzero(self.lattice)
+        xs, ys = np.nonzero(self.grid_items)
         shapes = []
         for x, y in zip(xs.tolist(), ys.tolist(), strict=True):
             cx, cy = (x + 0.5) * c, (y + 0.5) * c
-            s = pymunk.Poly(space.static_body, [(cx - h, cy - h), (cx + h, cy - h),
-                                                (cx + h, cy + h), (cx - h, cy + h)])
+            s = pymunk.Poly(
+                space.static_body,
+                [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)],
+            )
             s.filter = item_filter
             s.friction = 0.0
             self._item_shapes[x * self.size + y] = s
@@ -161,9 +179,13 @@ class ContinuousBackend:
 
     # --- observers' view ----------------------------------------------------------------
 
-    _FIELDS = (pymunk.batch.BodyFields.BODY_ID | pymunk.batch.BodyFields.ANGLE
-               | pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
-               | pymunk.batch.BodyFields.ANGULAR_VELOCITY)
+    _FIELDS = (
+        pymunk.batch.BodyFields.BODY_ID
+        | pymunk.batch.BodyFields.ANGLE
+        | pymunk.batch.BodyFields.POSITION
+        | pymunk.batch.BodyFields.VELOCITY
+        | pymunk.batch.BodyFields.ANGULAR_VELOCITY
+    )
 
     def _read(self) -> np.ndarray:
         """All bodies' [angle, x, y, vx, vy, w] rows (SI), with the robot/control row maps."""
@@ -188,17 +210,15 @@ class ContinuousBackend:
         """Kind value of each robot's carried item (0 for none)."""
         return self._carried.copy()
 
-    def lattice_view(self) -> np.ndarray:
-        """The live lattice, read-only."""
-        v = self.lattice.view()
+    def lattice(self) -> np.ndarray:
+        """The live item lattice (read-only view)."""
+        v = self.grid_items.view()
         v.setflags(write=False)
         return v
 
-    lattice_now = lattice_view
-
     def world_counts(self) -> dict[Kind, int]:
         """Items still on the lattice, counted from the lattice and the static shapes."""
-        counts = {k: int(np.count_nonzero(self.lattice == k)) for k in ITEM_KINDS}
+        counts = {k: int(np.count_nonzero(self.grid_items == k)) for k in ITEM_KINDS}
         if sum(counts.values()) != len(self._item_shapes):
             raise AssertionError("lattice and static shapes disagree")
         return counts
@@ -213,12 +233,26 @@ class ContinuousBackend:
         if carrying.size:
             d = self.radius + self.half
             th = pose[carrying, 2]
-            circles.append(np.column_stack([pose[carrying, 0] + d * np.cos(th),
-                                            pose[carrying, 1] + d * np.sin(th),
-                                            np.full(carrying.size, self.half)]))
+            circles.append(
+                np.column_stack(
+                    [
+                        pose[carrying, 0] + d * np.cos(th),
+                        pose[carrying, 1] + d * np.sin(th),
+                        np.full(carrying.size, self.half),
+                    ]
+                )
+            )
             owners.append(carrying)
-        return sensing.Scene(self.lattice, self.half, pose[:, 0], pose[:, 1], pose[:, 2],
-                             self.radius, np.concatenate(circles), np.concatenate(owners))
+        return sensing.Scene(
+            self.grid_items,
+            self.half,
+            pose[:, 0],
+            pose[:, 1],
+            pose[:, 2],
+            self.radius,
+            np.concatenate(circles),
+            np.concatenate(owners),
+        )
 
     @staticmethod
     def _scene_subset(scene: sensing.Scene, rows: np.ndarray) -> sensing.Scene:
@@ -234,11 +268,20 @@ class ContinuousBackend:
         owner = scene.owner[order]
         # Bodies of robots outside the subset keep a distinct owner id that is never a ray row.
         new_owner = np.where(remap[owner] >= 0, remap[owner], rows.size + owner)
-        return sensing.Scene(scene.lattice, scene.half, scene.x[rows], scene.y[rows],
-                             scene.theta[rows], scene.radius, scene.circles[order], new_owner)
+        return sensing.Scene(
+            scene.lattice,
+            scene.half,
+            scene.x[rows],
+            scene.y[rows],
+            scene.theta[rows],
+            scene.radius,
+            scene.circles[order],
+            new_owner,
+        )
 
     def sense(self) -> list[Perception]:
         """Every robot's Perception (distance sensors, camera, gripper, beacons, PI)."""
+        t0 = time.perf_counter()
         sens = self.engine.sensors
         pose = self.poses()
         scene = self._scene(pose)
@@ -246,12 +289,13 @@ class ContinuousBackend:
         if sens.proximity_noise > 0:
             k = np.clip(k + self.rng.normal(0.0, sens.proximity_noise, size=k.shape), 0.0, 1.0)
         cam = sensing.camera(scene, sens.camera_rays, sens.camera_fov, sens.camera_range)
-        _, gkinds, _ = sensing.grippable(scene, self.engine.physics.gripper_reach,
-                                         self.engine.physics.gripper_half_angle)
+        _, gkinds, _ = sensing.grippable(
+            scene, self.engine.physics.gripper_reach, self.engine.physics.gripper_half_angle
+        )
         has_p = (gkinds == Kind.P).any(axis=1).tolist()
         has_np = (gkinds == Kind.NP).any(axis=1).tolist()
         beacons = [self._beacons(pose, s) for s in self._sinks]
-        kinds_t = [tuple(Kind(v) for v in row) for row in kinds.tolist()]
+        kinds_t = [tuple(_KIND_OF[v] for v in row) for row in kinds.tolist()]
         k_t = [tuple(row) for row in k.tolist()]
         pi = self.pi.tolist()
         carried = self._carried.tolist()
@@ -259,18 +303,21 @@ class ContinuousBackend:
         self._messages = [[] for _ in range(self.n_robots)]
         out = []
         for i in range(self.n_robots):
-            out.append(Perception(
-                proximity=k_t[i],
-                proximity_kinds=kinds_t[i],
-                camera=tuple(Detection(Kind(kd), b, d) for kd, b, d in cam[i]),
-                loadable=_LOADABLE[(has_p[i], has_np[i])],
-                sink_p=beacons[0][i],
-                sink_np=beacons[1][i],
-                carrying=Kind(carried[i]),
-                position=(pi[i][0], pi[i][1]),
-                heading=pi[i][2],
-                messages=tuple(messages[i]),
-            ))
+            out.append(
+                Perception(
+                    proximity=k_t[i],
+                    proximity_kinds=kinds_t[i],
+                    camera=tuple(Detection(_KIND_OF[kd], b, d) for kd, b, d in cam[i]),
+                    loadable=_LOADABLE[(has_p[i], has_np[i])],
+                    sink_p=beacons[0][i],
+                    sink_np=beacons[1][i],
+                    carrying=_KIND_OF[carried[i]],
+                    position=(pi[i][0], pi[i][1]),
+                    heading=pi[i][2],
+                    messages=tuple(messages[i]),
+                )
+            )
+        self.timing["sensing"] += time.perf_counter() - t0
         return out
 
     def _beacons(self, pose: np.ndarray, sink) -> list[Beacon]:
@@ -282,7 +329,9 @@ class ContinuousBackend:
         gx = np.maximum(np.maximum(sink.x0 - pose[:, 0], 0.0), pose[:, 0] - sink.x1)
         gy = np.maximum(np.maximum(sink.y0 - pose[:, 1], 0.0), pose[:, 1] - sink.y1)
         at = (np.hypot(gx, gy) <= self.engine.physics.sink_reach).tolist()
-        return [Beacon(b, d, a) for b, d, a in zip(bearing.tolist(), dist.tolist(), at, strict=True)]
+        return [
+            Beacon(b, d, a) for b, d, a in zip(bearing.tolist(), dist.tolist(), at, strict=True)
+        ]
 
     def step(self, actions: Sequence[Action]) -> None:
         """Grips, releases and broadcasts, then ``ticks_per_step`` ticks of motion."""
@@ -290,25 +339,30 @@ class ContinuousBackend:
         self._grip_and_release(actions, pose)
         self._broadcast(actions, pose)
         for i, a in enumerate(actions):
-            moving = a.heading is not None and a.speed > 0
+            moving = a.heading is not None
             self._moving[i] = moving
             if moving:
                 self._goal[i] = pose[i, 2] + a.heading
                 self._avoid[i] = a.avoid
                 self._speed[i] = min(max(a.speed, 0.0), 1.0)
-        for _ in range(self.engine.physics.ticks_per_step):
-            self._tick()
+        every = self.engine.physics.replan_every
+        for k in range(self.engine.physics.ticks_per_step):
+            self._tick(replan=k % every == 0)
 
     def _grip_and_release(self, actions: Sequence[Action], pose: np.ndarray) -> None:
         want = [i for i, a in enumerate(actions) if a.grip != Kind.NOTHING and not self._carried[i]]
         if want:
             scene = self._scene(pose)
-            cells, kinds, dist = sensing.grippable(scene, self.engine.physics.gripper_reach,
-                                                   self.engine.physics.gripper_half_angle)
+            cells, kinds, dist = sensing.grippable(
+                scene, self.engine.physics.gripper_reach, self.engine.physics.gripper_half_angle
+            )
             for i in want:  # robot order: a conflict goes to the lower id, deterministically
                 k = actions[i].grip
-                d = np.where((kinds[i] == k) & (self.lattice.ravel()[np.maximum(cells[i], 0)] == k),
-                             dist[i], np.inf)
+                d = np.where(
+                    (kinds[i] == k) & (self.grid_items.ravel()[np.maximum(cells[i], 0)] == k),
+                    dist[i],
+                    np.inf,
+                )
                 j = int(np.argmin(d))
                 if np.isfinite(d[j]):
                     self._pick(i, int(cells[i, j]), Kind(k))
@@ -329,7 +383,7 @@ class ContinuousBackend:
 
     def _pick(self, i: int, cell: int, kind: Kind) -> None:
         self.space.remove(self._item_shapes.pop(cell))
-        self.lattice.ravel()[cell] = 0
+        self.grid_items.ravel()[cell] = 0
         self.ledger.pick(kind)
         c = self.cell
         h = self.half * c
@@ -359,15 +413,54 @@ class ContinuousBackend:
             dy = pose[s, 1] - pose[:, 1]
             dist = np.hypot(dx, dy)
             bearing = (np.arctan2(dy, dx) - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
-            for r in np.flatnonzero((dist <= radius)).tolist():
+            for r in np.flatnonzero(dist <= radius).tolist():
                 if r != s:
-                    self._messages[r].append(Message(actions[s].broadcast, float(bearing[r]),
-                                                     float(dist[r])))
+                    self._messages[r].append(
+                        Message(actions[s].broadcast, float(bearing[r]), float(dist[r]))
+                    )
 
-    def _tick(self) -> None:
+    def _tick(self, replan: bool) -> None:
         eng = self.engine
-        nav, body, phys = eng.navigation, eng.body, eng.physics
+        body, phys = eng.body, eng.physics
+        t0 = time.perf_counter()
         pose = self.poses()
+        if replan:
+            self._replan(pose)
+        else:
+            moved = np.hypot(pose[:, 0] - self._odo_prev[:, 0], pose[:, 1] - self._odo_prev[:, 1])
+            self._free = np.maximum(self._free - moved, 0.0)
+        direction = self._direction
+        speed = phys.cruise_speed * self._speed
+        speed = np.minimum(speed, self._free * self.cell / phys.brake_horizon)
+        err = (direction - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        half_axle = body.axle / 2.0
+        w = np.clip(
+            phys.turn_gain * err,
+            -body.max_wheel_speed / half_axle,
+            body.max_wheel_speed / half_axle,
+        )
+        v = speed * np.maximum(np.cos(err), 0.0)
+        # Wheel-speed limit: scale both wheels together, keeping the curvature.
+        peak = np.maximum(np.abs(v - w * half_axle), np.abs(v + w * half_axle))
+        scale = np.where(
+            peak > body.max_wheel_speed, body.max_wheel_speed / np.maximum(peak, 1e-12), 1.0
+        )
+        v, w = v * scale, w * scale
+        v = np.where(self._moving, v, 0.0)
+        w = np.where(self._moving, w, 0.0)
+        t1 = time.perf_counter()
+        self.timing["avoidance"] += t1 - t0
+        dt = self.tick_seconds / self.substeps
+        for _ in range(self.substeps):
+            self._drive(v, w)
+            self.space.step(dt)
+        self._odometry(self.poses())
+        self.timing["physics"] += time.perf_counter() - t1
+        self.ticks += 1
+
+    def _replan(self, pose: np.ndarray) -> None:
+        """Choose each robot's local attractor: the flocking attractors over the fan."""
+        nav = self.engine.navigation
         scene = self._scene(pose)
         angles = self._goal[:, None] + self._offsets[None, :]
         clear = sensing.clearance(scene, angles, nav.depth)
@@ -388,24 +481,8 @@ class ContinuousBackend:
             best = np.argmax(c2, axis=1)
             direction[b] = around[np.arange(b.size), best]
             free[b] = c2[np.arange(b.size), best]
-        speed = phys.cruise_speed * self._speed
-        speed = np.minimum(speed, free * self.cell / phys.brake_horizon)
-        err = (direction - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
-        half_axle = body.axle / 2.0
-        w = np.clip(phys.turn_gain * err, -body.max_wheel_speed / half_axle,
-                    body.max_wheel_speed / half_axle)
-        v = speed * np.maximum(np.cos(err), 0.0)
-        # Wheel-speed limit: scale both wheels together, keeping the curvature.
-        peak = np.maximum(np.abs(v - w * half_axle), np.abs(v + w * half_axle))
-        scale = np.where(peak > body.max_wheel_speed, body.max_wheel_speed / np.maximum(peak, 1e-12), 1.0)
-        v, w = v * scale, w * scale
-        v = np.where(self._moving, v, 0.0)
-        w = np.where(self._moving, w, 0.0)
-        dt = self.tick_seconds / self.substeps
-        for _ in range(self.substeps):
-            self._drive(v, w)
-            self.space.step(dt)
-        self._odometry(self.poses())
+        self._direction = direction
+        self._free = free
 
     def _drive(self, v: np.ndarray, w: np.ndarray) -> None:
         """Set every control body's velocity from the robot's current heading (one batch)."""
@@ -418,8 +495,11 @@ class ContinuousBackend:
         out = np.ascontiguousarray(vals[:, 3:6])
         self._set_buf = pymunk.batch.Buffer()
         self._set_buf.set_float_buf(out)
-        pymunk.batch.set_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY
-                                      | pymunk.batch.BodyFields.ANGULAR_VELOCITY, self._set_buf)
+        pymunk.batch.set_space_bodies(
+            self.space,
+            pymunk.batch.BodyFields.VELOCITY | pymunk.batch.BodyFields.ANGULAR_VELOCITY,
+            self._set_buf,
+        )
 
     def _odometry(self, pose: np.ndarray) -> None:
         """Path integration from wheel odometry: the wheels measure rolling, not sliding."""
@@ -448,17 +528,21 @@ class ContinuousBackend:
     # --- checks for tests and the stress benchmark ---------------------------------------
 
     def penetration(self) -> float:
-        """The deepest overlap of any robot body with an item, a wall or another robot,
-        as a fraction of the robot radius."""
+        """The deepest overlap of a robot body with an item, a wall or a robot (radius fraction)."""
         pose = self.poses()
         r = self.radius
         x, y = pose[:, 0], pose[:, 1]
-        worst = np.maximum.reduce([r - x, r - y, x + r - self.size, y + r - self.size,
-                                   np.zeros_like(x)])
+        worst = np.maximum.reduce(
+            [r - x, r - y, x + r - self.size, y + r - self.size, np.zeros_like(x)]
+        )
         scene = self._scene(pose)
         cells, _, _ = sensing.grippable(
-            sensing.Scene(scene.lattice, self.half, x, y, pose[:, 2], r, scene.circles,
-                          scene.owner), reach=1.5, half_angle=math.pi)
+            sensing.Scene(
+                scene.lattice, self.half, x, y, pose[:, 2], r, scene.circles, scene.owner
+            ),
+            reach=1.5,
+            half_angle=math.pi,
+        )
         for i in range(self.n_robots):
             for c in cells[i][cells[i] >= 0].tolist():
                 cx, cy = c // self.size + 0.5, c % self.size + 0.5

@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 
@@ -54,6 +55,12 @@ from .grid_tables import DIR_ANGLES, N_DIR, GridTables, linear_reading, wrap_arr
 TIME_MAPPING = "grid: one step = one cell move"
 
 _ROBOT = np.int8(Kind.ROBOT)
+_NAN = float("nan")
+_HEADING_OF = attrgetter("heading")
+_SPEED_OF = attrgetter("speed")
+_SPECIAL_OF = attrgetter("grip", "release", "broadcast")
+#: What ``_SPECIAL_OF`` gives for an action with no grip, release or broadcast.
+_PLAIN = (Kind.NOTHING, False, None)
 
 
 @dataclass(frozen=True)
@@ -125,6 +132,28 @@ class GridBackend:
         self._outbox: list[tuple[int, Dance]] = []
         self._builder = PerceptionBuilder(self)
 
+    def place(self, cells: np.ndarray, headings: Sequence[int]) -> None:
+        """Put the robots on chosen free cells with chosen headings (for hand-built scenes).
+
+        The cells become the robots' start cells, i.e. their path-integration origins.
+
+        Args:
+            cells: ``(n, 2)`` distinct item-free cells inside the arena.
+            headings: ``n`` heading indices 0..7 (multiples of 45 degrees).
+        """
+        t = self.tables
+        cells = np.asarray(cells, dtype=np.int64).reshape(self.n_robots, 2)
+        loc = (cells[:, 0] + t.pad) * t.width + (cells[:, 1] + t.pad)
+        self._flat[self._loc] = 0
+        if len(set(loc.tolist())) != loc.size or self._flat[loc].any():
+            self._flat[self._loc] = _ROBOT
+            raise ValueError("robots need distinct free cells inside the arena")
+        self._loc = loc
+        self._flat[loc] = _ROBOT
+        self._start = cells.copy()
+        self._h = np.asarray(headings, dtype=np.int64).reshape(self.n_robots) % N_DIR
+        self._builder = PerceptionBuilder(self)
+
     # ----------------------------------------------------------------- geometry helpers
     def cells(self) -> np.ndarray:
         """``(n, 2)`` int cell of every robot."""
@@ -168,8 +197,7 @@ class GridBackend:
         """Grips (seeded random order), releases, broadcasts, then motion."""
         if len(actions) != self.n_robots:
             raise ValueError(f"{len(actions)} actions for {self.n_robots} robots")
-        special = [i for i, a in enumerate(actions)
-                   if a.grip or a.release or a.broadcast is not None]
+        special = [i for i, g in enumerate(map(_SPECIAL_OF, actions)) if g != _PLAIN]
         if special:
             self._special(actions, special)
         self._move(actions)
@@ -209,8 +237,10 @@ class GridBackend:
                 return
 
     def _move(self, actions: Sequence[Action]) -> None:
-        bearing = np.array([np.nan if a.heading is None or a.speed <= 0 else a.heading
-                            for a in actions], dtype=float)
+        bearing = np.array([_NAN if h is None else h for h in map(_HEADING_OF, actions)],
+                           dtype=float)
+        speed = np.fromiter(map(_SPEED_OF, actions), dtype=float, count=len(actions))
+        bearing[speed <= 0] = _NAN
         idx = np.flatnonzero(~np.isnan(bearing))
         if idx.size == 0:
             return

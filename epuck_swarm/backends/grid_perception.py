@@ -169,17 +169,18 @@ class PerceptionBuilder:
         carry = b._carry[ch].tolist()
         hl = h.tolist()
         kinds_cache, beacons, prev = self._kinds, self._beacons, self._prev
-        for a, i in enumerate(ch.tolist()):
-            kc = kcode[a]
-            kinds = kinds_cache.get(kc)
-            if kinds is None:
-                kinds = kinds_cache[kc] = tuple(_KINDS[(kc // _BASE ** s) % _BASE]
-                                                for s in range(len(SENSOR_DIRECTIONS)))
-            bp, bnp = beacons[bkey[a]]
-            prev[i] = fast_perception(
-                tuple(prox_l[a]), kinds, tuple(dets[bounds[a]:bounds[a + 1]]),
-                _LOADABLE[lcode[a]], bp, bnp, _KINDS[carry[a]], tuple(pos[a]),
-                _HEADING[hl[a]], messages.get(i, ()))
+        missing_kinds = [c for c in set(kcode) if c not in kinds_cache]
+        for c in missing_kinds:
+            kinds_cache[c] = tuple(_KINDS[(c // _BASE ** s) % _BASE]
+                                   for s in range(len(SENSOR_DIRECTIONS)))
+        get_msg = messages.get
+        for i, kc, bk, pr, lc, ca, ps, hh, lo, hi in zip(
+                ch.tolist(), kcode, bkey, prox_l, lcode, carry, pos, hl, bounds[:-1],
+                bounds[1:], strict=True):
+            bp, bnp = beacons[bk]
+            prev[i] = fast_perception(tuple(pr), kinds_cache[kc], tuple(dets[lo:hi]),
+                                      _LOADABLE[lc], bp, bnp, _KINDS[ca], tuple(ps),
+                                      _HEADING[hh], get_msg(i, ()))
 
     def _add_beacons(self, missing: list[int], cells: np.ndarray, h: np.ndarray,
                      keys: list[int]) -> None:

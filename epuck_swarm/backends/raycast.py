@@ -15,15 +15,23 @@ from scipy.spatial import cKDTree
 INF = np.inf
 
 
-def march_lattice(lattice: np.ndarray, ox: np.ndarray, oy: np.ndarray, dx: np.ndarray,
-                  dy: np.ndarray, t_max: float | np.ndarray,
-                  half: float) -> tuple[np.ndarray, np.ndarray]:
+def march_lattice(
+    lattice: np.ndarray,
+    ox: np.ndarray,
+    oy: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    t_max: float | np.ndarray,
+    half: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """First item square hit by each ray.
 
     Args:
         lattice: ``(size, size)`` item kinds (0 = empty), indexed ``[x, y]``.
-        ox, oy: ray origins (cells).
-        dx, dy: unit directions.
+        ox: ray origins, x (cells).
+        oy: ray origins, y (cells).
+        dx: unit directions, x.
+        dy: unit directions, y.
         t_max: ray lengths (cells), scalar or per ray.
         half: half the side of an item square (cells).
 
@@ -92,8 +100,19 @@ def march_lattice(lattice: np.ndarray, ox: np.ndarray, oy: np.ndarray, dx: np.nd
                 out_cell[idx[h]] = cell[h]
                 keep = np.ones(idx.size, dtype=bool)
                 keep[h] = False
-                idx, ix, iy, next_x, next_y = idx[keep], ix[keep], iy[keep], next_x[keep], next_y[keep]
-                step_x, step_y, delta_x, delta_y = step_x[keep], step_y[keep], delta_x[keep], delta_y[keep]
+                idx, ix, iy, next_x, next_y = (
+                    idx[keep],
+                    ix[keep],
+                    iy[keep],
+                    next_x[keep],
+                    next_y[keep],
+                )
+                step_x, step_y, delta_x, delta_y = (
+                    step_x[keep],
+                    step_y[keep],
+                    delta_x[keep],
+                    delta_y[keep],
+                )
                 inv_x, inv_y, inside = inv_x[keep], inv_y[keep], inside[keep]
         go_x = next_x < next_y
         t_next = np.where(go_x, next_x, next_y)
@@ -103,14 +122,26 @@ def march_lattice(lattice: np.ndarray, ox: np.ndarray, oy: np.ndarray, dx: np.nd
         next_x = np.where(go_x, next_x + delta_x, next_x)
         next_y = np.where(go_x, next_y, next_y + delta_y)
         if not alive.all():
-            idx, ix, iy, next_x, next_y = idx[alive], ix[alive], iy[alive], next_x[alive], next_y[alive]
-            step_x, step_y, delta_x, delta_y = step_x[alive], step_y[alive], delta_x[alive], delta_y[alive]
+            idx, ix, iy, next_x, next_y = (
+                idx[alive],
+                ix[alive],
+                iy[alive],
+                next_x[alive],
+                next_y[alive],
+            )
+            step_x, step_y, delta_x, delta_y = (
+                step_x[alive],
+                step_y[alive],
+                delta_x[alive],
+                delta_y[alive],
+            )
             inv_x, inv_y = inv_x[alive], inv_y[alive]
     return out_t, out_cell
 
 
-def walls(ox: np.ndarray, oy: np.ndarray, dx: np.ndarray, dy: np.ndarray, size: float,
-          inset: float = 0.0) -> np.ndarray:
+def walls(
+    ox: np.ndarray, oy: np.ndarray, dx: np.ndarray, dy: np.ndarray, size: float, inset: float = 0.0
+) -> np.ndarray:
     """Distance along each ray to the arena walls ``[inset, size - inset]^2`` (cells)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         tx = np.where(dx > 0, (size - inset - ox) / dx, np.where(dx < 0, (inset - ox) / dx, INF))
@@ -129,8 +160,15 @@ def neighbour_pairs(centres: np.ndarray, radius: float) -> tuple[np.ndarray, np.
     return i, j
 
 
-def circle_hits(ox: np.ndarray, oy: np.ndarray, dx: np.ndarray, dy: np.ndarray,
-                cx: np.ndarray, cy: np.ndarray, radius: np.ndarray) -> np.ndarray:
+def circle_hits(
+    ox: np.ndarray,
+    oy: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    radius: np.ndarray,
+) -> np.ndarray:
     """Distance along each ray to its paired circle (``inf`` if missed or moving away).
 
     All arguments are paired element-wise (one ray, one circle). A ray whose origin is

@@ -7,12 +7,13 @@ analytic geometry.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..contract import Kind
-from .raycast import circle_hits, march_lattice, neighbour_pairs, walls
+from .raycast import march_lattice, walls
 
 #: Lateral offsets of the parallel rays that sweep the robot's disc, as fractions of its
 #: radius: with items of half a cell (the radius) no item can fall between them.
@@ -41,6 +42,38 @@ class Scene:
     radius: float
     circles: np.ndarray
     owner: np.ndarray
+    neighbours: int = 16
+    _knn: dict = field(default_factory=dict, repr=False)
+
+    def near(self, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """The ``neighbours`` nearest bodies of each robot within ``reach``, not its own.
+
+        Nearer bodies occlude farther ones, so the nearest few decide every ray in a crowd;
+        a fixed count keeps the cost per robot flat however dense the swarm.
+
+        Returns:
+            ``(j, ok)`` each ``(n, neighbours)``: circle indices and which are real.
+        """
+        if reach not in self._knn:
+            n = self.x.shape[0]
+            m = len(self.circles)
+            want = min(self.neighbours + 2, m)  # room for the robot itself and its item
+            if want == 0 or m < 2:
+                self._knn[reach] = (np.zeros((n, 0), dtype=np.int64), np.zeros((n, 0), bool))
+            else:
+                tree = cKDTree(self.circles[:, :2])
+                _, j = tree.query(
+                    np.column_stack([self.x, self.y]), k=want, distance_upper_bound=reach
+                )
+                j = j.reshape(n, want)
+                ok = j < m
+                jj = np.where(ok, j, 0)
+                ok &= self.owner[jj] != np.arange(n)[:, None]
+                # Keep the first `neighbours` real ones per row (query sorts by distance).
+                rank = np.cumsum(ok, axis=1)
+                ok &= rank <= self.neighbours
+                self._knn[reach] = (jj, ok)
+        return self._knn[reach]
 
     @property
     def size(self) -> int:
@@ -48,18 +81,26 @@ class Scene:
         return self.lattice.shape[0]
 
 
-def _pairs_within(scene: Scene, reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """(robot, circle) pairs whose centres are within ``reach``, excluding the robot's own."""
-    i, j = neighbour_pairs(scene.circles[:, :2], reach)
-    n = scene.x.shape[0]
-    keep = (i < n) & (scene.owner[j] != i)
-    return i[keep], j[keep]
+def _circle_t(
+    scene: Scene, j: np.ndarray, ok: np.ndarray, ux: np.ndarray, uy: np.ndarray, inflate: float
+) -> np.ndarray:
+    """``(n, m, k)`` distance along each robot's rays to each of its neighbour circles."""
+    c = scene.circles[j]  # (n, m, 3)
+    fx = (c[:, :, 0] - scene.x[:, None])[:, :, None]
+    fy = (c[:, :, 1] - scene.y[:, None])[:, :, None]
+    along = fx * ux[:, None, :] + fy * uy[:, None, :]
+    r2 = ((c[:, :, 2] + inflate) ** 2)[:, :, None]
+    perp2 = fx * fx + fy * fy - along * along
+    t = along - np.sqrt(np.maximum(r2 - perp2, 0.0))
+    hit = (perp2 <= r2) & (along > 0) & ok[:, :, None]
+    return np.where(hit, np.maximum(t, 0.0), np.inf)
 
 
 def clearance(scene: Scene, angles: np.ndarray, depth: float) -> np.ndarray:
     """How far each robot's disc can travel along each direction before touching (cells).
 
     Args:
+        scene: the bodies and items.
         angles: ``(n, k)`` world directions.
         depth: eta; results are capped there.
 
@@ -76,26 +117,32 @@ def clearance(scene: Scene, angles: np.ndarray, depth: float) -> np.ndarray:
     oy = (py[None] + offs[:, None, None] * ux[None]).ravel()
     reps = len(offs)
     t_max = np.repeat(depth + surface, n * k)
-    t, _ = march_lattice(scene.lattice, ox, oy, np.tile(ux.ravel(), reps),
-                         np.tile(uy.ravel(), reps), t_max, scene.half)
+    t, _ = march_lattice(
+        scene.lattice,
+        ox,
+        oy,
+        np.tile(ux.ravel(), reps),
+        np.tile(uy.ravel(), reps),
+        t_max,
+        scene.half,
+    )
     best = (t.reshape(reps, n, k) - surface[:, None, None]).min(axis=0)
     best = np.minimum(best, float(depth))
-    best = np.minimum(best, walls(np.broadcast_to(px, (n, k)), np.broadcast_to(py, (n, k)),
-                                  ux, uy, scene.size, inset=r))
-    if len(scene.circles) > 1:
-        reach = depth + 2 * r + float(scene.circles[:, 2].max())
-        i, j = _pairs_within(scene, reach)
-        if i.size:
-            c = scene.circles[j]
-            t = circle_hits(np.repeat(scene.x[i], k), np.repeat(scene.y[i], k),
-                            ux[i].ravel(), uy[i].ravel(), np.repeat(c[:, 0], k),
-                            np.repeat(c[:, 1], k), np.repeat(c[:, 2] + r, k)).reshape(-1, k)
-            np.minimum.at(best, i, t)
+    best = np.minimum(
+        best,
+        walls(
+            np.broadcast_to(px, (n, k)), np.broadcast_to(py, (n, k)), ux, uy, scene.size, inset=r
+        ),
+    )
+    j, ok = scene.near(depth + 2 * r + scene.radius)
+    if j.shape[1]:
+        best = np.minimum(best, _circle_t(scene, j, ok, ux, uy, r).min(axis=1))
     return np.clip(best, 0.0, depth)
 
 
-def _first_hits(scene: Scene, angles: np.ndarray, t_max: float, inflate: float,
-                circle_kind: int = Kind.ROBOT):
+def _first_hits(
+    scene: Scene, angles: np.ndarray, t_max: float, inflate: float, circle_kind: int = Kind.ROBOT
+):
     """Nearest hit along thin rays from robot centres: distance, kind, and what was hit.
 
     Returns:
@@ -113,28 +160,13 @@ def _first_hits(scene: Scene, angles: np.ndarray, t_max: float, inflate: float,
     t_wall = np.where(t_wall <= t_max, t_wall, np.inf)
     t_circ = np.full((n, k), np.inf)
     circ = np.full((n, k), -1, dtype=np.int64)
-    if len(scene.circles) > 1:
-        reach = t_max + float(scene.circles[:, 2].max()) + inflate
-        i, j = _pairs_within(scene, reach)
-        if i.size:
-            c = scene.circles[j]
-            t = circle_hits(np.repeat(scene.x[i], k), np.repeat(scene.y[i], k),
-                            ux[i].ravel(), uy[i].ravel(), np.repeat(c[:, 0], k),
-                            np.repeat(c[:, 1], k), np.repeat(c[:, 2] + inflate, k)).reshape(-1, k)
-            t = np.where(t <= t_max, t, np.inf)
-            # Keep, per (robot, ray), the nearest circle: sort pairs by distance, first wins.
-            rows = np.repeat(i, k)
-            cols = np.tile(np.arange(k), i.size)
-            tv = t.ravel()
-            jv = np.repeat(j, k)
-            hit = np.isfinite(tv)
-            rows, cols, tv, jv = rows[hit], cols[hit], tv[hit], jv[hit]
-            order = np.lexsort((tv, cols, rows))
-            rows, cols, tv, jv = rows[order], cols[order], tv[order], jv[order]
-            first = np.ones(rows.size, dtype=bool)
-            first[1:] = (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])
-            t_circ[rows[first], cols[first]] = tv[first]
-            circ[rows[first], cols[first]] = jv[first]
+    j, ok = scene.near(t_max + scene.radius + inflate)
+    if j.shape[1]:
+        tc = _circle_t(scene, j, ok, ux, uy, inflate)  # (n, m, k)
+        nearest = np.argmin(tc, axis=1)  # (n, k)
+        t_circ = np.take_along_axis(tc, nearest[:, None, :], axis=1)[:, 0, :]
+        t_circ = np.where(t_circ <= t_max, t_circ, np.inf)
+        circ = np.where(np.isfinite(t_circ), np.take_along_axis(j, nearest, axis=1), -1)
     flat_kinds = scene.lattice.ravel()
     item_kind = np.where(cell >= 0, flat_kinds[np.maximum(cell, 0)], 0)
     t = np.minimum(np.minimum(t_item, t_wall), t_circ)
@@ -187,8 +219,9 @@ def camera(scene: Scene, n_rays: int, fov: float, camera_range: float):
         hit = ids >= 0
         if not hit.any():
             continue
-        pairs = np.unique(np.stack([robot_idx[hit], ids[hit]], axis=1), axis=0)
-        rob, obj = pairs[:, 0], pairs[:, 1]
+        span = int(ids.max()) + 1
+        key = np.unique(robot_idx[hit] * span + ids[hit])  # one int per (robot, object)
+        rob, obj = key // span, key % span
         if is_item:
             ox, oy = obj // size + 0.5, obj % size + 0.5
             kinds = scene.lattice.ravel()[obj]
@@ -199,8 +232,13 @@ def camera(scene: Scene, n_rays: int, fov: float, camera_range: float):
         dist = np.hypot(dx, dy)
         bearing = (np.arctan2(dy, dx) - scene.theta[rob] + np.pi) % (2 * np.pi) - np.pi
         ok = dist <= camera_range
-        for r, kd, b, d in zip(rob[ok].tolist(), kinds[ok].tolist(), bearing[ok].tolist(),
-                               dist[ok].tolist(), strict=True):
+        for r, kd, b, d in zip(
+            rob[ok].tolist(),
+            kinds[ok].tolist(),
+            bearing[ok].tolist(),
+            dist[ok].tolist(),
+            strict=True,
+        ):
             out[r].append((kd, b, d))
     for lst in out:
         lst.sort(key=lambda e: e[2])

@@ -19,36 +19,81 @@ def add_spec_flags(p: argparse.ArgumentParser) -> None:
     """The flags that make a RunSpec (each defaults to None so files can fill it in)."""
     d = RunSpec.__dataclass_fields__
     g = p.add_argument_group("trial configuration (flags override a scenario file)")
-    g.add_argument("--algorithm", help=f"controller: naive, desert_ant, honey_bee "
-                   f"(default {d['algorithm'].default})")
+    g.add_argument(
+        "--algorithm",
+        help=f"controller: naive, desert_ant, honey_bee (default {d['algorithm'].default})",
+    )
     g.add_argument("--backend", help=f"continuous or grid (default {d['backend'].default})")
-    g.add_argument("--distribution", help="item distribution epsilon: uniform, gaussian, vein, "
-                   f"clustered (default {d['distribution'].default})")
-    g.add_argument("--size", type=int, metavar="LAMBDA",
-                   help=f"arena side in cells, one cell = one e-puck diameter, 7 cm "
-                   f"(default {d['size'].default})")
-    g.add_argument("--density", type=float, metavar="P",
-                   help=f"fraction of cells holding an item, (0, 1] (default {d['density'].default})")
-    g.add_argument("--ratio", type=float, metavar="R",
-                   help=f"fraction of items that are prioritized, [0, 1] "
-                   f"(default {d['ratio'].default})")
-    g.add_argument("--tau", type=float, metavar="TAU0",
-                   help=f"tau(0), fraction of robots starting on P items, [0, 1] "
-                   f"(default {d['tau'].default})")
-    g.add_argument("--swarm-density", type=float, metavar="C",
-                   help=f"robots = round(C x LAMBDA), (0, 1] (default {d['swarm_density'].default})")
-    g.add_argument("--steps", type=int,
-                   help=f"trial length in source steps; one step = the time to cross one cell at "
-                   f"cruise speed, 0.7 s (default {d['steps'].default})")
-    g.add_argument("--record-every", type=int, metavar="STEPS",
-                   help=f"time-series period in steps (default {d['record_every'].default})")
-    g.add_argument("--param", action="append", default=[], metavar="SECTION.NAME=VALUE",
-                   help="override an engine or controller parameter, e.g. navigation.depth=4 or "
-                   "honey_bee.t_wait=300 (repeatable)")
+    g.add_argument(
+        "--distribution",
+        help="item distribution epsilon: uniform, gaussian, vein, "
+        f"clustered (default {d['distribution'].default})",
+    )
+    g.add_argument(
+        "--size",
+        type=int,
+        metavar="LAMBDA",
+        help=f"arena side in cells, one cell = one e-puck diameter, 7 cm "
+        f"(default {d['size'].default})",
+    )
+    g.add_argument(
+        "--density",
+        type=float,
+        metavar="P",
+        help=f"fraction of cells holding an item, (0, 1] (default {d['density'].default})",
+    )
+    g.add_argument(
+        "--ratio",
+        type=float,
+        metavar="R",
+        help=f"fraction of items that are prioritized, [0, 1] (default {d['ratio'].default})",
+    )
+    g.add_argument(
+        "--tau",
+        type=float,
+        metavar="TAU0",
+        help=f"tau(0), fraction of robots starting on P items, [0, 1] (default {d['tau'].default})",
+    )
+    g.add_argument(
+        "--swarm-density",
+        type=float,
+        metavar="C",
+        help=f"robots = round(C x LAMBDA), (0, 1] (default {d['swarm_density'].default})",
+    )
+    g.add_argument(
+        "--steps",
+        type=int,
+        help=f"trial length in source steps; one step = the time to cross one cell at "
+        f"cruise speed, 0.7 s (default {d['steps'].default})",
+    )
+    g.add_argument(
+        "--record-every",
+        type=int,
+        metavar="STEPS",
+        help=f"time-series period in steps (default {d['record_every'].default})",
+    )
+    g.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="SECTION.NAME=VALUE",
+        help="override an engine or controller parameter, e.g. navigation.depth=4 or "
+        "honey_bee.t_wait=300 (repeatable)",
+    )
 
 
-_FLAG_KEYS = ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
-              "swarm_density", "steps", "record_every")
+_FLAG_KEYS = (
+    "algorithm",
+    "backend",
+    "distribution",
+    "size",
+    "density",
+    "ratio",
+    "tau",
+    "swarm_density",
+    "steps",
+    "record_every",
+)
 
 
 def spec_from_args(args: argparse.Namespace, base: dict[str, Any] | None = None) -> RunSpec:
@@ -81,8 +126,15 @@ def progress_bar(total: int, desc: str, enabled: bool):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="step", unit_scale=True, file=sys.stderr,
-                dynamic_ncols=True, mininterval=0.5)
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit="step",
+        unit_scale=True,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        mininterval=0.5,
+    )
 
 
 def clean_json(value: Any) -> Any:

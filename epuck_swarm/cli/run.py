@@ -19,19 +19,29 @@ from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_fr
 def add_parser(sub) -> None:
     """Register the ``run`` subcommand."""
     p = sub.add_parser(
-        "run", help="run trials of one configuration",
+        "run",
+        help="run trials of one configuration",
         description="Run trials. SOURCE may be a scenario file (.toml) or a world file "
         "(epuck-swarm world generate); flags override what the file sets.",
     )
-    p.add_argument("source", nargs="?", metavar="SOURCE",
-                   help="a scenario (.toml) or world file; default: generate from the flags")
+    p.add_argument(
+        "source",
+        nargs="?",
+        metavar="SOURCE",
+        help="a scenario (.toml) or world file; default: generate from the flags",
+    )
     add_spec_flags(p)
     g = p.add_argument_group("runs and output")
-    g.add_argument("--seed", type=int, help="seed of the first run; run i uses seed + i "
-                   "(default 0)")
+    g.add_argument(
+        "--seed", type=int, help="seed of the first run; run i uses seed + i (default 0)"
+    )
     g.add_argument("--runs", type=int, help="independent runs (default 1)")
-    g.add_argument("--out", type=Path, metavar="FILE.parquet",
-                   help="write one Parquet row per run (written after each run, atomically)")
+    g.add_argument(
+        "--out",
+        type=Path,
+        metavar="FILE.parquet",
+        help="write one Parquet row per run (written after each run, atomically)",
+    )
     g.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     g.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.add_argument("--demo", action="store_true", help=argparse.SUPPRESS)
@@ -121,23 +131,31 @@ def cmd_run(args) -> int:
 def _mapping(r: TrialResult) -> str:
     if r.backend == "grid":
         return "grid: one step = one cell move (the source's unit)"
-    return (f"continuous: one step = {r.step_seconds:.3f} s, the time an e-puck needs to cross "
-            f"one cell ({r.config['cell_size']} m) at "
-            f"cruise speed {r.config['physics']['cruise_speed']} m/s")
+    return (
+        f"continuous: one step = {r.step_seconds:.3f} s, the time an e-puck needs to cross "
+        f"one cell ({r.config['cell_size']} m) at "
+        f"cruise speed {r.config['physics']['cruise_speed']} m/s"
+    )
 
 
 def _print_summary(s: dict, results: list[TrialResult]) -> None:
     cfg = s["config"]
-    print(f"{s['algorithm']} on {s['backend']}: Lambda={cfg['size']} p={cfg['density']} "
-          f"r={cfg['ratio']} {cfg['distribution']} tau0={cfg['tau']} c={cfg['swarm_density']} "
-          f"({results[0].n_robots} robots), {cfg['steps']} steps")
+    print(
+        f"{s['algorithm']} on {s['backend']}: Lambda={cfg['size']} p={cfg['density']} "
+        f"r={cfg['ratio']} {cfg['distribution']} tau0={cfg['tau']} c={cfg['swarm_density']} "
+        f"({results[0].n_robots} robots), {cfg['steps']} steps"
+    )
     print(f"time mapping: {s['time_mapping']}")
     for r in results:
-        print(f"  seed {r.seed}: E_P = {_fmt(r.E_P)} ({r.delivered_P}/{r.items_P} P), "
-              f"E_NP = {_fmt(r.E_NP)} ({r.delivered_NP}/{r.items_NP} NP), "
-              f"{r.wall_seconds:.1f} s")
-    print(f"mean over {len(results)} run(s): E_P = {_fmt(s['E_P'])}, E_NP = {_fmt(s['E_NP'])}; "
-          f"wall {s['wall_seconds']:.1f} s")
+        print(
+            f"  seed {r.seed}: E_P = {_fmt(r.E_P)} ({r.delivered_P}/{r.items_P} P), "
+            f"E_NP = {_fmt(r.E_NP)} ({r.delivered_NP}/{r.items_NP} NP), "
+            f"{r.wall_seconds:.1f} s"
+        )
+    print(
+        f"mean over {len(results)} run(s): E_P = {_fmt(s['E_P'])}, E_NP = {_fmt(s['E_NP'])}; "
+        f"wall {s['wall_seconds']:.1f} s"
+    )
     if s["out"]:
         print(f"results: {s['out']}")
 

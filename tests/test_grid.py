@@ -1,0 +1,290 @@
+"""The grid backend: invariants, determinism, sensors on hand-built worlds, and the CLI."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from epuck_swarm.backends.grid import TIME_MAPPING, GridBackend, GridOptions
+from epuck_swarm.cli import main
+from epuck_swarm.config import Engine, engine_with
+from epuck_swarm.contract import STOP, Action, Dance, Kind
+from epuck_swarm.runspec import RunSpec
+from epuck_swarm.trial import Trial
+from epuck_swarm.world import World, nest_layout
+
+SIZE = 20
+
+
+def hand_world(items: dict[tuple[int, int], Kind] | None = None, size: int = SIZE) -> World:
+    grid = np.zeros((size, size), dtype=np.int8)
+    for (x, y), k in (items or {}).items():
+        grid[x, y] = k
+    sinks, start = nest_layout(size)
+    start = start[grid[start[:, 0], start[:, 1]] == 0]
+    return World(items=grid, sinks=sinks, start_cells=start)
+
+
+def scene(robots, items=None, engine: Engine | None = None, options=None) -> GridBackend:
+    """A backend with robots at ``[(x, y, heading_index), ...]``."""
+    b = GridBackend(hand_world(items), engine or Engine(), len(robots), seed=0, options=options)
+    b.place(np.array([(x, y) for x, y, _ in robots]), [h for _, _, h in robots])
+    return b
+
+
+def idle(b: GridBackend, **overrides) -> list[Action]:
+    acts = [STOP] * b.n_robots
+    for i, a in overrides.items():
+        acts[int(i[1:])] = a
+    return acts
+
+
+# ----------------------------------------------------------------------------- invariants
+def check_invariants(b: GridBackend, before: np.ndarray) -> None:
+    cells = b.cells()
+    assert len({tuple(c) for c in cells.tolist()}) == b.n_robots, "two robots in one cell"
+    assert not b.lattice()[cells[:, 0], cells[:, 1]].any(), "a robot on an item"
+    assert ((cells >= 0) & (cells < b.world.size)).all()
+    assert np.abs(cells - before).max() <= 1, "a move longer than one neighbour"
+    occ = b.occupancy()
+    assert np.count_nonzero(occ == Kind.ROBOT) == b.n_robots
+    b.ledger.check(b.world_counts())
+    carried = b.carried()
+    for k in (Kind.P, Kind.NP):
+        assert np.count_nonzero(carried == k) == b.ledger.carried[k]
+
+
+@pytest.mark.parametrize("algorithm", ["naive", "desert_ant", "honey_bee"])
+def test_invariants_every_step(algorithm):
+    spec = RunSpec(algorithm=algorithm, backend="grid", size=30, density=0.5, ratio=0.5,
+                   tau=0.5, swarm_density=0.5, steps=300)
+    trial = Trial.build(spec, 3)
+    b = trial.backend
+    for _ in range(spec.steps):
+        before = b.cells()
+        trial.step()
+        check_invariants(b, before)
+    assert sum(b.ledger.delivered.values()) + sum(b.ledger.carried.values()) > 0
+
+
+# ----------------------------------------------------------------------------- determinism
+def _trace(seed: int, steps: int = 150) -> str:
+    spec = RunSpec(algorithm="naive", backend="grid", size=30, density=0.5, ratio=0.5,
+                   tau=0.5, swarm_density=0.5, steps=steps)
+    trial = Trial.build(spec, seed)
+    h = hashlib.sha256()
+    for _ in range(steps):
+        trial.step()
+        h.update(trial.backend.poses().tobytes())
+        h.update(trial.backend.carried().tobytes())
+    return h.hexdigest()
+
+
+def test_same_seed_same_run_and_different_seeds_differ():
+    assert _trace(5) == _trace(5)
+    assert _trace(5) != _trace(6)
+
+
+def test_identical_across_processes():
+    code = "import sys; sys.path.insert(0, 'tests'); from test_grid import _trace; print(_trace(5))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={"PYTHONHASHSEED": "123", "PATH": ""})
+    assert out.stdout.strip() == _trace(5)
+
+
+# ----------------------------------------------------------------------------- sensors
+def test_proximity_readings_and_kinds():
+    # heading east (0); NP two cells ahead, P adjacent north, wall two cells south
+    b = scene([(10, 1, 0)], {(12, 1): Kind.NP, (10, 2): Kind.P})
+    p = b.sense()[0]
+    assert p.proximity[0] == pytest.approx(0.8) and p.proximity_kinds[0] == Kind.NP
+    assert p.proximity[7] == pytest.approx(0.8) and p.proximity_kinds[7] == Kind.NP  # 343 deg
+    assert p.proximity[2] == pytest.approx(1.0) and p.proximity_kinds[2] == Kind.P  # 90 deg
+    assert p.proximity[5] == pytest.approx(0.8) and p.proximity_kinds[5] == Kind.WALL  # 270
+    assert p.proximity_kinds[3] == Kind.NOTHING and p.proximity[3] == 0.0
+
+
+def test_proximity_diagonal_falls_with_the_gap_and_turns_with_heading():
+    b = scene([(10, 10, 2)], {(12, 12): Kind.P})  # heading north; item at 45 deg = bearing -45
+    p = b.sense()[0]
+    # sensor at 310 deg reads direction 315 = absolute 45 deg: two diagonal steps
+    assert p.proximity[6] == pytest.approx(1 - math.sqrt(2) / 5)
+    assert p.proximity_kinds[6] == Kind.P
+    assert max(p.proximity[:6]) == 0.0
+
+
+def test_camera_line_of_sight_occlusion():
+    items = {(11, 10): Kind.P, (12, 10): Kind.NP, (10, 13): Kind.NP, (14, 14): Kind.P}
+    b = scene([(10, 10, 0), (7, 10, 4)], items)
+    p = b.sense()[0]
+    seen = {(d.kind, round(d.bearing, 3), round(d.distance, 3)) for d in p.camera}
+    assert (Kind.P, 0.0, 1.0) in seen
+    assert not any(d.kind == Kind.NP and d.distance == pytest.approx(2.0) for d in p.camera)
+    assert (Kind.NP, round(math.pi / 2, 3), 3.0) in seen
+    assert (Kind.ROBOT, round(-math.pi, 3), 3.0) in seen
+    assert all(d.distance <= 5.0 for d in p.camera)  # (14, 14) is 5.66 away
+    assert [d.distance for d in p.camera] == sorted(d.distance for d in p.camera)
+    # the second robot faces west: the first robot is behind it, at bearing -pi
+    q = b.sense()[1]
+    assert any(d.kind == Kind.ROBOT and abs(abs(d.bearing) - math.pi) < 1e-9 for d in q.camera)
+
+
+def test_camera_fov_cone():
+    eng = engine_with({"sensors": {"camera_fov": math.pi / 2}})
+    b = scene([(10, 10, 0)], {(12, 10): Kind.P, (8, 10): Kind.P}, engine=eng)
+    p = b.sense()[0]
+    assert [(d.kind, d.distance) for d in p.camera] == [(Kind.P, 2.0)]
+
+
+def test_beacons_and_at_sink():
+    b = scene([(0, 0, 0)])
+    sink_p = b.world.sink(Kind.P)
+    b.place(np.array([[sink_p.x0 - 1, 1]]), [0])
+    p = b.sense()[0]
+    assert p.sink_p.at_sink and not p.sink_np.at_sink
+    cx, cy = sink_p.centre
+    x, y = sink_p.x0 - 1 + 0.5, 1.5
+    assert p.sink_p.bearing == pytest.approx(math.atan2(cy - y, cx - x))
+    assert p.sink_p.distance == pytest.approx(math.hypot(cx - x, cy - y))
+    b.place(np.array([[sink_p.x0 - 2, 1]]), [2])
+    p = b.sense()[0]
+    assert not p.sink_p.at_sink
+    assert p.sink_p.bearing == pytest.approx(math.atan2(cy - y, cx - x + 1) - math.pi / 2)
+
+
+def test_gripper_takes_item_nearest_heading_and_frees_cell():
+    b = scene([(10, 10, 0)], {(11, 10): Kind.P, (10, 11): Kind.P, (9, 10): Kind.NP})
+    p = b.sense()[0]
+    assert p.loadable == frozenset({Kind.P, Kind.NP})
+    b.step(idle(b, r0=Action(heading=math.pi / 2, grip=Kind.P)))  # north item
+    assert b.carried()[0] == Kind.P and b.lattice()[10, 11] == 0 and b.lattice()[11, 10] == 1
+    assert b.ledger.in_world[Kind.P] == 1 and b.ledger.carried[Kind.P] == 1
+    p = b.sense()[0]
+    assert p.carrying == Kind.P
+    b.step(idle(b, r0=Action(heading=None, grip=Kind.NP)))  # already carrying: refused
+    assert b.lattice()[9, 10] == Kind.NP
+    b.ledger.check(b.world_counts())
+
+
+def test_release_only_at_the_right_sink():
+    b = scene([(10, 10, 0)], {(11, 10): Kind.NP})
+    b.step(idle(b, r0=Action(heading=None, grip=Kind.NP)))
+    b.step(idle(b, r0=Action(heading=None, release=True)))
+    assert b.carried()[0] == Kind.NP  # refused away from the sinks
+    sink_p, sink_np = b.world.sink(Kind.P), b.world.sink(Kind.NP)
+    b.place(np.array([[sink_p.x0, 1]]), [0])
+    b.step(idle(b, r0=Action(heading=None, release=True)))
+    assert b.carried()[0] == Kind.NP  # the P sink refuses NP
+    b.place(np.array([[sink_np.x1 - 1, 1]]), [0])
+    b.step(idle(b, r0=Action(heading=None, release=True)))
+    assert b.carried()[0] == 0 and b.ledger.delivered[Kind.NP] == 1
+    b.ledger.check(b.world_counts())
+
+
+# ----------------------------------------------------------------------------- motion
+def test_straight_move_blocked_and_avoidance_goes_round():
+    b = scene([(10, 10, 0)], {(11, 10): Kind.NP})
+    b.step(idle(b, r0=Action(heading=0.0, avoid=False)))
+    assert b.cells()[0].tolist() == [10, 10]
+    b.step(idle(b, r0=Action(heading=0.0, avoid=True)))
+    assert b.cells()[0].tolist() in ([11, 11], [11, 9])
+    assert b.sense()[0].heading in (pytest.approx(math.pi / 4), pytest.approx(-math.pi / 4))
+
+
+def test_literal_minimum_waits_behind_an_obstacle():
+    wall = {(11, y): Kind.NP for y in range(5, 16)} | {(12, 11): Kind.NP, (12, 9): Kind.NP}
+    b = scene([(10, 10, 0)], wall, options=GridOptions(skip_blocked=False))
+    b.step(idle(b, r0=Action(heading=0.0)))
+    assert b.cells()[0].tolist() == [10, 10]
+    b = scene([(10, 10, 0)], wall)
+    b.step(idle(b, r0=Action(heading=0.0)))
+    assert b.cells()[0].tolist() in ([10, 11], [10, 9])
+
+
+def test_conflict_one_winner_and_queues_advance_together():
+    b = scene([(9, 10, 0), (11, 10, 4)])
+    b.step([Action(heading=0.0, avoid=False)] * 2)
+    cells = sorted(b.cells().tolist())
+    assert [10, 10] in cells and cells.count([10, 10]) == 1
+    assert sorted(map(tuple, cells)) != [(9, 10), (11, 10)]
+    q = scene([(5, 10, 0), (6, 10, 0), (7, 10, 0)])
+    q.step([Action(heading=0.0, avoid=False)] * 3)
+    assert sorted(q.cells().tolist()) == [[6, 10], [7, 10], [8, 10]]
+
+
+def test_path_integration_is_the_offset_from_the_start():
+    b = scene([(10, 10, 0)])
+    for bearing in (0.0, math.pi / 4, math.pi / 2):
+        b.step([Action(heading=bearing, avoid=False)])
+    p = b.sense()[0]
+    cell = b.cells()[0]
+    assert p.position == (float(cell[0] - 10), float(cell[1] - 10))
+    assert p.heading == pytest.approx(b.poses()[0, 2])
+    assert b.poses()[0, :2].tolist() == [cell[0] + 0.5, cell[1] + 0.5]
+
+
+def test_broadcast_heard_within_radius_with_sender_bearing():
+    dance = Dance((3.0, 4.0), 0.9, Kind.P)
+    b = scene([(10, 10, 0), (10, 13, 0), (10, 17, 0)])
+    b.step([Action(heading=None, broadcast=dance), STOP, STOP])
+    ps = b.sense()
+    assert ps[0].messages == () and ps[2].messages == ()
+    (m,) = ps[1].messages
+    assert m.dance == dance and m.distance == pytest.approx(3.0)
+    assert m.bearing == pytest.approx(-math.pi / 2)
+    assert b.sense()[1].messages == ()  # heard once
+
+
+def test_unchanged_robot_gets_the_same_perception():
+    b = scene([(10, 10, 0), (2, 15, 0)])
+    first = b.sense()
+    b.step([STOP, Action(heading=0.0)])
+    second = b.sense()
+    assert second[0] is first[0]
+    assert second[1] is not first[1]
+
+
+# ----------------------------------------------------------------------------- end to end
+def test_cli_run_grid_backend(capsys):
+    code = main(["run", "--backend", "grid", "--size", "20", "--steps", "50", "--runs", "2",
+                 "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["backend"] == "grid" and out["step_seconds"] == 1.0
+    assert out["time_mapping"].startswith("grid: one step = one cell move")
+    assert TIME_MAPPING.startswith("grid")
+
+
+@pytest.mark.slow
+def test_scenario_b_honey_bee_beats_naive():
+    """A reduced scenario B (fewer steps, 2 runs): the honey bee clears NP and gets more P."""
+    from worlds.scenario import SCENARIO_DIR, load_scenario
+
+    sc = load_scenario(SCENARIO_DIR / "scenario_b.toml")
+    kw = dict(sc.spec) | {"size": 50, "steps": 1500}
+    e = {}
+    for algorithm in ("honey_bee", "naive"):
+        spec = RunSpec(**(kw | {"algorithm": algorithm}))
+        e[algorithm] = np.mean([Trial.build(spec, s).run().E_P for s in (1, 2)])
+    assert e["honey_bee"] > e["naive"]
+
+
+def test_compare_runs_both_backends(tmp_path, capsys):
+    pytest.importorskip("pymunk")
+    from worlds.scenario import SCENARIO_DIR
+
+    png = tmp_path / "cmp.png"
+    code = main(["compare", str(SCENARIO_DIR / "demo.toml"), "--steps", "20", "--runs", "1",
+                 "--record-every", "10", "--json", "--plot", str(png)])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["backends"]) == {"grid", "continuous"}
+    assert [r["t"] for r in out["table"]] == [0, 10, 20]
+    assert out["time_mapping"]["grid"].startswith("grid: one step = one cell move")
+    assert png.stat().st_size > 0
