@@ -12,6 +12,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..results import to_row, write_parquet
+from ..world import load_world
 from ..trial import TrialResult, run_one
 from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_from_args
 
@@ -89,6 +90,8 @@ def cmd_run(args) -> int:
     seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
     runs = args.runs if args.runs is not None else (file_runs if file_runs is not None else 1)
     seeds = seeds_for(seed, runs)
+    if spec.world is not None:
+        spec.n_robots(load_world(spec.world))  # a bad file fails here, before any output
     chatty = not (args.quiet or args.json)
     if chatty and description:
         print(description, file=sys.stderr)

@@ -1,0 +1,75 @@
+"""The run command line: output contract and one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from epuck_swarm.cli import main
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "epuck_swarm", *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+@pytest.mark.parametrize("args,field", [
+    (["--density", "1.5"], "--density"),
+    (["--algorithm", "foo"], "--algorithm"),
+    (["--size", "0"], "--size"),
+    (["--ratio", "-0.1"], "--ratio"),
+    (["--backend", "quantum"], "--backend"),
+    (["--param", "navigation.depth=-1"], "navigation.depth"),
+    (["--param", "nonsense"], "--param"),
+    (["/nonexistent/world.npz"], "SOURCE"),
+])
+def test_bad_input_is_one_line_and_exit_2(args, field, capsys):
+    assert main(["run", "--steps", "5", "--quiet", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert field in err and "allowed" in err
+
+
+def test_corrupt_world_file_no_traceback(tmp_path):
+    bad = tmp_path / "broken.world"
+    bad.write_bytes(b"this is not a world")
+    r = run_cli("run", str(bad), "--steps", "5")
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "world file" in r.stderr
+
+
+def test_argparse_errors_are_one_line(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["run", "--density", "lots"])
+    assert e.value.code == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_json_output_and_parquet(tmp_path, capsys):
+    out = tmp_path / "runs.parquet"
+    code = main(["run", "--size", "12", "--density", "0.2", "--steps", "60", "--record-every",
+                 "20", "--runs", "2", "--seed", "7", "--json", "--out", str(out)])
+    assert code == 0
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    for key in ("algorithm", "backend", "seeds", "E_P", "E_NP", "runs", "series", "config",
+                "step_seconds", "wall_seconds"):
+        assert key in doc
+    assert doc["seeds"] == [7, 8]
+    assert doc["series"]["t"] == [0, 20, 40, 60]
+    assert set(doc["series"]) >= {"t", "E_P", "E_NP", "tau"}
+    assert doc["step_seconds"] == pytest.approx(0.7)
+    assert doc["config"]["navigation"]["avoid_weight"] == 0.5
+    assert captured.err == ""  # no progress bar with --json
+    frame = pd.read_parquet(out)
+    assert len(frame) == 2 and list(frame["seed"]) == [7, 8]
+    assert list(frame["series.t"].iloc[0]) == [0, 20, 40, 60]
+
+
+def test_help_states_units_and_defaults():
+    r = run_cli("run", "--help")
+    assert r.returncode == 0
+    assert "cells" in r.stdout and "default 10000" in r.stdout and "0.7 s" in r.stdout
