@@ -12,8 +12,8 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..results import to_row, write_parquet
-from ..world import load_world
 from ..trial import TrialResult, run_one
+from ..world import load_world
 from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_from_args
 
 
