@@ -84,7 +84,7 @@ class ContinuousBackend:
         self._moving = np.zeros(n_robots, dtype=bool)
         self._avoid = np.ones(n_robots, dtype=bool)
         self._speed = np.ones(n_robots)
-        self._messages: list[list[Message]] = [[] for _ in range(n_robots)]
+        self._pending: list[tuple[float, float, int, object]] = []
         self._sinks = [world.sink(k) for k in ITEM_KINDS]
         #: Seconds spent per part (sensing, avoidance, physics), for ``epuck-swarm bench``.
         self.timing: dict[str, float] = defaultdict(float)
@@ -299,8 +299,7 @@ class ContinuousBackend:
         k_t = [tuple(row) for row in k.tolist()]
         pi = self.pi.tolist()
         carried = self._carried.tolist()
-        messages = self._messages
-        self._messages = [[] for _ in range(self.n_robots)]
+        messages = self._deliver(pose)
         out = []
         for i in range(self.n_robots):
             out.append(
@@ -404,20 +403,28 @@ class ContinuousBackend:
         self._carried[i] = 0
 
     def _broadcast(self, actions: Sequence[Action], pose: np.ndarray) -> None:
-        senders = [i for i, a in enumerate(actions) if a.broadcast is not None]
-        if not senders:
-            return
+        """Remember this step's dances with where each dancer stood when it sent them.
+
+        They are heard at the next ``sense``, where the range and bearing are measured from
+        each receiver's pose at that moment, so a receiver that moved in between still gets
+        the sender's position right (the dance's site offset is from that position).
+        """
+        self._pending = [(pose[i, 0], pose[i, 1], i, a.broadcast)
+                         for i, a in enumerate(actions) if a.broadcast is not None]
+
+    def _deliver(self, pose: np.ndarray) -> list[list[Message]]:
+        inbox: list[list[Message]] = [[] for _ in range(self.n_robots)]
         radius = self.engine.sensors.comm_radius
-        for s in senders:
-            dx = pose[s, 0] - pose[:, 0]
-            dy = pose[s, 1] - pose[:, 1]
+        for sx, sy, s, dance in self._pending:
+            dx = sx - pose[:, 0]
+            dy = sy - pose[:, 1]
             dist = np.hypot(dx, dy)
             bearing = (np.arctan2(dy, dx) - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
             for r in np.flatnonzero(dist <= radius).tolist():
                 if r != s:
-                    self._messages[r].append(
-                        Message(actions[s].broadcast, float(bearing[r]), float(dist[r]))
-                    )
+                    inbox[r].append(Message(dance, float(bearing[r]), float(dist[r])))
+        self._pending = []
+        return inbox
 
     def _tick(self, replan: bool) -> None:
         eng = self.engine
