@@ -20,7 +20,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 import typing
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -28,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from .config import ENGINE_SECTIONS
-from .errors import ConfigError
+from .errors import ConfigError, read_toml
 from .runspec import RunSpec
 from .seeding import check_seed
 
@@ -306,11 +305,5 @@ def parse_design(data: dict[str, Any], where: str = "design",
 def load_design(path: str | Path) -> Design:
     """Read and parse a design file."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError("DESIGN", str(path), "an existing design file (.toml)")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        msg = str(e).splitlines()[0] if str(e) else "invalid TOML"
-        raise ConfigError(f"design file {path}", msg, "valid TOML") from None
+    data = read_toml(path, "design file", "DESIGN")
     return parse_design(data, where=path.name, root=path.parent)

@@ -8,12 +8,11 @@ tables override engine or controller parameters. A ``world`` path is relative to
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from epuck_swarm.errors import ConfigError
+from epuck_swarm.errors import ConfigError, read_toml
 
 SPEC_KEYS = ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
              "swarm_density", "steps", "record_every", "world")
@@ -44,13 +43,7 @@ class Scenario:
 def load_scenario(path: str | Path) -> Scenario:
     """Parse and check a scenario file; one-line ConfigErrors for every problem."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError("scenario file", str(path), "an existing .toml file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        msg = str(e).splitlines()[0] if str(e) else "invalid TOML"
-        raise ConfigError(f"scenario file {path}", msg, "valid TOML") from None
+    data = read_toml(path, "scenario file", "scenario file")
     allowed = SPEC_KEYS + RUN_KEYS + OTHER_KEYS
     for key in data:
         if key not in allowed:
