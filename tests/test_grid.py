@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,7 +16,7 @@ import pytest
 from epuck_swarm.backends.grid import TIME_MAPPING, GridBackend, GridOptions
 from epuck_swarm.cli import main
 from epuck_swarm.config import Engine, engine_with
-from epuck_swarm.contract import STOP, Action, Dance, Kind
+from epuck_swarm.contract import STOP, Action, Beacon, Dance, Kind, Perception
 from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
 from epuck_swarm.world import World, nest_layout
@@ -92,7 +94,9 @@ def test_same_seed_same_run_and_different_seeds_differ():
 
 
 def test_identical_across_processes():
-    code = "import sys; sys.path.insert(0, 'tests'); from test_grid import _trace; print(_trace(5))"
+    here = Path(__file__).resolve().parent
+    code = f"import sys; sys.path.insert(0, {str(here)!r}); from test_grid import _trace; " \
+           "print(_trace(5))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={"PYTHONHASHSEED": "123", "PATH": ""})
     assert out.stdout.strip() == _trace(5)
@@ -248,6 +252,11 @@ def test_unchanged_robot_gets_the_same_perception():
     second = b.sense()
     assert second[0] is first[0]
     assert second[1] is not first[1]
+    p = second[1]
+    assert type(p) is Perception and type(p.sink_p) is Beacon
+    assert p == dataclasses.replace(p)  # equal to one built by the dataclass __init__
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.heading = 0.0
 
 
 # ----------------------------------------------------------------------------- end to end

@@ -49,13 +49,23 @@ from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
 from ..world import World
 from .grid_perception import PerceptionBuilder
-from .grid_tables import DIR_ANGLES, N_DIR, GridTables, linear_reading, wrap_array
+from .grid_tables import (
+    DIR_ANGLES,
+    EDGE_EPS,
+    N_DIR,
+    GridTables,
+    linear_reading,
+    wrap_array,
+)
 
 #: What a grid step is, for every result.
 TIME_MAPPING = "grid: one step = one cell move"
 
 _ROBOT = np.int8(Kind.ROBOT)
 _NAN = float("nan")
+#: Added to d_q of an occupied neighbour under ``skip_blocked``: more than any free direction
+#: can score (d_q <= 1 plus the tie-break), so a blocked one wins only when all are blocked.
+_BLOCKED_PENALTY = 2.0
 _HEADING_OF = attrgetter("heading")
 _SPEED_OF = attrgetter("speed")
 _SPECIAL_OF = attrgetter("grip", "release", "broadcast")
@@ -257,15 +267,15 @@ class GridBackend:
         opt = self.options
         half = nav.field_of_view / 2
         offset = np.abs(wrap_array(DIR_ANGLES[None, :] - theta[:, None]))
-        in_fov = offset <= half + 1e-9
+        in_fov = offset <= half + EDGE_EPS
         in_fov[np.arange(idx.size), offset.argmin(axis=1)] = True  # f narrower than 45 deg
         steps, rays = self._scan(self._loc[idx])
         clarity = linear_reading(steps, nav.depth)
-        directness = np.minimum(offset / max(half, 1e-12), 1.0)
+        directness = np.minimum(offset / half, 1.0)
         d = nav.avoid_weight * clarity + (1 - nav.avoid_weight) * directness
         d += opt.tie_break * offset
         if opt.skip_blocked:
-            d[rays[:, :, 0] != 0] += 2.0  # worse than any free direction (d <= 1 + tie)
+            d[rays[:, :, 0] != 0] += _BLOCKED_PENALTY
         d[~in_fov] = np.inf
         return d.argmin(axis=1)
 

@@ -17,6 +17,7 @@ import numpy as np
 from ..contract import Beacon, Kind, Message, Perception
 from .grid_tables import (
     CAMERA_KINDS,
+    EDGE_EPS,
     N_DIR,
     SENSOR_DIRECTIONS,
     linear_reading,
@@ -35,46 +36,47 @@ _LOADABLE = (frozenset(), frozenset({Kind.P}), frozenset({Kind.NP}),
 _HEADING = [float(a) for a in wrap_array(np.arange(N_DIR) * (math.pi / 4))]
 
 
-def _slot_setters(cls: type) -> list:
-    return [cls.__dict__[name].__set__ for name in cls.__slots__]
+class _PerceptionTwin:
+    """A mutable class with exactly :class:`Perception`'s slot layout.
 
-
-_P_SET = _slot_setters(Perception)
-_B_SET = _slot_setters(Beacon)
-
-
-_S0, _S1, _S2, _S3, _S4, _S5, _S6, _S7, _S8, _S9 = _P_SET
-_new = object.__new__
-
-
-def fast_perception(proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
-                    position, heading, messages) -> Perception:
-    """A Perception without the frozen-dataclass ``__init__``.
-
-    That ``__init__`` goes through ``object.__setattr__`` per field and costs about twice as
-    much; setting the slots directly gives an ordinary, equal, immutable :class:`Perception`.
-    The arguments are its fields in declaration order.
+    A Perception is built as a twin (a plain ``__init__`` of attribute stores), then re-classed
+    with ``__class__ = Perception``, which Python allows between layout-compatible classes.
+    The result is an ordinary, equal, frozen Perception, made in about two thirds of the time
+    of the frozen dataclass's ``__init__`` (which goes through ``object.__setattr__`` for
+    every field). The hot loop of the grid backend builds one per moving robot per step.
     """
-    p = _new(Perception)
-    _S0(p, proximity)
-    _S1(p, proximity_kinds)
-    _S2(p, camera)
-    _S3(p, loadable)
-    _S4(p, sink_p)
-    _S5(p, sink_np)
-    _S6(p, carrying)
-    _S7(p, position)
-    _S8(p, heading)
-    _S9(p, messages)
-    return p
+
+    __slots__ = Perception.__slots__
+
+    def __init__(self, proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
+                 position, heading, messages):
+        self.proximity = proximity
+        self.proximity_kinds = proximity_kinds
+        self.camera = camera
+        self.loadable = loadable
+        self.sink_p = sink_p
+        self.sink_np = sink_np
+        self.carrying = carrying
+        self.position = position
+        self.heading = heading
+        self.messages = messages
+
+
+class _BeaconTwin:
+    """The same for :class:`Beacon`."""
+
+    __slots__ = Beacon.__slots__
+
+    def __init__(self, bearing, distance, at_sink):
+        self.bearing = bearing
+        self.distance = distance
+        self.at_sink = at_sink
 
 
 def fast_beacon(bearing: float, distance: float, at_sink: bool) -> Beacon:
-    """A :class:`Beacon` built the same way as :func:`fast_perception`."""
-    b = object.__new__(Beacon)
-    _B_SET[0](b, bearing)
-    _B_SET[1](b, distance)
-    _B_SET[2](b, at_sink)
+    """A :class:`Beacon`, built the way of :class:`_PerceptionTwin`."""
+    b = _BeaconTwin(bearing, distance, at_sink)
+    b.__class__ = Beacon
     return b
 
 
@@ -174,13 +176,15 @@ class PerceptionBuilder:
             kinds_cache[c] = tuple(_KINDS[(c // _BASE ** s) % _BASE]
                                    for s in range(len(SENSOR_DIRECTIONS)))
         get_msg = messages.get
+        twin, perception = _PerceptionTwin, Perception
         for i, kc, bk, pr, lc, ca, ps, hh, lo, hi in zip(
                 ch.tolist(), kcode, bkey, prox_l, lcode, carry, pos, hl, bounds[:-1],
                 bounds[1:], strict=True):
             bp, bnp = beacons[bk]
-            prev[i] = fast_perception(tuple(pr), kinds_cache[kc], tuple(dets[lo:hi]),
-                                      _LOADABLE[lc], bp, bnp, _KINDS[ca], tuple(ps),
-                                      _HEADING[hh], get_msg(i, ()))
+            p = twin(tuple(pr), kinds_cache[kc], tuple(dets[lo:hi]), _LOADABLE[lc], bp, bnp,
+                     _KINDS[ca], tuple(ps), _HEADING[hh], get_msg(i, ()))
+            p.__class__ = perception  # a frozen Perception from here on (see _PerceptionTwin)
+            prev[i] = p
 
     def _add_beacons(self, missing: list[int], cells: np.ndarray, h: np.ndarray,
                      keys: list[int]) -> None:
@@ -208,7 +212,7 @@ class PerceptionBuilder:
         for sender, dance in out:
             vec = c[sender] - c
             dist = np.hypot(vec[:, 0], vec[:, 1])
-            near = dist <= radius + 1e-9
+            near = dist <= radius + EDGE_EPS
             near[sender] = False
             rec = np.flatnonzero(near)
             if not rec.size:

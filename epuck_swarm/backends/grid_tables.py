@@ -38,6 +38,10 @@ SENSOR_DIRECTIONS = np.array([int(round(b / (math.pi / 4))) % N_DIR for b in PRO
 #: Kinds the camera reports (walls block the view but are not detections).
 CAMERA_KINDS = (Kind.P, Kind.NP, Kind.ROBOT)
 
+#: Slack for a distance or angle exactly on a range limit (cells or rad): a cell at exactly the
+#: camera range, or exactly on the edge of the field of view, counts as inside.
+EDGE_EPS = 1e-9
+
 #: Points sampled per cell of a sight line to find the cells it passes through; 64 resolves
 #: every cell crossing of a line up to the camera range without touching corner-only cells.
 SIGHT_SAMPLES_PER_CELL = 64
@@ -151,7 +155,7 @@ class GridTables:
         flat = DIRECTIONS[:, 0] * width + DIRECTIONS[:, 1]
         ray = flat[:, None] * np.arange(1, steps + 1)[None, :]
         cam = [(dx, dy) for dx in range(-reach, reach + 1) for dy in range(-reach, reach + 1)
-               if (dx, dy) != (0, 0) and math.hypot(dx, dy) <= sensors.camera_range + 1e-9]
+               if (dx, dy) != (0, 0) and math.hypot(dx, dy) <= sensors.camera_range + EDGE_EPS]
         cam.sort(key=lambda c: (math.hypot(*c), math.atan2(c[1], c[0]) % (2 * math.pi)))
         m = len(cam)
         index = {c: j for j, c in enumerate(cam)}
@@ -163,7 +167,7 @@ class GridTables:
         angles = np.arctan2(cam_arr[:, 1], cam_arr[:, 0])
         dist = np.hypot(cam_arr[:, 0], cam_arr[:, 1])
         bearings = wrap_array(angles[None, :] - DIR_ANGLES[:, None])  # (8, m)
-        fov = np.abs(bearings) <= sensors.camera_fov / 2 + 1e-9
+        fov = np.abs(bearings) <= sensors.camera_fov / 2 + EDGE_EPS
         dets = np.empty(N_DIR * m * len(CAMERA_KINDS), dtype=object)
         for q in range(N_DIR):
             for j in range(m):

@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
         "compare", help="run one configuration on the grid and the continuous backend",
         description="Run the same world, algorithm and seeds on both backends and show "
         "E_P(t), E_NP(t) and tau(t) side by side (a table and a PNG plot). SOURCE is a "
-        "scenario (.toml) or a world file; its 'backend' key is ignored.",
+        "scenario (.toml) or a world file; its 'backend' key (and --backend) are ignored.",
     )
     p.add_argument("source", metavar="WORLD_OR_SCENARIO",
                    help="a scenario (.toml) or world file (epuck-swarm world generate)")
