@@ -15,7 +15,7 @@ P sites are danced. The robots communicate only through :class:`Dance` broadcast
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
@@ -145,6 +145,9 @@ class HoneyBee:
         item_type: varsigma, the item type it forages now.
         site: omega, the site in its own PI frame (None while it knows none).
         quality: mu of the site (measured as a scout, or heard in a dance).
+        faulty_quality: None for a sound robot; a fault injector sets it (to 1.0) on a
+            faulty scout, whose every quality measurement then reads this value, so it
+            dances every P site it finds and its dances advertise this mu.
     """
 
     def __init__(self, params: HoneyBeeParams, rng: np.random.Generator, item_type: Kind,
@@ -156,6 +159,7 @@ class HoneyBee:
         self.search = RandomWalk(params.search_max_length, rng)
         self.site: tuple[float, float] | None = None
         self.quality = 0.0
+        self.faulty_quality: float | None = None
         self._role = role
         self._state = State.EXPLORE if role is Role.SCOUT else State.WAIT
         self._steps = 0  # i_state: steps in the current state, this one included
@@ -218,7 +222,7 @@ class HoneyBee:
         x, y = p.position
         dance = Dance(site_offset=(self.site[0] - x, self.site[1] - y), quality=self.quality,
                       kind=self.item_type)
-        return replace(moves.make_way(p, self.params.make_way_touch), broadcast=dance)
+        return moves.make_way(p, self.params.make_way_touch)._replace(broadcast=dance)
 
     # -- scout and employed forager ----------------------------------------------------
 
@@ -238,7 +242,8 @@ class HoneyBee:
     def _grip(self, p: Perception) -> Action:
         """Grip, remembering the site: a scout measures it, a forager may move omega here."""
         if self._role is Role.SCOUT:
-            self.quality = moves.site_quality(p, self.item_type)
+            self.quality = (moves.site_quality(p, self.item_type)
+                            if self.faulty_quality is None else self.faulty_quality)
             self.site = p.position
         elif self.params.refresh_site:
             self.site = p.position

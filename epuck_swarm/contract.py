@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 
 class Kind(IntEnum):
@@ -32,9 +32,11 @@ PROXIMITY_BEARINGS = tuple(
 )
 
 
-@dataclass(frozen=True, slots=True)
-class Detection:
+class Detection(NamedTuple):
     """One object seen by the camera (unoccluded, within range).
+
+    The small value types here are NamedTuples: immutable like frozen dataclasses, but built
+    in less than half the time, and backends build thousands per step.
 
     Attributes:
         kind: ``P``, ``NP`` or ``ROBOT``.
@@ -47,8 +49,7 @@ class Detection:
     distance: float
 
 
-@dataclass(frozen=True, slots=True)
-class Beacon:
+class Beacon(NamedTuple):
     """A sink beacon as sensed by a robot.
 
     Attributes:
@@ -62,8 +63,7 @@ class Beacon:
     at_sink: bool
 
 
-@dataclass(frozen=True, slots=True)
-class Dance:
+class Dance(NamedTuple):
     """What a dancing scout advertises: a site, its quality and the item type found there.
 
     Attributes:
@@ -77,8 +77,7 @@ class Dance:
     kind: Kind
 
 
-@dataclass(frozen=True, slots=True)
-class Message:
+class Message(NamedTuple):
     """A broadcast heard this step, with where its sender is (a range-and-bearing reading).
 
     Attributes:
@@ -134,9 +133,12 @@ class Perception:
         return None
 
 
-@dataclass(frozen=True, slots=True)
-class Action:
+class Action(NamedTuple):
     """What a controller asks of its body for one step.
+
+    A NamedTuple rather than a frozen dataclass: every robot builds one every step, and a
+    frozen dataclass's ``__init__`` costs twice as much (2.1 against 0.9 us here), a third of
+    the grid backend's whole per-robot budget.
 
     Attributes:
         heading: the global attractor as a bearing from the current heading (rad); None stops.
@@ -174,3 +176,37 @@ class Controller(Protocol):
     def act(self, perception: Perception) -> Action:
         """Decide this step's action."""
         ...
+
+
+class _PerceptionTwin:
+    """A plain class with exactly :class:`Perception`'s slot layout.
+
+    ``new_perception`` builds one with plain attribute stores and re-classes it to
+    Perception, which Python allows between layout-compatible classes: the result is an
+    ordinary, equal, frozen Perception made in about two thirds of the time of the frozen
+    dataclass's ``__init__`` (which goes through ``object.__setattr__`` for every field).
+    """
+
+    __slots__ = Perception.__slots__
+
+    def __init__(self, proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
+                 position, heading, messages):
+        self.proximity = proximity
+        self.proximity_kinds = proximity_kinds
+        self.camera = camera
+        self.loadable = loadable
+        self.sink_p = sink_p
+        self.sink_np = sink_np
+        self.carrying = carrying
+        self.position = position
+        self.heading = heading
+        self.messages = messages
+
+
+def new_perception(proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
+                   position, heading, messages=()) -> Perception:
+    """A Perception from its fields in order, for backends' hot loops (see _PerceptionTwin)."""
+    p = _PerceptionTwin(proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
+                        position, heading, messages)
+    p.__class__ = Perception
+    return p

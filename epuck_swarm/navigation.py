@@ -14,6 +14,7 @@ import numpy as np
 from .contract import PROXIMITY_BEARINGS, Kind, Perception
 
 TAU = 2.0 * math.pi
+_WALL = Kind.WALL
 
 
 def wrap(angle: float) -> float:
@@ -100,6 +101,8 @@ class RandomWalk:
         self.remaining = 0.0
 
     def _wall_ahead(self, perception: Perception) -> bool:
+        if _WALL not in perception.proximity_kinds:  # the common case, in one C-level scan
+            return False
         ahead = wrap(self.direction - perception.heading)
         for b, k, kind in zip(PROXIMITY_BEARINGS, perception.proximity,
                               perception.proximity_kinds, strict=True):

@@ -24,12 +24,14 @@ from ..config import Engine
 from ..contract import (
     ITEM_KINDS,
     PROXIMITY_BEARINGS,
+    STOP,
     Action,
     Beacon,
     Detection,
     Kind,
     Message,
     Perception,
+    new_perception,
 )
 from ..navigation import candidate_offsets, local_attractor
 from ..rules import ItemLedger
@@ -89,6 +91,8 @@ class ContinuousBackend:
         #: Seconds spent per part (sensing, avoidance, physics), for ``epuck-swarm bench``.
         self.timing: dict[str, float] = defaultdict(float)
         self.ticks = 0
+        #: Robots destroyed by :meth:`disable` (they stay in the arena as braked wrecks).
+        self.disabled = np.zeros(n_robots, dtype=bool)
 
     # --- construction -------------------------------------------------------------------
 
@@ -303,7 +307,7 @@ class ContinuousBackend:
         out = []
         for i in range(self.n_robots):
             out.append(
-                Perception(
+                new_perception(
                     proximity=k_t[i],
                     proximity_kinds=kinds_t[i],
                     camera=tuple(Detection(_KIND_OF[kd], b, d) for kd, b, d in cam[i]),
@@ -317,7 +321,7 @@ class ContinuousBackend:
                 )
             )
         self.timing["sensing"] += time.perf_counter() - t0
-        return out
+        return self._without_disabled(out)
 
     def _beacons(self, pose: np.ndarray, sink) -> list[Beacon]:
         cx, cy = sink.centre
@@ -334,6 +338,7 @@ class ContinuousBackend:
 
     def step(self, actions: Sequence[Action]) -> None:
         """Grips, releases and broadcasts, then ``ticks_per_step`` ticks of motion."""
+        actions = self._active_actions(actions)
         pose = self.poses()
         self._grip_and_release(actions, pose)
         self._broadcast(actions, pose)
@@ -458,8 +463,11 @@ class ContinuousBackend:
         t1 = time.perf_counter()
         self.timing["avoidance"] += t1 - t0
         dt = self.tick_seconds / self.substeps
+        # One velocity for the whole tick, along the chord of the arc the wheels would drive
+        # (the heading half a tick ahead): exact for constant curvature, and one batch write
+        # per tick instead of one per substep.
+        self._drive(v, w, pose[:, 2] + w * self.tick_seconds / 2.0)
         for _ in range(self.substeps):
-            self._drive(v, w)
             self.space.step(dt)
         self._odometry(self.poses())
         self.timing["physics"] += time.perf_counter() - t1
@@ -491,10 +499,9 @@ class ContinuousBackend:
         self._direction = direction
         self._free = free
 
-    def _drive(self, v: np.ndarray, w: np.ndarray) -> None:
-        """Set every control body's velocity from the robot's current heading (one batch)."""
+    def _drive(self, v: np.ndarray, w: np.ndarray, th: np.ndarray) -> None:
+        """Set every control body's velocity: speed v along direction th, turn rate w."""
         vals = self._read()
-        th = vals[self._robot_rows, 0]
         rows = self._control_rows
         vals[rows, 3] = v * np.cos(th)
         vals[rows, 4] = v * np.sin(th)
@@ -564,3 +571,92 @@ class ContinuousBackend:
                 d = np.hypot(x[a] - x[b], y[a] - y[b])
                 np.maximum.at(worst, a, 2 * r - d)
         return float(worst.max() / r) if self.n_robots else 0.0
+
+    # --- faults -------------------------------------------------------------------------
+
+    def disable(self, ids: Sequence[int]) -> None:
+        """Destroy robots: from now on they get no Perception and their actions are ignored.
+
+        A destroyed e-puck stays where it stopped as a physical obstacle (its body is not
+        removed: indices, body rows and the other robots' sensing stay as they were), braked
+        by its wheel joints, so other robots can push it only as hard as their motors allow.
+        A carried item is put back on the lattice, on the free cell nearest where it was
+        held that no robot or carried item overlaps (``ItemLedger.lose_carried``); if no
+        such cell lies within 3 cells, the wreck keeps it (still counted as carried).
+
+        Args:
+            ids: robot indices; already destroyed ones are ignored.
+        """
+        for i in sorted({int(i) for i in ids}):
+            if self.disabled[i]:
+                continue
+            self.disabled[i] = True
+            self._moving[i] = False
+            kind = int(self._carried[i])
+            if not kind:
+                continue
+            pose = self.poses()
+            d = self.radius + self.half
+            held = (pose[i, 0] + d * math.cos(pose[i, 2]), pose[i, 1] + d * math.sin(pose[i, 2]))
+            shape = self._carried_shape[i]
+            self._drop(i)
+            cell = self._free_cell_near(held, pose)
+            if cell is None:  # nowhere to put it: the wreck keeps holding it
+                self._carried_shape[i] = shape
+                self._carried[i] = kind
+                self.space.add(shape)
+                continue
+            self._restore_item(cell, Kind(kind))
+            self.ledger.lose_carried(Kind(kind))
+
+    def _free_cell_near(self, point: tuple[float, float], pose: np.ndarray,
+                        reach: int = 3) -> int | None:
+        """The lattice cell (flat index) nearest ``point`` where an item fits, or None."""
+        scene = self._scene(pose)
+        circles = scene.circles
+        # Carried boxes are squares: their corners reach sqrt 2 times their inscribed circle.
+        grow = np.where(np.arange(len(circles)) < self.n_robots, 1.0, math.sqrt(2.0))
+        reach_r = circles[:, 2] * grow + 0.01
+        px, py = int(math.floor(point[0])), int(math.floor(point[1]))
+        sink_cells = {(x, y) for s in self._sinks for x in range(s.x0, s.x1)
+                      for y in range(s.y0, s.y1)}
+        best, best_d = None, math.inf
+        for x in range(px - reach, px + reach + 1):
+            for y in range(py - reach, py + reach + 1):
+                if not (0 <= x < self.size and 0 <= y < self.size) or self.grid_items[x, y] \
+                        or (x, y) in sink_cells:
+                    continue
+                cx, cy = x + 0.5, y + 0.5
+                gx = np.maximum(np.abs(circles[:, 0] - cx) - self.half, 0.0)
+                gy = np.maximum(np.abs(circles[:, 1] - cy) - self.half, 0.0)
+                if (np.hypot(gx, gy) < reach_r).any():
+                    continue
+                dist = math.hypot(cx - point[0], cy - point[1])
+                if dist < best_d:
+                    best, best_d = x * self.size + y, dist
+        return best
+
+    def _restore_item(self, cell: int, kind: Kind) -> None:
+        """Put an item of ``kind`` back on the lattice at ``cell`` (static shape included)."""
+        c, h = self.cell, self.half * self.cell
+        x, y = divmod(cell, self.size)
+        cx, cy = (x + 0.5) * c, (y + 0.5) * c
+        s = pymunk.Poly(self.space.static_body,
+                        [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)])
+        s.filter = pymunk.ShapeFilter(categories=_ITEM_CAT)
+        s.friction = 0.0
+        self.space.add(s)
+        self._item_shapes[cell] = s
+        self.grid_items[x, y] = int(kind)
+
+    def _without_disabled(self, perceptions: list[Perception]) -> list[Perception | None]:
+        """``sense``'s list with None for destroyed robots (indices stay robot ids)."""
+        if not self.disabled.any():
+            return perceptions
+        return [None if d else p for p, d in zip(perceptions, self.disabled.tolist(), strict=True)]
+
+    def _active_actions(self, actions: Sequence[Action]) -> Sequence[Action]:
+        """``step``'s actions with every destroyed robot's replaced by a stop."""
+        if not self.disabled.any():
+            return actions
+        return [STOP if d else a for a, d in zip(actions, self.disabled.tolist(), strict=True)]

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..contract import Beacon, Kind, Message, Perception
+from ..contract import Beacon, Kind, Message, Perception, new_perception
 from .grid_tables import (
     CAMERA_KINDS,
     EDGE_EPS,
@@ -34,50 +34,6 @@ _CODE_WEIGHTS = _BASE ** np.arange(len(SENSOR_DIRECTIONS), dtype=np.int64)
 _LOADABLE = (frozenset(), frozenset({Kind.P}), frozenset({Kind.NP}),
              frozenset({Kind.P, Kind.NP}))
 _HEADING = [float(a) for a in wrap_array(np.arange(N_DIR) * (math.pi / 4))]
-
-
-class _PerceptionTwin:
-    """A mutable class with exactly :class:`Perception`'s slot layout.
-
-    A Perception is built as a twin (a plain ``__init__`` of attribute stores), then re-classed
-    with ``__class__ = Perception``, which Python allows between layout-compatible classes.
-    The result is an ordinary, equal, frozen Perception, made in about two thirds of the time
-    of the frozen dataclass's ``__init__`` (which goes through ``object.__setattr__`` for
-    every field). The hot loop of the grid backend builds one per moving robot per step.
-    """
-
-    __slots__ = Perception.__slots__
-
-    def __init__(self, proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
-                 position, heading, messages):
-        self.proximity = proximity
-        self.proximity_kinds = proximity_kinds
-        self.camera = camera
-        self.loadable = loadable
-        self.sink_p = sink_p
-        self.sink_np = sink_np
-        self.carrying = carrying
-        self.position = position
-        self.heading = heading
-        self.messages = messages
-
-
-class _BeaconTwin:
-    """The same for :class:`Beacon`."""
-
-    __slots__ = Beacon.__slots__
-
-    def __init__(self, bearing, distance, at_sink):
-        self.bearing = bearing
-        self.distance = distance
-        self.at_sink = at_sink
-
-
-def fast_beacon(bearing: float, distance: float, at_sink: bool) -> Beacon:
-    """A :class:`Beacon`, built the way of :class:`_PerceptionTwin`."""
-    b = _BeaconTwin(bearing, distance, at_sink)
-    b.__class__ = Beacon
-    return b
 
 
 class PerceptionBuilder:
@@ -176,15 +132,13 @@ class PerceptionBuilder:
             kinds_cache[c] = tuple(_KINDS[(c // _BASE ** s) % _BASE]
                                    for s in range(len(SENSOR_DIRECTIONS)))
         get_msg = messages.get
-        twin, perception = _PerceptionTwin, Perception
+        make = new_perception
         for i, kc, bk, pr, lc, ca, ps, hh, lo, hi in zip(
                 ch.tolist(), kcode, bkey, prox_l, lcode, carry, pos, hl, bounds[:-1],
                 bounds[1:], strict=True):
             bp, bnp = beacons[bk]
-            p = twin(tuple(pr), kinds_cache[kc], tuple(dets[lo:hi]), _LOADABLE[lc], bp, bnp,
-                     _KINDS[ca], tuple(ps), _HEADING[hh], get_msg(i, ()))
-            p.__class__ = perception  # a frozen Perception from here on (see _PerceptionTwin)
-            prev[i] = p
+            prev[i] = make(tuple(pr), kinds_cache[kc], tuple(dets[lo:hi]), _LOADABLE[lc], bp,
+                           bnp, _KINDS[ca], tuple(ps), _HEADING[hh], get_msg(i, ()))
 
     def _add_beacons(self, missing: list[int], cells: np.ndarray, h: np.ndarray,
                      keys: list[int]) -> None:
@@ -196,8 +150,8 @@ class PerceptionBuilder:
         at_p = self.b.at_sink(Kind.P, cells[missing]).tolist()
         at_np = self.b.at_sink(Kind.NP, cells[missing]).tolist()
         for a, i in enumerate(missing):
-            self._beacons[keys[i]] = (fast_beacon(bearing[a][0], dist[a][0], at_p[a]),
-                                      fast_beacon(bearing[a][1], dist[a][1], at_np[a]))
+            self._beacons[keys[i]] = (Beacon(bearing[a][0], dist[a][0], at_p[a]),
+                                      Beacon(bearing[a][1], dist[a][1], at_np[a]))
 
     def _messages(self) -> dict[int, tuple[Message, ...]]:
         """Last step's broadcasts as heard by every robot within the radius, by receiver."""
