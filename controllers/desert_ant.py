@@ -30,9 +30,9 @@ class DesertAntParams:
     shared by every algorithm, so it is not repeated here.
 
     Attributes:
-        walk_max_length: M, the longest random-walk leg (steps = cells at cruise speed). 20,
-            the naive forager's value, so the two differ only in their memory; four times the
-            sensing range, so a leg carries a robot out of the area it has just seen.
+        walk_max_length: M, the longest random-walk leg (steps = cells at cruise speed). 10,
+            the naive forager's value (calibrated on scenario B, docs/calibration.md), so the
+            two differ only in their memory.
         arrival_radius: the PI vector counts as exhausted (the robot is at its site) within
             this distance of omega (cells). 1.5: wider than the e-puck's turning circle at
             cruise speed (about 1.3 cells), so a robot cannot orbit the point, and far inside
@@ -48,7 +48,7 @@ class DesertAntParams:
             (500 x sqrt 2 = 707 cells), so it only ends walks that are blocked.
     """
 
-    walk_max_length: float = 20.0
+    walk_max_length: float = 10.0
     arrival_radius: float = 1.5
     t_load: int = 15
     t_forage: int = 1000

@@ -67,8 +67,8 @@ class HoneyBeeParams:
         scout_share: X, the fraction of robots that start as scouts (the rest wait). 0.9:
             scenario B's tau falls from 0.8 to near 0 within 200 steps, and waiting robots keep
             their initial item type until t_wait = 200, so at most about a tenth can be waiting.
-        walk_max_length: M, the longest random-walk leg of a scout (steps). 20, as the naive
-            forager, four times the sensing range.
+        walk_max_length: M, the longest random-walk leg of a scout (steps). 10, as the naive
+            forager (calibrated on scenario B, docs/calibration.md).
         search_max_length: the longest random leg of a local search (steps). 5: one camera
             range, so each leg brings a new patch of the site into view without leaving it.
         arrival_radius: the PI vector counts as exhausted within this distance of omega
@@ -100,7 +100,7 @@ class HoneyBeeParams:
     t_forage: int = 1000
     t_load: int = 15
     scout_share: float = 0.9
-    walk_max_length: float = 20.0
+    walk_max_length: float = 10.0
     search_max_length: float = 5.0
     arrival_radius: float = 1.5
     make_way_touch: float = 0.9

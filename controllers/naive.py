@@ -21,11 +21,13 @@ class NaiveParams:
     """Parameters of the naive forager.
 
     Attributes:
-        walk_max_length: M, the longest random-walk leg (steps). Unpublished; 20 cells, four
-            times the sensing range, so legs carry a robot out of the area it has just seen.
+        walk_max_length: M, the longest random-walk leg (steps). Unpublished; 10 cells,
+            calibrated on the grid: the one value found that brings scenario B to the
+            published finals (naive 0.37, honey bee 0.94, desert ant 0.92 over 8 runs;
+            docs/calibration.md). The same M for every algorithm, as in the source.
     """
 
-    walk_max_length: float = 20.0
+    walk_max_length: float = 10.0
 
 
 class State(Enum):
