@@ -11,9 +11,10 @@ import pandas as pd
 FACTORS = ("backend", "size", "density", "ratio", "distribution", "tau", "swarm_density")
 SYMBOLS = {"size": "Λ", "density": "p", "ratio": "r", "distribution": "ε", "tau": "τ(0)",
            "swarm_density": "c", "backend": "backend", "steps": "steps"}
-#: Engine sections: their parameters vary the world for every algorithm (cell factors); any
-#: other ``param.<section>.<name>`` is a controller parameter (part of the variant).
-ENGINE_SECTIONS = ("body", "sensors", "navigation", "physics")
+#: Shared sections (the engine's and ``faults``): their parameters vary the world for every
+#: algorithm (cell factors); any other ``param.<section>.<name>`` is a controller parameter
+#: (part of the variant).
+ENGINE_SECTIONS = ("body", "sensors", "navigation", "physics", "faults")
 
 
 def _source(df: pd.DataFrame, name: str) -> pd.Series | None:

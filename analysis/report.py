@@ -18,6 +18,7 @@ from .behaviour import CORE_SERIES, budget_table, mean_series
 from .efficiency import efficiency_table
 from .flexibility import flexibility
 from .frame import FACTORS, cell_keys, describe_levels, missing_cells, planned_cells, tidy
+from .robustness import FAULT_LEVELS, fault_factors, plot_robustness, robustness_table
 from .scalability import REFERENCE, choose_size, scalability
 from .wins import wins_losses
 
@@ -110,8 +111,28 @@ def build_report(rows: pd.DataFrame, out: Path, *, errors: pd.DataFrame | None =
     _wins(w, df)
     _flexibility(w, df)
     _scalability(w, df)
+    _robustness(w, df)
     _behaviour(w, df)
     return _finish(w)
+
+
+def _robustness(w, df) -> None:
+    levels = fault_factors(df)
+    if not levels:
+        return
+    w.text("## Robustness: E_P against fault level (SPEC 9)",
+           "Mean E_P (± one standard deviation) per algorithm at each level of each fault "
+           "factor, all other factors pooled; `E_P_rel` is the mean over the same algorithm's "
+           "mean at the lowest level. Destroyed robots stay in the arena as obstacles; faulty "
+           "scouts measure μ = 1 at every site (honey bee only).")
+    for level in levels:
+        table = robustness_table(df, level)
+        slug = level.split(".")[-1]
+        w.table(table, f"robustness_{slug}", f"{FAULT_LEVELS[level]} (`{level}`). "
+                f"Covers: {describe_levels(df)}.")
+        png = plot_robustness(table, level, w.out / f"robustness_{slug}.png",
+                              f"E_P against {FAULT_LEVELS[level]}")
+        w.figure(png, f"Mean E_P against {FAULT_LEVELS[level]}, per algorithm.")
 
 
 def _finish(w: _Writer) -> Path:

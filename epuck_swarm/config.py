@@ -310,6 +310,10 @@ def split_params(pairs: list[str], field: str = "--param") -> dict[str, dict[str
 
 
 ENGINE_SECTIONS = ("body", "sensors", "navigation", "physics")
+#: Parameter sections of the trial rather than the engine (``epuck_swarm.faults.Faults``).
+TRIAL_SECTIONS = ("faults",)
+#: Every section that applies to all algorithms alike (a design keeps it for each one).
+SHARED_SECTIONS = ENGINE_SECTIONS + TRIAL_SECTIONS
 
 
 def engine_with(params: dict[str, dict[str, Any]], engine: Engine | None = None) -> Engine:

@@ -4,8 +4,8 @@ A design file holds ``runs`` (per configuration), ``steps``, an optional base ``
 ``record_every`` and ``description``, and a ``[factors]`` table whose keys are the ``run``
 flags in snake case (``algorithm``, ``backend``, ``size``, ``density``, ``ratio``,
 ``distribution``, ``tau``, ``swarm_density``, ``world``) or ``"param.<section>.<name>"`` for
-an engine or controller parameter, each a non-empty list. A factor left out takes the RunSpec
-default.
+an engine, fault (``faults``) or controller parameter, each a non-empty list. A factor left
+out takes the RunSpec default.
 
 Seeds and run ids are a hash of the base seed, the canonical configuration and the run index,
 so a run means the same trial whatever the worker count, the execution order or the other
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .config import ENGINE_SECTIONS
+from .config import SHARED_SECTIONS
 from .errors import ConfigError, read_toml
 from .runspec import RunSpec
 from .seeding import check_seed
@@ -192,7 +192,7 @@ class Design:
         defaults = {k: getattr(RunSpec, k) for k in CORE_FACTORS if k not in keys}
         order = sorted([*keys, *defaults], key=_order)
         owner = {k: k.split(".")[1] for k in keys
-                 if _is_param(k) and k.split(".")[1] not in ENGINE_SECTIONS}
+                 if _is_param(k) and k.split(".")[1] not in SHARED_SECTIONS}
         seen: set[tuple] = set()
         out = []
         for combo in itertools.product(*(v for _, v in self.factors)):
@@ -227,7 +227,7 @@ class Design:
                 try:
                     if _is_param(key):
                         _, section, name = key.split(".")
-                        kw = {} if section in ENGINE_SECTIONS else {"algorithm": section}
+                        kw = {} if section in SHARED_SECTIONS else {"algorithm": section}
                         RunSpec(**kw, params={section: {name: value}})
                     else:
                         RunSpec(**{key: value})

@@ -16,6 +16,8 @@ if TYPE_CHECKING:
 #: robot is *active* when it is in any other state: it is exploring, carrying, travelling,
 #: searching or dancing, i.e. its item type is being acted on.
 WAITING = "wait"
+#: The state of a robot destroyed by fault injection (``epuck_swarm.faults.DESTROYED``).
+DESTROYED = "destroyed"
 #: The honey bee's dance state (the recruiter's side of recruitment).
 DANCING = "dance"
 #: The state a recruit walks to its advertised site in (the recruit's side).
@@ -39,9 +41,10 @@ class Recorder:
     ``series`` maps a column to a list. One entry per sample:
 
     - ``t``, ``E_P``, ``E_NP``;
-    - ``tau``: tau(t) over all robots (the SPEC 10 default);
+    - ``tau``: tau(t) over all robots not destroyed (the SPEC 10 default);
     - ``tau_active``: tau(t) over the active robots only, those not in the ``wait`` state
-      (NaN when none is active); equal to ``tau`` for algorithms without waiting;
+      nor destroyed (NaN when none is active); equal to ``tau`` for algorithms without
+      waiting and runs without faults;
     - ``state:<name>`` and ``role:<name>``: the share of robots in each state and role seen
       so far (0 where empty);
     - for the honey bee only (SPEC 7 behavioural measures), over the steps so far:
@@ -137,7 +140,7 @@ class Recorder:
         s["E_P"].append(led.efficiency(Kind.P))
         s["E_NP"].append(led.efficiency(Kind.NP))
         s["tau"].append(trial.tau)
-        active = [c for c in controllers if c.state != WAITING]
+        active = [c for c in controllers if c.state not in (WAITING, DESTROYED)]
         s["tau_active"].append(_share(sum(c.item_type == Kind.P for c in active), len(active)))
         for prefix, counts in (("state:", Counter(c.state for c in controllers)),
                                ("role:", Counter(c.role for c in controllers))):

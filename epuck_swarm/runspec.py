@@ -8,8 +8,10 @@ from typing import Any
 
 from . import registry
 from .backends import BACKENDS
-from .config import ENGINE_SECTIONS, Engine, engine_with, replace_fields
+from .config import ENGINE_SECTIONS, SHARED_SECTIONS, Engine, engine_with, replace_fields
 from .errors import ConfigError
+from .faults import SECTION as FAULTS_SECTION
+from .faults import Faults
 from .world import World, load_world
 
 
@@ -51,8 +53,9 @@ class RunSpec:
         record_every: time-series period (steps); 200 in the source.
         world: a world file to use instead of generating one (then distribution, size,
             density and ratio come from the file).
-        params: overrides by section: engine sections (body, sensors, navigation, physics) or
-            a controller name, e.g. ``{"honey_bee": {"t_wait": 300}}``.
+        params: overrides by section: engine sections (body, sensors, navigation, physics),
+            ``faults`` (:class:`~epuck_swarm.faults.Faults`) or a controller name, e.g.
+            ``{"honey_bee": {"t_wait": 300}}``.
     """
 
     algorithm: str = "naive"
@@ -79,12 +82,21 @@ class RunSpec:
         _number("swarm-density", self.swarm_density, 0, 1, lo_open=True)
         _integer("steps", self.steps, 1)
         _integer("record-every", self.record_every, 1)
-        known = set(ENGINE_SECTIONS) | set(registry.names())
+        known = set(SHARED_SECTIONS) | set(registry.names())
         for section in self.params:
             if section not in known:
                 raise ConfigError("--param", section, "a section among " + ", ".join(sorted(known)))
         self.engine()
         self.controller_params()
+        faults = self.faults()
+        if faults.destroy_fraction > 0 and faults.destroy_step >= self.steps:
+            raise ConfigError(f"{FAULTS_SECTION}.destroy_step", faults.destroy_step,
+                              f"an integer below --steps ({self.steps}) when "
+                              f"{FAULTS_SECTION}.destroy_fraction > 0")
+
+    def faults(self) -> Faults:
+        """The faults to inject in this run (none by default)."""
+        return replace_fields(Faults(), FAULTS_SECTION, self.params.get(FAULTS_SECTION, {}))
 
     def engine(self) -> Engine:
         """The engine configuration with this run's overrides."""
@@ -125,6 +137,7 @@ class RunSpec:
         engine = self.engine()
         for section in ENGINE_SECTIONS:
             out[section] = dataclasses.asdict(getattr(engine, section))
+        out[FAULTS_SECTION] = dataclasses.asdict(self.faults())
         out[self.algorithm] = dataclasses.asdict(self.controller_params())
         return out
 

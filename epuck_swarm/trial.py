@@ -9,7 +9,8 @@ from typing import Any, Protocol
 
 from . import registry
 from .backends import Backend, make_backend
-from .contract import Action, Controller, Kind
+from .contract import STOP, Action, Controller, Kind
+from .faults import Destroyed, FaultInjector
 from .recorder import Recorder
 from .runspec import RunSpec
 from .seeding import SWARM, robot_streams, stream
@@ -53,13 +54,18 @@ class Trial:
         item_types = registry.initial_item_types(n, spec.tau, stream(seed, SWARM))
         controllers = registry.get(spec.algorithm).build_swarm(
             spec.controller_params(), item_types, robot_streams(seed, n))
-        return cls(spec, seed, world, backend, controllers, observers=list(observers))
+        observers = list(observers)
+        faults = spec.faults()
+        if faults.active and not any(isinstance(o, FaultInjector) for o in observers):
+            observers.append(FaultInjector(faults, seed))
+        return cls(spec, seed, world, backend, controllers, observers=observers)
 
     def step(self) -> None:
         """One source step: sense, decide, act."""
         perceptions = self.backend.sense()
         t0 = time.perf_counter()
-        self.actions = [c.act(p) for c, p in zip(self.controllers, perceptions, strict=True)]
+        self.actions = [STOP if p is None else c.act(p)  # None: a destroyed robot
+                        for c, p in zip(self.controllers, perceptions, strict=True)]
         self.controller_seconds += time.perf_counter() - t0
         self.backend.step(self.actions)
         self.t += 1
@@ -83,11 +89,26 @@ class Trial:
             obs.finish(self)
         return TrialResult.of(self, recorder, time.perf_counter() - t0)
 
+    def disable(self, ids: Sequence[int]) -> None:
+        """Destroy robots (fault injection): the backend stops sensing and moving them.
+
+        Their controllers are replaced by :class:`~epuck_swarm.faults.Destroyed`, which
+        observers see as state and role ``destroyed``; robot indices stay the same.
+        """
+        self.backend.disable(ids)
+        for i in ids:
+            if not isinstance(self.controllers[i], Destroyed):
+                self.controllers[i] = Destroyed(self.controllers[i])
+
     @property
     def tau(self) -> float:
-        """The specialization ratio: the fraction of robots whose item type is P."""
-        n = len(self.controllers)
-        return sum(c.item_type == Kind.P for c in self.controllers) / n if n else float("nan")
+        """The specialization ratio: the fraction of working robots whose item type is P.
+
+        Destroyed robots are left out (all robots when none is destroyed).
+        """
+        alive = [c for c in self.controllers if not isinstance(c, Destroyed)]
+        n = len(alive)
+        return sum(c.item_type == Kind.P for c in alive) / n if n else float("nan")
 
 
 @dataclass
@@ -113,6 +134,11 @@ class TrialResult:
     def of(cls, trial: Trial, recorder: Recorder, wall: float) -> TrialResult:
         """Collect a finished trial's result."""
         led = trial.backend.ledger
+        extra: dict[str, Any] = {"world_meta": trial.world.meta,
+                                 "cell_size": trial.world.cell_size}
+        injector = next((o for o in trial.observers if isinstance(o, FaultInjector)), None)
+        if injector is not None:
+            extra["fault_log"] = injector.log()
         return cls(
             algorithm=trial.spec.algorithm, backend=trial.spec.backend, seed=trial.seed,
             E_P=led.efficiency(Kind.P), E_NP=led.efficiency(Kind.NP),
@@ -120,8 +146,7 @@ class TrialResult:
             items_P=led.initial[Kind.P], items_NP=led.initial[Kind.NP],
             delivered_P=led.delivered[Kind.P], delivered_NP=led.delivered[Kind.NP],
             step_seconds=trial.backend.step_seconds, wall_seconds=wall,
-            series=recorder.series, config=trial.spec.resolved() | {"world_meta": trial.world.meta,
-                                             "cell_size": trial.world.cell_size},
+            series=recorder.series, config=trial.spec.resolved() | extra,
         )
 
     def final(self) -> dict[str, Any]:

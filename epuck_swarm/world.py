@@ -14,6 +14,7 @@ import math
 import os
 import tempfile
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -171,7 +172,8 @@ def load_world(path: str | os.PathLike, field_name: str = "world file") -> World
             header = json.loads(bytes(z["header"]).decode())
             items = np.array(z["items"], dtype=np.int8)
             start = np.array(z["start_cells"], dtype=np.int32)
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, UnicodeDecodeError, EOFError):
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, zlib.error, UnicodeDecodeError,
+            EOFError):
         raise ConfigError(field_name, str(path), "a readable epuck-swarm world file") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise ConfigError(field_name, str(path), "a file written by epuck-swarm world generate")
@@ -193,6 +195,8 @@ def load_world(path: str | os.PathLike, field_name: str = "world file") -> World
         and len(start) > 0
         and ((start >= 0) & (start < size)).all()
         and cell > 0
+        and math.isfinite(cell)
+        and isinstance(header.get("meta", {}), dict)
     )
     if not ok or items[start[:, 0], start[:, 1]].any():
         raise ConfigError(field_name, str(path), "a consistent world (items, sinks, start cells)")

@@ -28,18 +28,31 @@ class Backend(Protocol):
         n_robots: swarm size.
         step_seconds: continuous seconds per source step (1.0 on the grid, which has no
             physical time; stated in every result).
+        disabled: ``(n,)`` bool, the robots destroyed so far.
     """
 
     ledger: ItemLedger
     n_robots: int
     step_seconds: float
+    disabled: np.ndarray
 
-    def sense(self) -> list[Perception]:
-        """Every active robot's Perception for this step (index = robot id)."""
+    def sense(self) -> list[Perception | None]:
+        """Every robot's Perception for this step (index = robot id; None if destroyed)."""
         ...
 
     def step(self, actions: Sequence[Action]) -> None:
-        """Carry out one step of actions (grips, releases, broadcasts, then motion)."""
+        """Carry out one step of actions (grips, releases, broadcasts, then motion).
+
+        A destroyed robot's action is ignored (one action per robot, destroyed included).
+        """
+        ...
+
+    def disable(self, ids: Sequence[int]) -> None:
+        """Destroy robots: no Perception, no motion from now on; indices stay the same.
+
+        The wreck stays in the arena as an obstacle; an item it carried goes back to the
+        lattice next to it (``ItemLedger.lose_carried``), so items stay conserved.
+        """
         ...
 
     def poses(self) -> np.ndarray:

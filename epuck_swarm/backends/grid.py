@@ -8,8 +8,13 @@ Discretisation choices (each a documented default, see :class:`GridOptions`):
 - **Heading.** A grid robot faces the direction of its last move (initially a random multiple
   of 45 degrees from the seed); bearings in the Perception are measured from it, and the
   controller's ``Action.heading`` bearing is turned back into an absolute direction with it.
-- **Path integration** is exact: the position is the cell offset from the start cell and the
-  heading the true one, in the shared compass frame (east = 0, counter-clockwise).
+- **Path integration** is exact by default: the position is the cell offset from the start
+  cell and the heading the true one, in the shared compass frame (east = 0, counter-clockwise).
+  With ``physics.odometry_noise`` = sigma > 0 each cell move is measured as the true move times
+  (1 + N(0, sigma)), so the position estimate drifts as the continuous robot's does; the
+  heading stays exact (the grid's compass directions).
+- **Destroyed robots** (:meth:`GridBackend.disable`) stay on their cell as obstacles; a carried
+  item is put down on the nearest free non-sink cell within 3 cells (else the wreck keeps it).
 - **Distance sensors.** Sensor j reads the grid direction nearest its e-puck bearing
   (:data:`.grid_tables.SENSOR_DIRECTIONS`): k = 1 for an adjacent obstacle, falling linearly
   with the gap between the cells to 0 at ``sensors.proximity_range``.
@@ -43,7 +48,7 @@ from operator import attrgetter
 import numpy as np
 
 from ..config import Engine
-from ..contract import Action, Dance, Kind, Perception
+from ..contract import STOP, Action, Dance, Kind, Perception
 from ..errors import ConfigError
 from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
@@ -141,6 +146,8 @@ class GridBackend:
         self._sinks = {s.kind: s for s in world.sinks}
         self._outbox: list[tuple[int, Dance]] = []
         self._builder = PerceptionBuilder(self)
+        #: Robots destroyed by :meth:`disable`.
+        self.disabled = np.zeros(self.n_robots, dtype=bool)
 
     def place(self, cells: np.ndarray, headings: Sequence[int]) -> None:
         """Put the robots on chosen free cells with chosen headings (for hand-built scenes).
@@ -195,8 +202,11 @@ class GridBackend:
 
     # ----------------------------------------------------------------- Backend protocol
     def sense(self) -> list[Perception]:
-        """Every robot's Perception, computed for the whole swarm at once."""
-        return self._builder.build()
+        """Every robot's Perception, computed for the whole swarm at once (None if destroyed)."""
+        out = self._builder.build()
+        if self.disabled.any():
+            out = [None if d else p for p, d in zip(out, self.disabled.tolist(), strict=True)]
+        return out
 
     def take_outbox(self) -> list[tuple[int, Dance]]:
         """The broadcasts of the last step (sender, dance), emptied (used by sense)."""
@@ -207,6 +217,9 @@ class GridBackend:
         """Grips (seeded random order), releases, broadcasts, then motion."""
         if len(actions) != self.n_robots:
             raise ValueError(f"{len(actions)} actions for {self.n_robots} robots")
+        if self.disabled.any():
+            actions = [STOP if d else a for a, d in zip(actions, self.disabled.tolist(),
+                                                       strict=True)]
         special = [i for i, g in enumerate(map(_SPECIAL_OF, actions)) if g != _PLAIN]
         if special:
             self._special(actions, special)
@@ -296,10 +309,65 @@ class GridBackend:
             win = cand[order][first]
             flat[loc[win]] = 0
             flat[ctgt[first]] = _ROBOT
+            self._measure_moves(win, ctgt[first] - loc[win])
             loc[win] = ctgt[first]
             self._h[win] = cq[order][first]
             keep = ~free
             idx, target, q = idx[keep], target[keep], q[keep]
+
+    def _measure_moves(self, robots: np.ndarray, delta: np.ndarray) -> None:
+        """Odometry noise: each move is measured as the true one times (1 + N(0, sigma)).
+
+        The error is kept as a shift of the robot's PI origin (``_start``), which is what
+        the position estimate is measured from. Nothing is drawn when sigma is 0.
+        """
+        sigma = self.engine.physics.odometry_noise
+        if sigma <= 0 or not robots.size:
+            return
+        w = self.tables.width
+        step = np.stack([np.rint(delta / w), delta - np.rint(delta / w) * w], axis=1)
+        if self._start.dtype.kind != "f":
+            self._start = self._start.astype(float)
+        self._start[robots] -= step * self._rng.normal(0.0, sigma, size=(robots.size, 1))
+
+    def disable(self, ids: Sequence[int]) -> None:
+        """Destroy robots: they stay on their cells as obstacles and never sense or move again.
+
+        A carried item is put down on the nearest free cell (not a sink cell) within 3 cells,
+        ties to the cell nearest the robot's heading (``ItemLedger.lose_carried``); if there is
+        none, the wreck keeps it (still counted as carried).
+
+        Args:
+            ids: robot indices; already destroyed ones are ignored.
+        """
+        t = self.tables
+        sinks = {(x + t.pad) * t.width + (y + t.pad) for s in self.world.sinks
+                 for x in range(s.x0, s.x1) for y in range(s.y0, s.y1)}
+        for i in sorted({int(i) for i in ids}):
+            if self.disabled[i]:
+                continue
+            self.disabled[i] = True
+            kind = int(self._carry[i])
+            if not kind:
+                continue
+            r = np.arange(-3, 4)
+            dx, dy = np.meshgrid(r, r, indexing="ij")
+            dx, dy = dx.ravel(), dy.ravel()
+            ahead = np.abs(wrap_array(np.arctan2(dy, dx) - self._h[i] * (math.pi / 4)))
+            order = np.lexsort((ahead, np.hypot(dx, dy)))
+            for j in order.tolist():
+                if dx[j] == 0 and dy[j] == 0:
+                    continue
+                x = int(self._loc[i] // t.width - t.pad + dx[j])
+                y = int(self._loc[i] % t.width - t.pad + dy[j])
+                cell = (x + t.pad) * t.width + y + t.pad
+                inside = 0 <= x < self.world.size and 0 <= y < self.world.size
+                if inside and self._flat[cell] == 0 and cell not in sinks:
+                    self._flat[cell] = kind
+                    self._items[x, y] = kind
+                    self.ledger.lose_carried(Kind(kind))
+                    self._carry[i] = 0
+                    break
 
     def poses(self) -> np.ndarray:
         """``(n, 3)``: cell centres (x + 0.5, y + 0.5) and heading (rad)."""

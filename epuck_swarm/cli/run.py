@@ -45,6 +45,26 @@ def add_parser(sub) -> None:
     )
     g.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     g.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    v = p.add_argument_group("watching a run (the viz extra: pip install \"epuck-swarm[viz]\")")
+    v.add_argument(
+        "--rerun",
+        metavar="spawn|serve|save=PATH.rrd",
+        help="one Rerun recording per run, named by configuration and seed: spawn the native "
+        "viewer, serve the web viewer (until Ctrl-C), or save to PATH.rrd (with --runs N > 1, "
+        "one file per run: PATH-seed<seed>.rrd)",
+    )
+    v.add_argument(
+        "--rerun-detail",
+        action="store_true",
+        help="also show proximity rays, camera fields, dance broadcasts and site vectors",
+    )
+    v.add_argument(
+        "--rerun-every",
+        type=int,
+        default=1,
+        metavar="K",
+        help="log the robots every K steps (default 1; items and time series are exact)",
+    )
     p.add_argument("--demo", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_run)
 
@@ -93,6 +113,7 @@ def cmd_run(args) -> int:
     if spec.world is not None:
         spec.n_robots(load_world(spec.world))  # a bad file fails here, before any output
     chatty = not (args.quiet or args.json)
+    viewer = _viewer(args, len(seeds))
     if chatty and description:
         print(description, file=sys.stderr)
     bar = progress_bar(spec.steps * len(seeds), f"{spec.algorithm}/{spec.backend}", chatty)
@@ -101,7 +122,8 @@ def cmd_run(args) -> int:
     rows = []
     try:
         for s in seeds:
-            r = run_one(spec, s, progress=bar.update if bar else None)
+            observers = [viewer.observer()] if viewer else []
+            r = run_one(spec, s, observers, progress=bar.update if bar else None)
             results.append(r)
             if args.out:
                 rows.append(to_row(r))
@@ -128,7 +150,20 @@ def cmd_run(args) -> int:
         print_json(summary)
     elif not args.quiet:
         _print_summary(summary, results)
+    if viewer:
+        viewer.wait()
     return 0
+
+
+def _viewer(args, runs: int):
+    """The Rerun session of ``--rerun`` (rerun imported only then), or None."""
+    if args.rerun is None:
+        return None
+    from ..viz import RerunSession
+
+    return RerunSession(
+        args.rerun, detail=args.rerun_detail, every=args.rerun_every, runs=runs
+    )
 
 
 def _mapping(r: TrialResult) -> str:

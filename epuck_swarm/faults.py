@@ -1,0 +1,168 @@
+"""Fault injection (SPEC 9 robustness): robots destroyed mid-run and scouts that misreport.
+
+The ``faults`` parameter section (``--param faults.destroy_fraction=0.3``, design factor
+``"param.faults.destroy_fraction"``) applies to every algorithm. Sensor and odometry noise are
+the engine parameters ``sensors.proximity_noise`` and ``physics.odometry_noise``.
+
+Every fault draw comes from the run's FAULTS stream, split in two (which robots are faulty
+scouts, which robots are destroyed), so adding one kind of fault never changes the robots
+picked for the other, and a fault-free run draws nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from .contract import STOP, Action, Kind, Perception
+from .errors import ConfigError
+from .seeding import FAULTS, stream
+
+if TYPE_CHECKING:
+    from .trial import Trial
+
+SECTION = "faults"
+
+#: Which robots ``destroy_fraction`` picks from: all, a honey-bee role, or an item type.
+DESTROY_TARGETS = ("any", "scout", "unemployed", "employed", "P", "NP")
+
+#: The state and role a destroyed robot reports to observers (recorder shares).
+DESTROYED = "destroyed"
+
+
+@dataclass(frozen=True)
+class Faults:
+    """The faults of a run (all off by default: the source's fault-free swarm).
+
+    Attributes:
+        destroy_fraction: the fraction of the swarm destroyed at ``destroy_step``:
+            round(destroy_fraction x n) robots, drawn at random from the robots matching
+            ``destroy_target`` at that step (all of them if fewer match). 0 destroys none.
+        destroy_step: the step after which the robots are destroyed (0: before the first
+            step). 5000 (the middle of the source's 10,000-step trial).
+        destroy_target: which robots may be destroyed: ``any``; ``scout``, ``unemployed`` or
+            ``employed`` (honey-bee roles; other algorithms have none, so nothing is
+            destroyed); ``P`` or ``NP`` (robots whose item type is that kind at that step).
+        faulty_scout_fraction: the fraction of the swarm, round(f x n) robots drawn at the
+            start, whose site-quality measurement always reads mu = 1, so as scouts they
+            dance every P site they find and their dances advertise mu = 1. Only the honey bee
+            measures quality; for other algorithms it changes nothing. 0 is none.
+    """
+
+    destroy_fraction: float = 0.0
+    destroy_step: int = 5000
+    destroy_target: str = "any"
+    faulty_scout_fraction: float = 0.0
+
+    def __post_init__(self):
+        for name in ("destroy_fraction", "faulty_scout_fraction"):
+            v = getattr(self, name)
+            ok = isinstance(v, int | float) and not isinstance(v, bool) and 0 <= v <= 1
+            if not ok or not math.isfinite(v):
+                raise ConfigError(f"{SECTION}.{name}", v, "a number in [0, 1]")
+        s = self.destroy_step
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            raise ConfigError(f"{SECTION}.destroy_step", s, "an integer >= 0")
+        if self.destroy_target not in DESTROY_TARGETS:
+            raise ConfigError(f"{SECTION}.destroy_target", self.destroy_target,
+                              ", ".join(DESTROY_TARGETS))
+
+    @property
+    def active(self) -> bool:
+        """Whether this run has any fault to inject."""
+        return self.destroy_fraction > 0 or self.faulty_scout_fraction > 0
+
+
+class Destroyed:
+    """What stands in for a destroyed robot's controller: it never acts again.
+
+    Observers read ``state`` and ``role`` as ``destroyed`` and ``item_type`` as NOTHING, so
+    recorder shares show the losses and tau(t) counts only the robots still working.
+
+    Args:
+        was: the controller the robot had (kept for inspection).
+    """
+
+    state = DESTROYED
+    role = DESTROYED
+    item_type = Kind.NOTHING
+
+    def __init__(self, was: Any):
+        self.was = was
+
+    def act(self, perception: Perception | None) -> Action:
+        """A destroyed robot does nothing (the trial never calls this; for safety)."""
+        return STOP
+
+
+def _matches(controller: Any, target: str) -> bool:
+    if target == "any":
+        return True
+    if target in ("P", "NP"):
+        return controller.item_type == Kind[target]
+    return controller.role == target
+
+
+class FaultInjector:
+    """The observer that applies a run's :class:`Faults` (added by ``Trial.build``).
+
+    Args:
+        faults: what to inject.
+        seed: the run's seed; the FAULTS stream is drawn from it.
+
+    Attributes:
+        destroyed: ids of the robots destroyed (in the order drawn).
+        faulty: ids of the robots whose quality measurement is faulty (honey bee only).
+    """
+
+    def __init__(self, faults: Faults, seed: int):
+        self.faults = faults
+        self._faulty_rng, self._destroy_rng = stream(seed, FAULTS).spawn(2)
+        self.destroyed: list[int] = []
+        self.faulty: list[int] = []
+        self._done = False
+
+    def start(self, trial: Trial) -> None:
+        """Choose the faulty scouts; destroy at once if ``destroy_step`` is 0."""
+        n = len(trial.controllers)
+        k = int(round(self.faults.faulty_scout_fraction * n))
+        if k:
+            chosen = sorted(self._faulty_rng.choice(n, size=k, replace=False).tolist())
+            for i in chosen:
+                c = trial.controllers[i]
+                if hasattr(c, "faulty_quality"):
+                    c.faulty_quality = 1.0
+                    self.faulty.append(i)
+        if self.faults.destroy_step == 0:
+            self._destroy(trial)
+
+    def after_step(self, trial: Trial) -> None:
+        """Destroy the chosen robots after step ``destroy_step``."""
+        if not self._done and trial.t >= self.faults.destroy_step:
+            self._destroy(trial)
+
+    def finish(self, trial: Trial) -> None:
+        """Nothing to do at the end."""
+
+    def _destroy(self, trial: Trial) -> None:
+        self._done = True
+        f = self.faults
+        n = len(trial.controllers)
+        k = int(round(f.destroy_fraction * n))
+        if not k:
+            return
+        pool = [i for i, c in enumerate(trial.controllers)
+                if not isinstance(c, Destroyed) and _matches(c, f.destroy_target)]
+        k = min(k, len(pool))
+        if not k:
+            return
+        picks = self._destroy_rng.choice(len(pool), size=k, replace=False).tolist()
+        ids = [pool[j] for j in picks]
+        trial.disable(ids)
+        self.destroyed.extend(ids)
+
+    def log(self) -> dict[str, Any]:
+        """What was injected, for the result row."""
+        return {"destroyed": sorted(self.destroyed), "destroyed_count": len(self.destroyed),
+                "faulty_scouts": list(self.faulty), "faulty_scout_count": len(self.faulty)}

@@ -1,0 +1,125 @@
+"""Reliability: bit-identical sweeps across processes and worker counts, SIGKILL-safe resume."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from epuck_swarm.design import load_design
+from epuck_swarm.results import read_results
+from epuck_swarm.sweep import finished_ids, run_sweep
+
+BOTH = """\
+description = "determinism on both backends, faults and noise included"
+runs = 2
+steps = 40
+record_every = 20
+seed = 5
+
+[factors]
+algorithm = ["honey_bee", "naive"]
+backend = ["continuous", "grid"]
+size = [10]
+density = [0.3]
+swarm_density = [0.5]
+"param.faults.destroy_fraction" = [0.4]
+"param.faults.destroy_step" = [20]
+"param.sensors.proximity_noise" = [0.05]
+"param.physics.odometry_noise" = [0.05]
+"""
+
+#: Columns that may differ between identical runs: timing and where a run was executed.
+VOLATILE = ("wall_seconds", "worker")
+
+
+def _rows(out) -> pd.DataFrame:
+    df = read_results(out).set_index("run_id").sort_index()
+    return df[[c for c in df.columns if c not in VOLATILE]]
+
+
+def test_bit_identical_with_one_and_two_workers_on_both_backends(tmp_path):
+    path = tmp_path / "both.toml"
+    path.write_text(BOTH)
+    design = load_design(path)
+    one = run_sweep(design, tmp_path / "one", workers=1)
+    two = run_sweep(design, tmp_path / "two", workers=2)
+    assert one.ok == two.ok == 8 and two.mode == "processes"
+    a, b = _rows(tmp_path / "one"), _rows(tmp_path / "two")
+    assert set(a["backend"]) == {"continuous", "grid"}
+    assert list(a.columns) == list(b.columns) and a.index.equals(b.index)
+    for col in a.columns:  # exact equality, list columns (time series) included
+        assert a[col].map(repr).tolist() == b[col].map(repr).tolist(), col
+    destroyed = a["cfg.fault_log.destroyed_count"]
+    assert (destroyed == 2).all()
+
+
+CRASH = """\
+description = "crash safety: enough runs to kill the sweep in the middle"
+runs = 10
+steps = 150
+record_every = 50
+seed = 9
+
+[factors]
+algorithm = ["naive"]
+backend = ["grid", "continuous"]
+size = [12]
+density = [0.2]
+swarm_density = [0.5]
+"""
+
+
+def _sweep_cmd(design, out):
+    return [sys.executable, "-m", "epuck_swarm", "sweep", str(design), "--out", str(out),
+            "--workers", "2", "--json"]
+
+
+def test_sigkill_midway_then_rerun_gives_exactly_the_designs_rows(tmp_path):
+    design_path = tmp_path / "crash.toml"
+    design_path.write_text(CRASH)
+    out = tmp_path / "out"
+    design = load_design(design_path)
+    planned = {r.run_id for r in design.runs_of()}
+    proc = subprocess.Popen(_sweep_cmd(design_path, out), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(finished_ids(out)) < 3:
+            assert proc.poll() is None, "the sweep ended before it could be killed"
+            assert time.monotonic() < deadline, "no parts appeared"
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers (its own group)
+        proc.wait()
+    done_at_kill = finished_ids(out)
+    assert 3 <= len(done_at_kill) < len(planned), "killed midway"
+    rerun = subprocess.run(_sweep_cmd(design_path, out), capture_output=True, text=True,
+                           timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    df = read_results(out)
+    assert len(df) == len(planned) and set(df["run_id"]) == planned
+    assert df["run_id"].is_unique
+    assert not list(out.glob("**/.*.tmp"))
+    assert finished_ids(out, "errors") == set()
+    import json
+
+    summary = json.loads(rerun.stdout)
+    assert summary["skipped"] == len(done_at_kill)
+    assert summary["executed"] == len(planned) - len(done_at_kill)
+
+
+@pytest.mark.parametrize("backend", ["continuous", "grid"])
+def test_same_seed_identical_in_another_process(backend):
+    code = ("import json; from epuck_swarm.runspec import RunSpec; "
+            "from epuck_swarm.trial import run_one; "
+            f"r = run_one(RunSpec(algorithm='honey_bee', backend='{backend}', size=10, "
+            "density=0.3, steps=60, record_every=20, params={'faults': {'destroy_fraction': "
+            "0.3, 'destroy_step': 30, 'faulty_scout_fraction': 0.5}}), 7); "
+            "print(json.dumps([r.series, r.delivered_P, r.delivered_NP, r.config['fault_log']]))")
+    outs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True).stdout for _ in range(2)]
+    assert outs[0] == outs[1] and outs[0].strip()
