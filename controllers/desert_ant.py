@@ -88,6 +88,17 @@ class DesertAnt:
         self._blind = 0  # first explore steps that ignore items (after a failed grip)
 
     @property
+    def _state(self) -> State:
+        return self._state_now
+
+    @_state.setter
+    def _state(self, state: State) -> None:
+        # The state's handler is cached at each transition: an Enum-keyed dict lookup calls
+        # Enum's Python-level __hash__, a measurable share of a grid robot-step.
+        self._state_now = state
+        self._handler = _STATES[state]
+
+    @property
     def state(self) -> str:
         """The current state's name."""
         return self._state.value
@@ -95,7 +106,7 @@ class DesertAnt:
     def act(self, p: Perception) -> Action:
         """One step of the state machine."""
         self._steps += 1
-        return _STATES[self._state](self, p)
+        return self._handler(self, p)
 
     def _enter(self, state: State, p: Perception, blind: int = 0) -> Action:
         """Switch state and run the new state's first step at once (no idle step).

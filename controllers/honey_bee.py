@@ -166,6 +166,17 @@ class HoneyBee:
         self._blind = 0  # first explore steps that ignore items (after a failed grip)
 
     @property
+    def _state(self) -> State:
+        return self._state_now
+
+    @_state.setter
+    def _state(self, state: State) -> None:
+        # The state's handler is cached at each transition: an Enum-keyed dict lookup calls
+        # Enum's Python-level __hash__, a measurable share of a grid robot-step.
+        self._state_now = state
+        self._handler = _STATES[state]
+
+    @property
     def state(self) -> str:
         """The current state's name."""
         return self._state.value
@@ -183,7 +194,7 @@ class HoneyBee:
             if seen is not None:  # rule 2: an NP forager that sees a P item turns P
                 self.item_type = Kind.P
                 self.site = _sighted(seen, p)
-        return _STATES[self._state](self, p)
+        return self._handler(self, p)
 
     def _enter(self, state: State, p: Perception, role: Role | None = None,
                blind: int = 0) -> Action:

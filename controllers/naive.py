@@ -47,44 +47,58 @@ class Naive:
         self.params = params
         self.item_type = item_type
         self.walk = RandomWalk(params.walk_max_length, rng)
-        self._state = State.EXPLORE
+        self._enter(State.EXPLORE)
+
+    @property
+    def _state(self) -> State:
+        return self._state_now
+
+    @_state.setter
+    def _state(self, state: State) -> None:
+        # The state's handler is cached at each transition: an Enum-keyed dict lookup calls
+        # Enum's Python-level __hash__, a measurable share of a grid robot-step.
+        self._state_now = state
+        self._handler = _STATES[state]
 
     @property
     def state(self) -> str:
         """The current state's name."""
         return self._state.value
 
+    def _enter(self, state: State) -> None:
+        self._state = state
+
     def act(self, p: Perception) -> Action:
         """One step of the state machine."""
         if p.carrying != Kind.NOTHING and self._state is not State.HOME:
-            self._state = State.HOME
-        return _STATES[self._state](self, p)
+            self._enter(State.HOME)
+        return self._handler(self, p)
 
     def _explore(self, p: Perception) -> Action:
         if p.nearest(self.item_type) is not None:
-            self._state = State.APPROACH
+            self._enter(State.APPROACH)
             return self._approach(p)
-        return Action(heading=self.walk.bearing(p))
+        return Action(self.walk.bearing(p))
 
     def _approach(self, p: Perception) -> Action:
         if self.item_type in p.loadable:
-            return Action(heading=None, grip=self.item_type)
+            return Action(None, grip=self.item_type)
         target = p.nearest(self.item_type)
         if target is None:  # gone: another robot took it
-            self._state = State.EXPLORE
+            self._enter(State.EXPLORE)
             self.walk.restart()
             return self._explore(p)
-        return Action(heading=target.bearing, avoid=False)
+        return Action(target.bearing, avoid=False)
 
     def _home(self, p: Perception) -> Action:
         if p.carrying == Kind.NOTHING:  # offloaded last step
-            self._state = State.EXPLORE
+            self._enter(State.EXPLORE)
             self.walk.restart()
             return self._explore(p)
         beacon = p.beacon(p.carrying)
         if beacon.at_sink:
-            return Action(heading=None, release=True)
-        return Action(heading=beacon.bearing)
+            return Action(None, release=True)
+        return Action(beacon.bearing)
 
 
 _STATES = {State.EXPLORE: Naive._explore, State.APPROACH: Naive._approach, State.HOME: Naive._home}
