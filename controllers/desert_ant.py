@@ -16,6 +16,7 @@ import numpy as np
 from epuck_swarm.contract import Action, Kind, Perception
 from epuck_swarm.navigation import RandomWalk
 from epuck_swarm.registry import ControllerSpec, register
+from epuck_swarm.statemachine import StateMachine
 
 from . import checks, moves
 
@@ -68,7 +69,7 @@ class State(Enum):
     LOCATE = "locate"
 
 
-class DesertAnt:
+class DesertAnt(StateMachine):
     """One desert-ant robot. Its item type never changes.
 
     Attributes:
@@ -86,22 +87,6 @@ class DesertAnt:
         self._state = State.EXPLORE
         self._steps = 0  # i_state: steps in the current state, this one included
         self._blind = 0  # first explore steps that ignore items (after a failed grip)
-
-    @property
-    def _state(self) -> State:
-        return self._state_now
-
-    @_state.setter
-    def _state(self, state: State) -> None:
-        # The state's handler is cached at each transition: an Enum-keyed dict lookup calls
-        # Enum's Python-level __hash__, a measurable share of a grid robot-step.
-        self._state_now = state
-        self._handler = _STATES[state]
-
-    @property
-    def state(self) -> str:
-        """The current state's name."""
-        return self._state.value
 
     def act(self, p: Perception) -> Action:
         """One step of the state machine."""
@@ -171,6 +156,7 @@ _STATES = {
     State.OFFLOAD: DesertAnt._offload,
     State.LOCATE: DesertAnt._locate,
 }
+DesertAnt.bind_handlers(_STATES)
 
 
 def build_swarm(params: DesertAntParams, item_types: list[Kind],

@@ -23,6 +23,7 @@ import numpy as np
 from epuck_swarm.contract import Action, Dance, Detection, Kind, Message, Perception
 from epuck_swarm.navigation import RandomWalk, to_compass
 from epuck_swarm.registry import ControllerSpec, register
+from epuck_swarm.statemachine import StateMachine
 
 from . import checks, moves
 
@@ -138,7 +139,7 @@ class State(Enum):
     LOCAL_SEARCH = "local_search"  # employed
 
 
-class HoneyBee:
+class HoneyBee(StateMachine):
     """One honey-bee robot.
 
     Attributes:
@@ -164,22 +165,6 @@ class HoneyBee:
         self._state = State.EXPLORE if role is Role.SCOUT else State.WAIT
         self._steps = 0  # i_state: steps in the current state, this one included
         self._blind = 0  # first explore steps that ignore items (after a failed grip)
-
-    @property
-    def _state(self) -> State:
-        return self._state_now
-
-    @_state.setter
-    def _state(self, state: State) -> None:
-        # The state's handler is cached at each transition: an Enum-keyed dict lookup calls
-        # Enum's Python-level __hash__, a measurable share of a grid robot-step.
-        self._state_now = state
-        self._handler = _STATES[state]
-
-    @property
-    def state(self) -> str:
-        """The current state's name."""
-        return self._state.value
 
     @property
     def role(self) -> str:
@@ -351,6 +336,7 @@ _STATES = {
     State.LOCATE: HoneyBee._locate,
     State.LOCAL_SEARCH: HoneyBee._local_search,
 }
+HoneyBee.bind_handlers(_STATES)
 
 
 def initial_roles(n: int, scout_share: float) -> list[Role]:

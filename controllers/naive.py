@@ -14,6 +14,7 @@ import numpy as np
 from epuck_swarm.contract import Action, Kind, Perception
 from epuck_swarm.navigation import RandomWalk
 from epuck_swarm.registry import ControllerSpec, register
+from epuck_swarm.statemachine import StateMachine
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,7 @@ class State(Enum):
     HOME = "home"
 
 
-class Naive:
+class Naive(StateMachine):
     """One naive robot. Its item type never changes."""
 
     role = "forager"
@@ -48,22 +49,6 @@ class Naive:
         self.item_type = item_type
         self.walk = RandomWalk(params.walk_max_length, rng)
         self._enter(State.EXPLORE)
-
-    @property
-    def _state(self) -> State:
-        return self._state_now
-
-    @_state.setter
-    def _state(self, state: State) -> None:
-        # The state's handler is cached at each transition: an Enum-keyed dict lookup calls
-        # Enum's Python-level __hash__, a measurable share of a grid robot-step.
-        self._state_now = state
-        self._handler = _STATES[state]
-
-    @property
-    def state(self) -> str:
-        """The current state's name."""
-        return self._state.value
 
     def _enter(self, state: State) -> None:
         self._state = state
@@ -102,6 +87,7 @@ class Naive:
 
 
 _STATES = {State.EXPLORE: Naive._explore, State.APPROACH: Naive._approach, State.HOME: Naive._home}
+Naive.bind_handlers(_STATES)
 
 
 def build_swarm(params: NaiveParams, item_types: list[Kind],
