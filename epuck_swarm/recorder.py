@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from worlds.accessible import accessible
+
 from .contract import ITEM_KINDS, Kind
 
 if TYPE_CHECKING:
@@ -142,6 +144,12 @@ class Recorder:
         s["tau"].append(trial.tau)
         active = [c for c in controllers if c.state not in (WAITING, DESTROYED)]
         s["tau_active"].append(_share(sum(c.item_type == Kind.P for c in active), len(active)))
+        # The accessible environment (SPEC 5): what robots can reach without removing an
+        # item, as it changes while items are taken (6 ms at Lambda = 500, once per sample).
+        acc = accessible(trial.backend.lattice(), trial.world.sinks)
+        for key, value in (("accessible_P", acc.P), ("accessible_NP", acc.NP),
+                           ("accessible_ratio", acc.ratio)):
+            s.setdefault(key, []).append(value)
         for prefix, counts in (("state:", Counter(c.state for c in controllers)),
                                ("role:", Counter(c.role for c in controllers))):
             for name in counts:

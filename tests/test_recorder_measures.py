@@ -10,6 +10,9 @@ import pytest
 from epuck_swarm.contract import Kind
 from epuck_swarm.recorder import Recorder
 from epuck_swarm.rules import ItemLedger
+from tests.helpers import hand_world
+
+WORLD = hand_world(12, {(2, 9): Kind.P, (9, 9): Kind.NP})
 
 
 @dataclass
@@ -31,12 +34,15 @@ class FakeBackend:
     def poses(self):
         return self.pose
 
+    def lattice(self):
+        return WORLD.items
+
 
 def trial(algorithm, bots, n=None):
     n = len(bots) if n is None else n
     backend = FakeBackend(np.zeros(n, dtype=np.int8), np.zeros((n, 3)))
     t = SimpleNamespace(spec=SimpleNamespace(algorithm=algorithm), backend=backend,
-                        controllers=bots, t=0)
+                        controllers=bots, t=0, world=WORLD)
     t.tau = sum(b.item_type == Kind.P for b in bots) / len(bots)
     return t
 
