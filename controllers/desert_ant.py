@@ -20,6 +20,10 @@ from epuck_swarm.statemachine import StateMachine
 
 from . import checks, moves
 
+# Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
+# per-robot, per-step path (about 0.17 us each on Python 3.11).
+_NOTHING = Kind.NOTHING
+
 SECTION = "desert_ant"
 
 
@@ -112,7 +116,7 @@ class DesertAnt(StateMachine):
         return Action(heading=self.walk.bearing(p))
 
     def _load(self, p: Perception) -> Action:
-        if p.carrying != Kind.NOTHING:  # last step's grip took
+        if p.carrying != _NOTHING:  # last step's grip took
             return self._enter(State.HOME, p)
         if self.item_type in p.loadable:
             self.site = p.position  # omega: the current PI vector
@@ -125,14 +129,14 @@ class DesertAnt(StateMachine):
         return drive
 
     def _home(self, p: Perception) -> Action:
-        if p.carrying == Kind.NOTHING:  # nothing to bring (lost on the way): back to the site
+        if p.carrying == _NOTHING:  # nothing to bring (lost on the way): back to the site
             return self._enter(State.LOCATE, p)
         if p.beacon(p.carrying).at_sink:
             return self._enter(State.OFFLOAD, p)
         return moves.home(p, p.carrying)
 
     def _offload(self, p: Perception) -> Action:
-        if p.carrying == Kind.NOTHING:  # delivered
+        if p.carrying == _NOTHING:  # delivered
             return self._enter(State.LOCATE, p)
         if self._steps > 1:  # the release was refused: not at the right sink after all
             return self._enter(State.HOME, p)

@@ -27,6 +27,12 @@ from epuck_swarm.statemachine import StateMachine
 
 from . import checks, moves
 
+# Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
+# per-robot, per-step path (about 0.17 us each on Python 3.11).
+_NOTHING = Kind.NOTHING
+_NP = Kind.NP
+_P = Kind.P
+
 SECTION = "honey_bee"
 
 #: What an unloaded scout back at the sink after t_explore becomes (SPEC 10).
@@ -174,10 +180,10 @@ class HoneyBee(StateMachine):
     def act(self, p: Perception) -> Action:
         """One step of the state machine."""
         self._steps += 1
-        if self._role is Role.EMPLOYED and self.item_type == Kind.NP:
-            seen = p.nearest(Kind.P)
+        if self._role is Role.EMPLOYED and self.item_type == _NP:
+            seen = p.nearest(_P)
             if seen is not None:  # rule 2: an NP forager that sees a P item turns P
-                self.item_type = Kind.P
+                self.item_type = _P
                 self.site = _sighted(seen, p)
         return self._handler(self, p)
 
@@ -205,7 +211,7 @@ class HoneyBee(StateMachine):
         if self._steps > self._blind and p.nearest(self.item_type) is not None:
             return self._enter(State.LOAD, p)
         if prm.f_max < self._steps <= prm.t_explore:
-            self.item_type = Kind.NP  # rule 1 (a no-op for an NP scout)
+            self.item_type = _NP  # rule 1 (a no-op for an NP scout)
         elif self._steps > prm.t_explore:
             return self._enter(State.HOMING, p)
         return Action(heading=self.walk.bearing(p))
@@ -223,7 +229,7 @@ class HoneyBee(StateMachine):
     # -- scout and employed forager ----------------------------------------------------
 
     def _load(self, p: Perception) -> Action:
-        if p.carrying != Kind.NOTHING:  # last step's grip took
+        if p.carrying != _NOTHING:  # last step's grip took
             return self._enter(State.HOMING, p)
         if self.item_type in p.loadable:
             return self._grip(p)
@@ -246,7 +252,7 @@ class HoneyBee(StateMachine):
         return moves.grip(self.item_type)
 
     def _homing(self, p: Perception) -> Action:
-        if p.carrying != Kind.NOTHING:
+        if p.carrying != _NOTHING:
             if p.beacon(p.carrying).at_sink:
                 return self._enter(State.OFFLOAD, p)
             return moves.home(p, p.carrying)
@@ -255,7 +261,7 @@ class HoneyBee(StateMachine):
         return moves.home(p, self.item_type)
 
     def _offload(self, p: Perception) -> Action:
-        if p.carrying == Kind.NOTHING:  # delivered
+        if p.carrying == _NOTHING:  # delivered
             return self._after_offload(p)
         if self._steps > 1:  # the release was refused: not at the right sink after all
             return self._enter(State.HOMING, p)
@@ -263,7 +269,7 @@ class HoneyBee(StateMachine):
 
     def _after_offload(self, p: Perception) -> Action:
         if self._role is Role.SCOUT:
-            if self.item_type == Kind.P and self.quality > self.params.phi:  # rule 3: P only
+            if self.item_type == _P and self.quality > self.params.phi:  # rule 3: P only
                 return self._enter(State.DANCE, p)
             return self._enter(State.LOCATE, p, Role.EMPLOYED)
         return self._enter(State.LOCATE, p)
@@ -271,7 +277,7 @@ class HoneyBee(StateMachine):
     def _arrive_empty(self, p: Perception) -> Action:
         if self._role is Role.SCOUT:  # explored t_explore steps in vain (SPEC 10)
             if self.params.empty_scout_p:
-                self.item_type = Kind.P
+                self.item_type = _P
             if self.params.empty_scout_role == Role.SCOUT.value:
                 return self._enter(State.EXPLORE, p)
         # an employed forager back empty: its site is likely depleted
@@ -281,7 +287,7 @@ class HoneyBee(StateMachine):
 
     def _wait(self, p: Perception) -> Action:
         if self._steps >= self.params.t_wait:
-            self.item_type = Kind.P
+            self.item_type = _P
             return self._enter(State.EXPLORE, p, Role.SCOUT)
         for message in p.messages:
             if self.rng.random() < self.params.alpha:
@@ -309,10 +315,10 @@ class HoneyBee(StateMachine):
         return moves.towards(self.site, p)
 
     def _local_search(self, p: Perception) -> Action:
-        if p.carrying != Kind.NOTHING:  # last step's grip took
+        if p.carrying != _NOTHING:  # last step's grip took
             return self._enter(State.HOMING, p)
         if self._steps > self.params.t_ls:  # the site is not there any more
-            self.item_type = Kind.P  # rule 2: failing to relocate turns an NP forager P
+            self.item_type = _P  # rule 2: failing to relocate turns an NP forager P
             return self._enter(State.HOMING, p)
         if self.item_type in p.loadable:
             return self._grip(p)

@@ -12,6 +12,10 @@ import math
 from epuck_swarm.contract import PROXIMITY_BEARINGS, STOP, Action, Kind, Perception
 from epuck_swarm.navigation import bearing_of, vector_to, wrap
 
+# Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
+# per-robot, per-step path (about 0.17 us each on Python 3.11).
+_ROBOT = Kind.ROBOT
+
 
 def distance_to(site: tuple[float, float], p: Perception) -> float:
     """Length of the path-integration vector from the robot to ``site`` (cells)."""
@@ -64,7 +68,7 @@ def make_way(p: Perception, touch: float) -> Action:
             return Action(heading=wrap(beacon.bearing + math.pi))
     push_x = push_y = 0.0
     for bearing, k, kind in zip(PROXIMITY_BEARINGS, p.proximity, p.proximity_kinds, strict=True):
-        if kind == Kind.ROBOT and k >= touch:
+        if kind == _ROBOT and k >= touch:
             push_x -= k * math.cos(bearing)
             push_y -= k * math.sin(bearing)
     if push_x or push_y:

@@ -16,6 +16,10 @@ from epuck_swarm.navigation import RandomWalk
 from epuck_swarm.registry import ControllerSpec, register
 from epuck_swarm.statemachine import StateMachine
 
+# Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
+# per-robot, per-step path (about 0.17 us each on Python 3.11).
+_NOTHING = Kind.NOTHING
+
 
 @dataclass(frozen=True)
 class NaiveParams:
@@ -55,7 +59,7 @@ class Naive(StateMachine):
 
     def act(self, p: Perception) -> Action:
         """One step of the state machine."""
-        if p.carrying != Kind.NOTHING and self._state is not State.HOME:
+        if p.carrying != _NOTHING and self._state is not State.HOME:
             self._enter(State.HOME)
         return self._handler(self, p)
 
@@ -76,7 +80,7 @@ class Naive(StateMachine):
         return Action(target.bearing, avoid=False)
 
     def _home(self, p: Perception) -> Action:
-        if p.carrying == Kind.NOTHING:  # offloaded last step
+        if p.carrying == _NOTHING:  # offloaded last step
             self._enter(State.EXPLORE)
             self.walk.restart()
             return self._explore(p)
