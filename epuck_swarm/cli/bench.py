@@ -59,11 +59,12 @@ def cmd_bench(args) -> int:
         row = run_point(Point(args.backend, args.algorithm, size, density, robots, args.ticks))
         rows.append(row)
         if not args.json:
+            unit = "tick" if row["backend"] == "continuous" else "step"
             parts = ", ".join(f"{k[:-6]} {v:.0%}" for k, v in row.items() if k.endswith("_share"))
             print(
                 f"{row['backend']:>10} {row['algorithm']:>10} size {size:4d} p {density:4.2f} "
-                f"robots {row['robots']:4d}: {row['robot_ticks_per_s']:10,.0f} robot-ticks/s "
-                f"({row['seconds_per_tick'] * 1e3:.2f} ms/tick; {parts})"
+                f"robots {row['robots']:4d}: {row['robot_ticks_per_s']:10,.0f} robot-{unit}s/s "
+                f"({row['seconds_per_tick'] * 1e3:.2f} ms/{unit}; {parts})"
             )
     if args.json:
         print_json(rows)
