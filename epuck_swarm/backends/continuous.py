@@ -549,20 +549,15 @@ class ContinuousBackend:
         worst = np.maximum.reduce(
             [r - x, r - y, x + r - self.size, y + r - self.size, np.zeros_like(x)]
         )
-        scene = self._scene(pose)
-        cells, _, _ = sensing.grippable(
-            sensing.Scene(
-                scene.lattice, self.half, x, y, pose[:, 2], r, scene.circles, scene.owner
-            ),
-            reach=1.5,
-            half_angle=math.pi,
-        )
-        for i in range(self.n_robots):
-            for c in cells[i][cells[i] >= 0].tolist():
-                cx, cy = c // self.size + 0.5, c % self.size + 0.5
-                gx = max(abs(x[i] - cx) - self.half, 0.0)
-                gy = max(abs(y[i] - cy) - self.half, 0.0)
-                worst[i] = max(worst[i], r - math.hypot(gx, gy))
+        # Items: the distance from each robot's centre to the squares in its 5 x 5 window.
+        cells, _, _ = sensing.grippable(self._scene(pose), reach=1.5, half_angle=math.pi)
+        has = cells >= 0
+        cx = np.where(has, cells // self.size, 0) + 0.5
+        cy = np.where(has, cells % self.size, 0) + 0.5
+        gx = np.maximum(np.abs(x[:, None] - cx) - self.half, 0.0)
+        gy = np.maximum(np.abs(y[:, None] - cy) - self.half, 0.0)
+        into_items = np.where(has, r - np.hypot(gx, gy), 0.0).max(axis=1, initial=0.0)
+        worst = np.maximum(worst, into_items)
         if self.n_robots > 1:
             from .raycast import neighbour_pairs
 

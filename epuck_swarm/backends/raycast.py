@@ -1,9 +1,9 @@
-"""Ray casting for all robots at once with numpy: items on the lattice, robots, walls.
+"""Ray casting for all robots at once with numpy: items on the lattice and the walls.
 
 Items are axis-aligned squares centred in their cells, so rays are marched cell by cell
 (Amanatides-Woo) and intersected exactly with the square of each occupied cell they enter:
-the cost of a ray depends on its length in cells, never on the number of items. Robots are
-circles tested analytically against the rays of nearby robots only (a k-d tree finds them).
+the cost of a ray depends on its length in cells, never on the number of items.
+Robots are circles, tested in ``sensing.py`` against each robot's nearest bodies.
 Everything here is in cell units and pure numpy, so it is testable against analytic geometry.
 """
 
@@ -158,28 +158,3 @@ def neighbour_pairs(centres: np.ndarray, radius: float) -> tuple[np.ndarray, np.
     i = np.concatenate([pairs[:, 0], pairs[:, 1]])
     j = np.concatenate([pairs[:, 1], pairs[:, 0]])
     return i, j
-
-
-def circle_hits(
-    ox: np.ndarray,
-    oy: np.ndarray,
-    dx: np.ndarray,
-    dy: np.ndarray,
-    cx: np.ndarray,
-    cy: np.ndarray,
-    radius: np.ndarray,
-) -> np.ndarray:
-    """Distance along each ray to its paired circle (``inf`` if missed or moving away).
-
-    All arguments are paired element-wise (one ray, one circle). A ray whose origin is
-    already inside the circle hits at 0 only if it points into it: a disc touching another
-    may always move away.
-    """
-    fx = cx - ox
-    fy = cy - oy
-    along = fx * dx + fy * dy
-    perp2 = fx * fx + fy * fy - along * along
-    r2 = radius * radius
-    t = along - np.sqrt(np.maximum(r2 - perp2, 0.0))
-    hit = (perp2 <= r2) & (along > 0)
-    return np.where(hit, np.maximum(t, 0.0), INF)

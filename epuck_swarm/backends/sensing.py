@@ -140,9 +140,7 @@ def clearance(scene: Scene, angles: np.ndarray, depth: float) -> np.ndarray:
     return np.clip(best, 0.0, depth)
 
 
-def _first_hits(
-    scene: Scene, angles: np.ndarray, t_max: float, inflate: float, circle_kind: int = Kind.ROBOT
-):
+def _first_hits(scene: Scene, angles: np.ndarray, t_max: float):
     """Nearest hit along thin rays from robot centres: distance, kind, and what was hit.
 
     Returns:
@@ -160,9 +158,9 @@ def _first_hits(
     t_wall = np.where(t_wall <= t_max, t_wall, np.inf)
     t_circ = np.full((n, k), np.inf)
     circ = np.full((n, k), -1, dtype=np.int64)
-    j, ok = scene.near(t_max + scene.radius + inflate)
+    j, ok = scene.near(t_max + scene.radius)
     if j.shape[1]:
-        tc = _circle_t(scene, j, ok, ux, uy, inflate)  # (n, m, k)
+        tc = _circle_t(scene, j, ok, ux, uy, 0.0)  # (n, m, k)
         nearest = np.argmin(tc, axis=1)  # (n, k)
         t_circ = np.take_along_axis(tc, nearest[:, None, :], axis=1)[:, 0, :]
         t_circ = np.where(t_circ <= t_max, t_circ, np.inf)
@@ -172,10 +170,10 @@ def _first_hits(
     t = np.minimum(np.minimum(t_item, t_wall), t_circ)
     kind = np.full((n, k), int(Kind.NOTHING), dtype=np.int64)
     kind = np.where(np.isfinite(t) & (t == t_wall), int(Kind.WALL), kind)
-    kind = np.where(np.isfinite(t) & (t == t_circ), circle_kind, kind)
+    kind = np.where(np.isfinite(t) & (t == t_circ), int(Kind.ROBOT), kind)
     kind = np.where(np.isfinite(t) & (t == t_item), item_kind, kind)
     cell = np.where((kind == int(Kind.P)) | (kind == int(Kind.NP)), cell, -1)
-    circ = np.where(kind == circle_kind, circ, -1)
+    circ = np.where(kind == int(Kind.ROBOT), circ, -1)
     return t, kind, cell, circ
 
 
@@ -188,7 +186,7 @@ def proximity(scene: Scene, bearings: np.ndarray, sensor_range: float):
         ``(k, kind)`` each ``(n, len(bearings))``.
     """
     angles = scene.theta[:, None] + bearings[None, :]
-    t, kind, _, _ = _first_hits(scene, angles, sensor_range + scene.radius, 0.0)
+    t, kind, _, _ = _first_hits(scene, angles, sensor_range + scene.radius)
     s = t - scene.radius
     k = np.where(np.isfinite(t), np.clip(1.0 - s / sensor_range, 0.0, 1.0), 0.0)
     kind = np.where(np.isfinite(t), kind, int(Kind.NOTHING))
@@ -211,7 +209,7 @@ def camera(scene: Scene, n_rays: int, fov: float, camera_range: float):
         rel = np.linspace(-fov / 2, fov / 2, n_rays)
     angles = scene.theta[:, None] + rel[None, :]
     reach = camera_range + scene.half * np.sqrt(2.0)
-    _, kind, cell, circ = _first_hits(scene, angles, reach, 0.0)
+    _, kind, cell, circ = _first_hits(scene, angles, reach)
     size = scene.size
     out: list[list[tuple[int, float, float]]] = [[] for _ in range(n)]
     robot_idx = np.repeat(np.arange(n), n_rays)
