@@ -13,9 +13,10 @@ from enum import Enum
 
 import numpy as np
 
-from epuck_swarm.contract import Action, Kind, Perception
+from epuck_swarm.contract import Action, Kind, Perception, steer
 from epuck_swarm.navigation import RandomWalk
 from epuck_swarm.registry import ControllerSpec, register
+from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
 
 from . import checks, moves
@@ -86,7 +87,8 @@ class DesertAnt(StateMachine):
     def __init__(self, params: DesertAntParams, rng: np.random.Generator, item_type: Kind):
         self.params = params
         self.item_type = item_type
-        self.walk = RandomWalk(params.walk_max_length, rng)
+        self.draw = UniformDraws(rng)  # every draw of this robot, in one stream
+        self.walk = RandomWalk(params.walk_max_length, self.draw)
         self.site: tuple[float, float] | None = None
         self._state = State.EXPLORE
         self._steps = 0  # i_state: steps in the current state, this one included
@@ -113,7 +115,7 @@ class DesertAnt(StateMachine):
     def _explore(self, p: Perception) -> Action:
         if self._steps > self._blind and p.nearest(self.item_type) is not None:
             return self._enter(State.LOAD, p)
-        return Action(heading=self.walk.bearing(p))
+        return steer(self.walk.bearing(p))
 
     def _load(self, p: Perception) -> Action:
         if p.carrying != _NOTHING:  # last step's grip took

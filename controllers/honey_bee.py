@@ -20,9 +20,10 @@ from enum import Enum
 
 import numpy as np
 
-from epuck_swarm.contract import Action, Dance, Detection, Kind, Message, Perception
+from epuck_swarm.contract import Action, Dance, Detection, Kind, Message, Perception, steer
 from epuck_swarm.navigation import RandomWalk, to_compass
 from epuck_swarm.registry import ControllerSpec, register
+from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
 
 from . import checks, moves
@@ -132,6 +133,8 @@ class Role(Enum):
     EMPLOYED = "employed"
 
 
+_EMPLOYED = Role.EMPLOYED  # read by every robot every step (see _NOTHING above)
+
 class State(Enum):
     """The honey bee's states; ``load``, ``homing`` and ``offload`` serve two roles."""
 
@@ -160,10 +163,10 @@ class HoneyBee(StateMachine):
     def __init__(self, params: HoneyBeeParams, rng: np.random.Generator, item_type: Kind,
                  role: Role):
         self.params = params
-        self.rng = rng
+        self.draw = UniformDraws(rng)  # every draw of this robot, in one stream
         self.item_type = item_type
-        self.walk = RandomWalk(params.walk_max_length, rng)
-        self.search = RandomWalk(params.search_max_length, rng)
+        self.walk = RandomWalk(params.walk_max_length, self.draw)
+        self.search = RandomWalk(params.search_max_length, self.draw)
         self.site: tuple[float, float] | None = None
         self.quality = 0.0
         self.faulty_quality: float | None = None
@@ -180,7 +183,7 @@ class HoneyBee(StateMachine):
     def act(self, p: Perception) -> Action:
         """One step of the state machine."""
         self._steps += 1
-        if self._role is Role.EMPLOYED and self.item_type == _NP:
+        if self._role is _EMPLOYED and self.item_type == _NP:
             seen = p.nearest(_P)
             if seen is not None:  # rule 2: an NP forager that sees a P item turns P
                 self.item_type = _P
@@ -214,11 +217,11 @@ class HoneyBee(StateMachine):
             self.item_type = _NP  # rule 1 (a no-op for an NP scout)
         elif self._steps > prm.t_explore:
             return self._enter(State.HOMING, p)
-        return Action(heading=self.walk.bearing(p))
+        return steer(self.walk.bearing(p))
 
     def _dance(self, p: Perception) -> Action:
         if self._steps > self.params.t_dance:
-            if self.rng.random() < self.params.rho:
+            if self.draw() < self.params.rho:
                 return self._enter(State.LOCATE, p, Role.EMPLOYED)
             return self._enter(State.EXPLORE, p)
         x, y = p.position
@@ -290,7 +293,7 @@ class HoneyBee(StateMachine):
             self.item_type = _P
             return self._enter(State.EXPLORE, p, Role.SCOUT)
         for message in p.messages:
-            if self.rng.random() < self.params.alpha:
+            if self.draw() < self.params.alpha:
                 self._accept(message, p)
                 return self._enter(State.LOCATE, p, Role.EMPLOYED)
         return moves.make_way(p, self.params.make_way_touch)
@@ -323,7 +326,7 @@ class HoneyBee(StateMachine):
         if self.item_type in p.loadable:
             return self._grip(p)
         drive = moves.approach(p, self.item_type)
-        return drive if drive is not None else Action(heading=self.search.bearing(p))
+        return drive if drive is not None else steer(self.search.bearing(p))
 
 
 def _sighted(seen: Detection, p: Perception) -> tuple[float, float]:

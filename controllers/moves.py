@@ -9,7 +9,15 @@ from __future__ import annotations
 
 import math
 
-from epuck_swarm.contract import PROXIMITY_BEARINGS, STOP, Action, Kind, Perception
+from epuck_swarm.contract import (
+    PROXIMITY_BEARINGS,
+    STOP,
+    Action,
+    Kind,
+    Perception,
+    drive_at,
+    steer,
+)
 from epuck_swarm.navigation import bearing_of, vector_to, wrap
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
@@ -24,7 +32,7 @@ def distance_to(site: tuple[float, float], p: Perception) -> float:
 
 def towards(site: tuple[float, float], p: Perception) -> Action:
     """Step along the PI vector to ``site``, avoiding obstacles on the way."""
-    return Action(heading=bearing_of(vector_to(site, p), p.heading))
+    return steer(bearing_of(vector_to(site, p), p.heading))
 
 
 def approach(p: Perception, kind: Kind) -> Action | None:
@@ -36,7 +44,7 @@ def approach(p: Perception, kind: Kind) -> Action | None:
     target = p.nearest(kind)
     if target is None:
         return None
-    return Action(heading=target.bearing, avoid=False)
+    return drive_at(target.bearing)
 
 
 def grip(kind: Kind) -> Action:
@@ -51,7 +59,7 @@ def offload() -> Action:
 
 def home(p: Perception, kind: Kind) -> Action:
     """Head for the sink of ``kind`` by its beacon (SPEC 3: sinks are found by beacon)."""
-    return Action(heading=p.beacon(kind).bearing)
+    return steer(p.beacon(kind).bearing)
 
 
 def make_way(p: Perception, touch: float) -> Action:
@@ -65,14 +73,14 @@ def make_way(p: Perception, touch: float) -> Action:
     """
     for beacon in (p.sink_p, p.sink_np):
         if beacon.at_sink:
-            return Action(heading=wrap(beacon.bearing + math.pi))
+            return steer(wrap(beacon.bearing + math.pi))
     push_x = push_y = 0.0
     for bearing, k, kind in zip(PROXIMITY_BEARINGS, p.proximity, p.proximity_kinds, strict=True):
         if kind == _ROBOT and k >= touch:
             push_x -= k * math.cos(bearing)
             push_y -= k * math.sin(bearing)
     if push_x or push_y:
-        return Action(heading=math.atan2(push_y, push_x))
+        return steer(math.atan2(push_y, push_x))
     return STOP
 
 

@@ -11,9 +11,10 @@ from enum import Enum
 
 import numpy as np
 
-from epuck_swarm.contract import Action, Kind, Perception
+from epuck_swarm.contract import Action, Kind, Perception, drive_at, steer
 from epuck_swarm.navigation import RandomWalk
 from epuck_swarm.registry import ControllerSpec, register
+from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
@@ -51,7 +52,8 @@ class Naive(StateMachine):
     def __init__(self, params: NaiveParams, rng: np.random.Generator, item_type: Kind):
         self.params = params
         self.item_type = item_type
-        self.walk = RandomWalk(params.walk_max_length, rng)
+        self.draw = UniformDraws(rng)  # every draw of this robot, in one stream
+        self.walk = RandomWalk(params.walk_max_length, self.draw)
         self._enter(State.EXPLORE)
 
     def _enter(self, state: State) -> None:
@@ -67,7 +69,7 @@ class Naive(StateMachine):
         if p.nearest(self.item_type) is not None:
             self._enter(State.APPROACH)
             return self._approach(p)
-        return Action(self.walk.bearing(p))
+        return steer(self.walk.bearing(p))
 
     def _approach(self, p: Perception) -> Action:
         if self.item_type in p.loadable:
@@ -77,7 +79,7 @@ class Naive(StateMachine):
             self._enter(State.EXPLORE)
             self.walk.restart()
             return self._explore(p)
-        return Action(target.bearing, avoid=False)
+        return drive_at(target.bearing)
 
     def _home(self, p: Perception) -> Action:
         if p.carrying == _NOTHING:  # offloaded last step
@@ -87,7 +89,7 @@ class Naive(StateMachine):
         beacon = p.beacon(p.carrying)
         if beacon.at_sink:
             return Action(None, release=True)
-        return Action(beacon.bearing)
+        return steer(beacon.bearing)
 
 
 _STATES = {State.EXPLORE: Naive._explore, State.APPROACH: Naive._approach, State.HOME: Naive._home}

@@ -8,7 +8,6 @@ radians, counter-clockwise positive; a *bearing* is measured from the robot's he
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import IntEnum
 from typing import NamedTuple, Protocol, runtime_checkable
 
@@ -21,6 +20,11 @@ class Kind(IntEnum):
     NP = 2
     ROBOT = 3
     WALL = 4
+
+
+# Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
+# per-robot, per-step path (about 0.17 us each on Python 3.11).
+_P = Kind.P
 
 
 ITEM_KINDS = (Kind.P, Kind.NP)
@@ -91,9 +95,12 @@ class Message(NamedTuple):
     distance: float
 
 
-@dataclass(frozen=True, slots=True)
-class Perception:
+class Perception(NamedTuple):
     """A robot's whole sensor snapshot for one step.
+
+    Immutable, like every type of the contract. A NamedTuple, as they are: a backend builds
+    hundreds of these per step, and a tuple is made in a quarter of the time of a frozen
+    dataclass (0.25 against 1.0 us here), which is most of the grid backend's sensing cost.
 
     Attributes:
         proximity: the 8 distance-sensor readings k_j in [0, 1] (0 nothing in range, 1 touching),
@@ -123,7 +130,7 @@ class Perception:
 
     def beacon(self, kind: Kind) -> Beacon:
         """The beacon of the sink for items of ``kind``."""
-        return self.sink_p if kind == Kind.P else self.sink_np
+        return self.sink_p if kind == _P else self.sink_np
 
     def nearest(self, kind: Kind) -> Detection | None:
         """The nearest camera detection of ``kind``, or None."""
@@ -160,6 +167,23 @@ class Action(NamedTuple):
 
 STOP = Action(heading=None)
 
+_new_tuple = tuple.__new__
+_NO_GRIP = Kind.NOTHING
+
+
+def steer(bearing: float) -> Action:
+    """``Action(heading=bearing)``: cruise towards ``bearing``, avoiding obstacles.
+
+    Nearly every robot asks for this every step, so it is built straight from its fields
+    (0.35 us here) rather than through the NamedTuple's constructor with keywords (0.85 us).
+    """
+    return _new_tuple(Action, (bearing, 1.0, True, _NO_GRIP, False, None))
+
+
+def drive_at(bearing: float) -> Action:
+    """``Action(heading=bearing, avoid=False)``: cruise straight at ``bearing`` (see steer)."""
+    return _new_tuple(Action, (bearing, 1.0, False, _NO_GRIP, False, None))
+
 
 @runtime_checkable
 class Controller(Protocol):
@@ -178,35 +202,8 @@ class Controller(Protocol):
         ...
 
 
-class _PerceptionTwin:
-    """A plain class with exactly :class:`Perception`'s slot layout.
-
-    ``new_perception`` builds one with plain attribute stores and re-classes it to
-    Perception, which Python allows between layout-compatible classes: the result is an
-    ordinary, equal, frozen Perception made in about two thirds of the time of the frozen
-    dataclass's ``__init__`` (which goes through ``object.__setattr__`` for every field).
-    """
-
-    __slots__ = Perception.__slots__
-
-    def __init__(self, proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
-                 position, heading, messages):
-        self.proximity = proximity
-        self.proximity_kinds = proximity_kinds
-        self.camera = camera
-        self.loadable = loadable
-        self.sink_p = sink_p
-        self.sink_np = sink_np
-        self.carrying = carrying
-        self.position = position
-        self.heading = heading
-        self.messages = messages
-
-
 def new_perception(proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
                    position, heading, messages=()) -> Perception:
-    """A Perception from its fields in order, for backends' hot loops (see _PerceptionTwin)."""
-    p = _PerceptionTwin(proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
-                        position, heading, messages)
-    p.__class__ = Perception
-    return p
+    """A Perception from its fields in order, for backends' hot loops (no keyword handling)."""
+    return _new_tuple(Perception, (proximity, proximity_kinds, camera, loadable, sink_p, sink_np,
+                                   carrying, position, heading, messages))

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .contract import PROXIMITY_BEARINGS, Kind, Perception
+from .seeding import UniformDraws
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
 # per-robot, per-step path (about 0.17 us each on Python 3.11).
@@ -80,13 +81,13 @@ class RandomWalk:
 
     Attributes:
         max_length: M, the longest leg (steps, i.e. cells at cruise speed).
-        rng: the robot's own generator.
+        draw: the robot's own uniform draws (shared with the rest of its controller).
         wall_clarity: a wall reading k_j at least this high on a sensor within 60 degrees of
             the walking direction ends the leg ("or until a wall").
     """
 
     max_length: float
-    rng: np.random.Generator
+    draw: UniformDraws
     wall_clarity: float = 0.6
     direction: float = 0.0
     remaining: float = 0.0
@@ -94,8 +95,9 @@ class RandomWalk:
     def bearing(self, perception: Perception) -> float:
         """This step's heading of the walk, as a body-frame bearing."""
         if self.remaining <= 0 or self._wall_ahead(perception):
-            self.direction = float(self.rng.uniform(0.0, TAU))
-            self.remaining = float(self.rng.uniform(0.0, self.max_length))
+            draw = self.draw
+            self.direction = TAU * draw()
+            self.remaining = self.max_length * draw()
         self.remaining -= 1.0
         return wrap(self.direction - perception.heading)
 

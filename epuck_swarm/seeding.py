@@ -37,3 +37,32 @@ def robot_streams(seed: int, n: int) -> list[np.random.Generator]:
     """One independent generator per robot, so a robot's draws do not depend on the others'."""
     children = np.random.SeedSequence([check_seed(seed), ROBOTS]).spawn(n)
     return [np.random.Generator(np.random.PCG64(c)) for c in children]
+
+
+class UniformDraws:
+    """A robot's uniform [0, 1) draws, taken from its generator in blocks.
+
+    Controllers draw one or two numbers at a time, and a scalar ``Generator.uniform`` call
+    costs about 3 us here (``random()`` about 0.9 us), more than the rest of a grid robot's
+    step. Drawing ``block`` numbers at once and handing them out one by one costs about
+    0.15 us per number. ``Generator.random(k)`` yields the same doubles as ``k`` scalar
+    calls, in the same order, so the block size changes no result.
+
+    Args:
+        rng: the robot's own generator (the only source of its draws).
+        block: how many numbers to draw at once.
+    """
+
+    __slots__ = ("_rng", "_block", "_buffer")
+
+    def __init__(self, rng: np.random.Generator, block: int = 64):
+        self._rng = rng
+        self._block = block
+        self._buffer: list[float] = []
+
+    def __call__(self) -> float:
+        """The next draw in [0, 1)."""
+        buffer = self._buffer
+        if not buffer:
+            buffer.extend(reversed(self._rng.random(self._block).tolist()))
+        return buffer.pop()

@@ -254,8 +254,8 @@ def test_unchanged_robot_gets_the_same_perception():
     assert second[1] is not first[1]
     p = second[1]
     assert type(p) is Perception and type(p.sink_p) is Beacon
-    assert p == dataclasses.replace(p)  # equal to one built by the dataclass __init__
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    assert p == Perception(*p)  # equal to one built by the NamedTuple's constructor
+    with pytest.raises(AttributeError):
         p.heading = 0.0
 
 

@@ -9,6 +9,7 @@ from perceptions import dance_heard, perceive, rng, run, seen, sink
 from controllers.honey_bee import HoneyBee, HoneyBeeParams, Role, State, build_swarm
 from epuck_swarm.contract import STOP, Action, Dance, Kind
 from epuck_swarm.errors import ConfigError
+from epuck_swarm.seeding import UniformDraws
 
 PARAMS = HoneyBeeParams()
 AT_P = {"sink_p": sink(here=True)}
@@ -157,7 +158,7 @@ def test_rho_draw_is_the_pseudo_code_reading_with_a_seeded_generator():
     outcomes = []
     for seed in range(200):
         b = scout_loaded(Kind.P, t_dance=1)
-        b.rng = rng(seed)
+        b.draw = UniformDraws(rng(seed))
         b.act(perceive(carrying=Kind.P, **AT_P))
         b.act(perceive())
         b.act(perceive())

@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from operator import attrgetter
+from itertools import compress
 
 import numpy as np
 
@@ -59,7 +59,6 @@ from .grid_tables import (
     EDGE_EPS,
     N_DIR,
     GridTables,
-    linear_reading,
     wrap_array,
 )
 
@@ -71,11 +70,8 @@ _NAN = float("nan")
 #: Added to d_q of an occupied neighbour under ``skip_blocked``: more than any free direction
 #: can score (d_q <= 1 plus the tie-break), so a blocked one wins only when all are blocked.
 _BLOCKED_PENALTY = 2.0
-_HEADING_OF = attrgetter("heading")
-_SPEED_OF = attrgetter("speed")
-_SPECIAL_OF = attrgetter("grip", "release", "broadcast")
-#: What ``_SPECIAL_OF`` gives for an action with no grip, release or broadcast.
-_PLAIN = (Kind.NOTHING, False, None)
+#: Direction index of every column of an ``(n, 8)`` per-direction array.
+_DIRECTION_COLUMNS = np.arange(N_DIR)[None, :]
 
 
 @dataclass(frozen=True)
@@ -91,11 +87,15 @@ class GridOptions:
             nearest the goal (small enough never to override a real difference).
         beacon_cache: how many (cell, heading) beacon pairs to keep before the cache is
             cleared; bounds memory on the largest arenas.
+        reading_cache: how many distinct distance-sensor readings (the proximity and
+            proximity_kinds tuples, shared by every robot that reads the same) to keep
+            before that cache is cleared.
     """
 
     skip_blocked: bool = True
     tie_break: float = 1e-6
     beacon_cache: int = 200_000
+    reading_cache: int = 200_000
 
 
 class GridBackend:
@@ -140,6 +140,9 @@ class GridBackend:
         self._start = cells
         self._loc = (cells[:, 0] + t.pad) * t.width + (cells[:, 1] + t.pad)
         self._flat[self._loc] = _ROBOT
+        #: This step's scan of all robots, kept from sense() for the avoidance until the
+        #: occupancy changes (a grip, a move or a put-down); None when stale.
+        self._scanned: tuple[np.ndarray, np.ndarray] | None = None
         self._h = self._rng.integers(0, N_DIR, size=self.n_robots).astype(np.int64)
         self._carry = np.zeros(self.n_robots, dtype=np.int8)
         self.ledger = ItemLedger({Kind.P: world.count(Kind.P), Kind.NP: world.count(Kind.NP)})
@@ -167,6 +170,7 @@ class GridBackend:
             raise ValueError("robots need distinct free cells inside the arena")
         self._loc = loc
         self._flat[loc] = _ROBOT
+        self._scanned = None
         self._start = cells.copy()
         self._h = np.asarray(headings, dtype=np.int64).reshape(self.n_robots) % N_DIR
         self._builder = PerceptionBuilder(self)
@@ -181,12 +185,19 @@ class GridBackend:
         """``(n,)`` heading index (0..7, multiples of 45 degrees) of every robot."""
         return self._h.copy()
 
+    def sink_zone(self, kind: Kind) -> tuple[int, int, int, int]:
+        """Inclusive cell bounds ``(x_lo, x_hi, y_lo, y_hi)`` of the delivery zone of ``kind``.
+
+        The zone is the sink's cells (``x0 <= x < x1``, likewise y) and their 8-neighbours.
+        """
+        s = self._sinks[kind]
+        return s.x0 - 1, s.x1, s.y0 - 1, s.y1
+
     def at_sink(self, kind: Kind, cells: np.ndarray | None = None) -> np.ndarray:
         """Whether each robot is on or 8-adjacent to a cell of the sink of ``kind``."""
         c = self.cells() if cells is None else cells
-        s = self._sinks[kind]
-        return ((c[:, 0] >= s.x0 - 1) & (c[:, 0] <= s.x1) & (c[:, 1] >= s.y0 - 1)
-                & (c[:, 1] <= s.y1))
+        x_lo, x_hi, y_lo, y_hi = self.sink_zone(kind)
+        return (c[:, 0] >= x_lo) & (c[:, 0] <= x_hi) & (c[:, 1] >= y_lo) & (c[:, 1] <= y_hi)
 
     def _scan(self, loc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Steps to, and codes of, the first occupied cell along each absolute direction.
@@ -195,10 +206,13 @@ class GridBackend:
             ``(n, 8)`` steps (0 = nothing within the scan) and ``(n, 8, steps)`` raw codes.
         """
         rays = self._flat[loc[:, None, None] + self.tables.ray_offsets[None]]
-        hit = rays != 0
-        first = hit.argmax(axis=2)
-        steps = np.where(hit.any(axis=2), first + 1, 0)
-        return steps, rays
+        return self.tables.first_hits(rays), rays
+
+    def scan_all(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_scan` of every robot, reused until the occupancy changes."""
+        if self._scanned is None:
+            self._scanned = self._scan(self._loc)
+        return self._scanned
 
     # ----------------------------------------------------------------- Backend protocol
     def sense(self) -> list[Perception]:
@@ -220,10 +234,14 @@ class GridBackend:
         if self.disabled.any():
             actions = [STOP if d else a for a, d in zip(actions, self.disabled.tolist(),
                                                        strict=True)]
-        special = [i for i, g in enumerate(map(_SPECIAL_OF, actions)) if g != _PLAIN]
-        if special:
+        columns = list(zip(*actions, strict=True))  # one tuple per Action field, at C speed
+        headings, speeds, avoids, grips, releases, broadcasts = columns
+        if any(grips) or any(releases) or any(broadcasts):  # NOTHING, False, None are falsy
+            robots = range(len(actions))
+            special = sorted({*compress(robots, grips), *compress(robots, releases),
+                              *compress(robots, broadcasts)})
             self._special(actions, special)
-        self._move(actions)
+        self._move(headings, speeds, avoids)
 
     def _special(self, actions: Sequence[Action], special: list[int]) -> None:
         grippers = [i for i in special if actions[i].grip and not self._carry[i]]
@@ -253,22 +271,22 @@ class GridBackend:
             cell = int(self._loc[i] + self.tables.neighbour_offsets[q])
             if self._flat[cell] == kind:
                 self._flat[cell] = 0
+                self._scanned = None
                 t = self.tables
                 self._items[cell // t.width - t.pad, cell % t.width - t.pad] = 0
                 self.ledger.pick(Kind(kind))
                 self._carry[i] = kind
                 return
 
-    def _move(self, actions: Sequence[Action]) -> None:
-        bearing = np.array([_NAN if h is None else h for h in map(_HEADING_OF, actions)],
-                           dtype=float)
-        speed = np.fromiter(map(_SPEED_OF, actions), dtype=float, count=len(actions))
-        bearing[speed <= 0] = _NAN
+    def _move(self, headings: tuple, speeds: tuple, avoids: tuple) -> None:
+        """Turn the actions' heading, speed and avoid columns into cell moves."""
+        bearing = np.array([_NAN if h is None else h for h in headings], dtype=float)
+        bearing[np.array(speeds, dtype=float) <= 0] = _NAN
         idx = np.flatnonzero(~np.isnan(bearing))
         if idx.size == 0:
             return
         theta = self._h[idx] * (math.pi / 4) + bearing[idx]
-        avoid = np.fromiter((actions[i].avoid for i in idx.tolist()), dtype=bool, count=idx.size)
+        avoid = np.array(avoids, dtype=bool)[idx]
         q = np.rint(theta / (math.pi / 4)).astype(np.int64) % N_DIR
         if avoid.any():
             q[avoid] = self._attractor(idx[avoid], theta[avoid])
@@ -282,8 +300,9 @@ class GridBackend:
         offset = np.abs(wrap_array(DIR_ANGLES[None, :] - theta[:, None]))
         in_fov = offset <= half + EDGE_EPS
         in_fov[np.arange(idx.size), offset.argmin(axis=1)] = True  # f narrower than 45 deg
-        steps, rays = self._scan(self._loc[idx])
-        clarity = linear_reading(steps, nav.depth)
+        all_steps, all_rays = self.scan_all()
+        steps, rays = all_steps[idx], all_rays[idx]
+        clarity = self.tables.clarity_reading[_DIRECTION_COLUMNS, steps]
         directness = np.minimum(offset / half, 1.0)
         d = nav.avoid_weight * clarity + (1 - nav.avoid_weight) * directness
         d += opt.tie_break * offset
@@ -307,6 +326,7 @@ class GridBackend:
             first = np.ones(order.size, dtype=bool)
             first[1:] = ctgt[1:] != ctgt[:-1]
             win = cand[order][first]
+            self._scanned = None
             flat[loc[win]] = 0
             flat[ctgt[first]] = _ROBOT
             self._measure_moves(win, ctgt[first] - loc[win])
@@ -364,6 +384,7 @@ class GridBackend:
                 inside = 0 <= x < self.world.size and 0 <= y < self.world.size
                 if inside and self._flat[cell] == 0 and cell not in sinks:
                     self._flat[cell] = kind
+                    self._scanned = None
                     self._items[x, y] = kind
                     self.ledger.lose_carried(Kind(kind))
                     self._carry[i] = 0

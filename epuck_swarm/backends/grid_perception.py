@@ -14,13 +14,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..contract import Beacon, Kind, Message, Perception, new_perception
+from ..contract import Beacon, Kind, Message, Perception
+from ..navigation import wrap
 from .grid_tables import (
     CAMERA_KINDS,
     EDGE_EPS,
     N_DIR,
     SENSOR_DIRECTIONS,
-    linear_reading,
     occluded,
     wrap_array,
 )
@@ -29,8 +29,7 @@ if TYPE_CHECKING:
     from .grid import GridBackend
 
 _KINDS = tuple(Kind(v) for v in range(len(Kind)))
-_BASE = len(Kind)
-_CODE_WEIGHTS = _BASE ** np.arange(len(SENSOR_DIRECTIONS), dtype=np.int64)
+_N_SENSORS = len(SENSOR_DIRECTIONS)
 _LOADABLE = (frozenset(), frozenset({Kind.P}), frozenset({Kind.NP}),
              frozenset({Kind.P, Kind.NP}))
 _HEADING = [float(a) for a in wrap_array(np.arange(N_DIR) * (math.pi / 4))]
@@ -50,9 +49,15 @@ class PerceptionBuilder:
         self._prev_win = np.zeros((n, t.camera_offsets.size), dtype=np.int8)
         self._prev_rays = np.zeros((n, N_DIR, t.steps), dtype=np.int8)
         self._prev_msg = np.zeros(n, dtype=bool)
-        self._kinds: dict[int, tuple[Kind, ...]] = {}
+        #: (proximity, proximity_kinds) by reading code (see :meth:`_reading_codes`).
+        self._readings: dict[int, tuple[tuple[float, ...], tuple[Kind, ...]]] = {}
+        base = (t.steps + 1) * len(Kind)
+        exact = base ** _N_SENSORS * 2 < 2 ** 62  # else Python ints: no int64 overflow
+        self._code_weights = np.array([base ** j for j in range(_N_SENSORS)],
+                                      dtype=np.int64 if exact else object)
         self._beacons: dict[int, tuple[Beacon, Beacon]] = {}
         self._centres = np.array([backend.world.sink(k).centre for k in (Kind.P, Kind.NP)])
+        self._zones = [backend.sink_zone(k) for k in (Kind.P, Kind.NP)]
 
     def build(self) -> list[Perception]:
         """This step's Perceptions, index = robot id."""
@@ -60,7 +65,7 @@ class PerceptionBuilder:
         t = b.tables
         loc, h, carry = b._loc, b._h, b._carry
         n = loc.size
-        steps, rays = b._scan(loc)
+        steps, rays = b.scan_all()
         win = b._flat[loc[:, None] + t.camera_offsets[None, :]]
         messages = self._messages()
         changed = ((loc != self._prev_loc) | (h != self._prev_h) | (carry != self._prev_carry)
@@ -90,17 +95,22 @@ class PerceptionBuilder:
         sensors = b.engine.sensors
         h = b._h[ch]
         loc = b._loc[ch]
-        first = np.maximum(steps - 1, 0)
-        hit_kind = np.take_along_axis(rays, first[..., None], axis=2)[..., 0]
-        hit_kind[steps == 0] = 0
-        k_abs = linear_reading(steps, sensors.proximity_range)
+        # distance sensors: sensor j reads the scan along absolute direction sd[:, j]
+        rows = np.arange(ch.size)[:, None]
         sd = (h[:, None] + SENSOR_DIRECTIONS[None, :]) % N_DIR
-        prox = np.take_along_axis(k_abs, sd, axis=1)
-        pk = np.take_along_axis(hit_kind, sd, axis=1).astype(np.int64)
-        pk[prox <= 0] = 0
-        if sensors.proximity_noise > 0:
+        s_j = steps[rows, sd]
+        prox = t.proximity_reading[sd, s_j]
+        seen = prox > 0
+        s_j *= seen
+        kind_j = rays[rows, sd, np.maximum(s_j - 1, 0)] * seen
+        noisy = sensors.proximity_noise > 0
+        if noisy:
             prox = np.clip(prox + b._rng.normal(0.0, sensors.proximity_noise, prox.shape), 0, 1)
-        kcode = (pk @ _CODE_WEIGHTS).tolist()
+            noisy_readings = prox.tolist()
+            kinds_of = kind_j.tolist()
+        # the readings are a function of (s_j, kind_j) and the heading's parity (diagonal
+        # scans are longer), so noise-free ones are built once per code and shared
+        rcode = ((s_j * len(Kind) + kind_j) @ self._code_weights * 2 + (h & 1)).tolist()
         adjacent = rays[:, :, 0]
         lcode = ((adjacent == Kind.P).any(axis=1).astype(np.int64)
                  + 2 * (adjacent == Kind.NP).any(axis=1)).tolist()
@@ -118,40 +128,51 @@ class PerceptionBuilder:
         bkey = (loc * N_DIR + h).tolist()
         if len(self._beacons) > b.options.beacon_cache:
             self._beacons.clear()
-        missing = [i for i, k in enumerate(bkey) if k not in self._beacons]
-        if missing:
-            self._add_beacons(missing, cells, h, bkey)
         start = b._start[ch]
-        pos = (cells - start).astype(float).tolist()
-        prox_l = prox.tolist()
+        pos = (cells - start).astype(float)
+        px, py = pos[:, 0].tolist(), pos[:, 1].tolist()
         carry = b._carry[ch].tolist()
         hl = h.tolist()
-        kinds_cache, beacons, prev = self._kinds, self._beacons, self._prev
-        missing_kinds = [c for c in set(kcode) if c not in kinds_cache]
-        for c in missing_kinds:
-            kinds_cache[c] = tuple(_KINDS[(c // _BASE ** s) % _BASE]
-                                   for s in range(len(SENSOR_DIRECTIONS)))
+        readings, beacons, prev = self._readings, self._beacons, self._prev
+        if len(readings) > b.options.reading_cache:
+            readings.clear()
         get_msg = messages.get
-        make = new_perception
-        for i, kc, bk, pr, lc, ca, ps, hh, lo, hi in zip(
-                ch.tolist(), kcode, bkey, prox_l, lcode, carry, pos, hl, bounds[:-1],
-                bounds[1:], strict=True):
-            bp, bnp = beacons[bk]
-            prev[i] = make(tuple(pr), kinds_cache[kc], tuple(dets[lo:hi]), _LOADABLE[lc], bp,
-                           bnp, _KINDS[ca], tuple(ps), _HEADING[hh], get_msg(i, ()))
+        make = tuple.__new__  # new_perception, without the call: Perception is a NamedTuple
+        get_beacons, beacon_pair = beacons.get, self._beacon_pair
+        for a, (i, rc, bk, lc, ca, x, y, hh, lo, hi) in enumerate(zip(
+                ch.tolist(), rcode, bkey, lcode, carry, px, py, hl, bounds[:-1], bounds[1:],
+                strict=True)):
+            if noisy:
+                reading = (tuple(noisy_readings[a]), tuple(map(_KINDS.__getitem__, kinds_of[a])))
+            else:
+                reading = readings.get(rc)
+                if reading is None:
+                    reading = readings[rc] = (tuple(prox[a].tolist()),
+                                              tuple(map(_KINDS.__getitem__, kind_j[a].tolist())))
+            bp, bnp = get_beacons(bk) or beacon_pair(bk)
+            prev[i] = make(Perception, (reading[0], reading[1], tuple(dets[lo:hi]),
+                                        _LOADABLE[lc], bp, bnp, _KINDS[ca], (x, y), _HEADING[hh],
+                                        get_msg(i, ())))
 
-    def _add_beacons(self, missing: list[int], cells: np.ndarray, h: np.ndarray,
-                     keys: list[int]) -> None:
-        c = cells[missing].astype(float) + 0.5
-        heading = h[missing] * (math.pi / 4)
-        vec = self._centres[None, :, :] - c[:, None, :]  # (k, 2 sinks, 2)
-        bearing = wrap_array(np.arctan2(vec[..., 1], vec[..., 0]) - heading[:, None]).tolist()
-        dist = np.hypot(vec[..., 0], vec[..., 1]).tolist()
-        at_p = self.b.at_sink(Kind.P, cells[missing]).tolist()
-        at_np = self.b.at_sink(Kind.NP, cells[missing]).tolist()
-        for a, i in enumerate(missing):
-            self._beacons[keys[i]] = (Beacon(bearing[a][0], dist[a][0], at_p[a]),
-                                      Beacon(bearing[a][1], dist[a][1], at_np[a]))
+    def _beacon_pair(self, key: int) -> tuple[Beacon, Beacon]:
+        """The (P, NP) beacons at flat cell and heading ``key = loc * 8 + h``, cached.
+
+        Computed one at a time: after the first steps only a few robots a step stand on a
+        (cell, heading) not seen before, too few to pay for a vectorised pass.
+        """
+        t = self.b.tables
+        loc, h = divmod(key, N_DIR)
+        x, y = loc // t.width - t.pad, loc % t.width - t.pad
+        heading = h * (math.pi / 4)
+        pair = []
+        for (lo_x, hi_x, lo_y, hi_y), (cx, cy) in zip(self._zones, self._centres.tolist(),
+                                                      strict=True):
+            dx, dy = cx - (x + 0.5), cy - (y + 0.5)
+            bearing = wrap(math.atan2(dy, dx) - heading)
+            pair.append(Beacon(bearing, math.hypot(dx, dy),
+                               lo_x <= x <= hi_x and lo_y <= y <= hi_y))
+        self._beacons[key] = pair = (pair[0], pair[1])
+        return pair
 
     def _messages(self) -> dict[int, tuple[Message, ...]]:
         """Last step's broadcasts as heard by every robot within the radius, by receiver."""

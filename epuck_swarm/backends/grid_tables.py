@@ -46,6 +46,10 @@ EDGE_EPS = 1e-9
 #: every cell crossing of a line up to the camera range without touching corner-only cells.
 SIGHT_SAMPLES_PER_CELL = 64
 
+#: Longest directional scan (cells) whose hit pattern is looked up in a table of
+#: ``2**steps`` entries; longer scans fall back to ``argmax``, about four times slower.
+MAX_TABLE_STEPS = 16
+
 
 def wrap_array(a: np.ndarray) -> np.ndarray:
     """Angles folded into [-pi, pi)."""
@@ -77,6 +81,32 @@ def linear_reading(hit_steps: np.ndarray, reach: float) -> np.ndarray:
     k = np.clip(1.0 - gap / reach, 0.0, 1.0)
     k[hit_steps == 0] = 0.0
     return k
+
+
+def reading_table(reach: float, steps: int) -> np.ndarray:
+    """``(8, steps + 1)``: :func:`linear_reading` of an obstacle ``s`` steps along ``q``.
+
+    Index ``[q, s]``; column 0 (nothing within the scan) is 0. Readings looked up from it
+    equal :func:`linear_reading`'s, bit for bit.
+    """
+    s = np.repeat(np.arange(steps + 1)[:, None], N_DIR, axis=1)  # (steps + 1, 8)
+    return np.ascontiguousarray(linear_reading(s, reach).T)
+
+
+def first_hit_table(steps: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Weights and table that turn a scan's hit pattern into steps to the first hit.
+
+    ``table[hits @ weights]`` is the 1-based position of the first True of a ``(steps,)``
+    bool pattern, 0 when there is none. None when ``steps`` exceeds :data:`MAX_TABLE_STEPS`.
+    """
+    if steps > MAX_TABLE_STEPS:
+        return None
+    weights = (1 << np.arange(steps)).astype(np.uint16 if steps > 8 else np.uint8)
+    codes = np.arange(1 << steps)
+    lowest = codes & -codes
+    table = np.zeros(1 << steps, dtype=np.int64)
+    table[1:] = np.log2(lowest[1:]).astype(np.int64) + 1
+    return weights, table
 
 
 def pack_rows(flags: np.ndarray) -> np.ndarray:
@@ -133,6 +163,10 @@ class GridTables:
             (all True for the source's 360-degree camera).
         detections: flat table of Detection objects, index
             ``(heading * m + j) * 3 + (kind - 1)``.
+        proximity_reading: ``(8, steps + 1)`` distance-sensor readings (:func:`reading_table`
+            at ``sensors.proximity_range``).
+        clarity_reading: ``(8, steps + 1)`` flocking-attractor clarity kappa (at depth eta).
+        hit_code: :func:`first_hit_table`, or None for scans too long for a table.
     """
 
     pad: int
@@ -144,6 +178,23 @@ class GridTables:
     sight_masks: np.ndarray
     camera_fov: np.ndarray
     detections: np.ndarray
+    proximity_reading: np.ndarray
+    clarity_reading: np.ndarray
+    hit_code: tuple[np.ndarray, np.ndarray] | None
+
+    def first_hits(self, rays: np.ndarray) -> np.ndarray:
+        """``(n, 8)`` steps to the first occupied cell of each scan (0 = none).
+
+        Args:
+            rays: ``(n, 8, steps)`` codes of the scanned cells, nearest first.
+        """
+        hit = rays != 0
+        if self.hit_code is not None:
+            weights, table = self.hit_code
+            return table[hit.view(np.uint8) @ weights if weights.dtype == np.uint8
+                         else hit.astype(np.uint16) @ weights]
+        first = hit.argmax(axis=2)
+        return np.where(hit.any(axis=2), first + 1, 0)
 
     @classmethod
     def build(cls, size: int, sensors: Sensors, depth: float) -> GridTables:
@@ -176,4 +227,7 @@ class GridTables:
                         kind, float(bearings[q, j]), float(dist[j]))
         return cls(pad=pad, width=width, steps=steps, ray_offsets=ray, neighbour_offsets=flat,
                    camera_offsets=cam_arr[:, 0] * width + cam_arr[:, 1],
-                   sight_masks=pack_rows(blockers), camera_fov=fov, detections=dets)
+                   sight_masks=pack_rows(blockers), camera_fov=fov, detections=dets,
+                   proximity_reading=reading_table(sensors.proximity_range, steps),
+                   clarity_reading=reading_table(depth, steps),
+                   hit_code=first_hit_table(steps))
