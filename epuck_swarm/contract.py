@@ -29,11 +29,12 @@ _P = Kind.P
 
 ITEM_KINDS = (Kind.P, Kind.NP)
 
-#: Bearings of the 8 proximity sensors (radians from the heading), from the e-puck's IR ring
-#: as listed by ARGoS (17, 50, 90, 150, 210, 270, 310, 343 degrees; facts/epuck.md).
-PROXIMITY_BEARINGS = tuple(
-    a * 3.141592653589793 / 180.0 for a in (17.0, 50.0, 90.0, 150.0, 210.0, 270.0, 310.0, 343.0)
-)
+#: Bearings of the 8 proximity sensors (radians from the heading): equally spaced, every 45
+#: degrees from straight ahead, as the source's robot model has them (SPEC 2). The real
+#: e-puck's ring is not regular (ARGoS lists 17, 50, 90, 150, 210, 270, 310 and 343 degrees,
+#: facts/epuck.md), but the source's site quality mu averages over sensors equally spaced
+#: around the body, and on the grid they are exactly the 8 neighbour directions.
+PROXIMITY_BEARINGS = tuple(j * 3.141592653589793 / 4.0 for j in range(8))
 
 
 class Detection(NamedTuple):

@@ -91,22 +91,27 @@ def test_each_distance_sensor_against_the_walls():
 def test_distance_sensor_sees_an_item_and_a_robot():
     size = 20
     b = ContinuousBackend(hand_world(size, {(12, 10): Kind.NP}), engine(), 2, seed=1)
-    place(b, 0, 10.5, 10.5, -math.radians(17))  # sensor 0 (17 deg) points due east
-    place(b, 1, 10.5, 13.0, 0.0)  # due north: sensor 2 (90 deg) of robot 0 after rotation
+    place(b, 0, 10.5, 10.5, -math.radians(10))  # sensor 0 points 10 deg south of east
+    place(b, 1, 10.5, 13.0, 0.0)  # due north of robot 0
     p = b.sense()[0]
     half = b.half
-    # Item square [12.25, 12.75] x [10.25, 10.75]: the east ray from y = 10.5 hits x = 12.25.
+    # Item square [12.25, 12.75] x [10.25, 10.75]: the ray at -10 deg is at y = 10.19 at
+    # x = 12.25 and lower beyond, so it passes below the square.
+    assert p.proximity_kinds[0] != Kind.NP
+    # Sensor 2 points at 90 - 10 = 80 degrees; it passes the robot at (10.5, 13) at
+    # perpendicular distance 2.5 sin(10 deg) = 0.43 < 0.5, so it hits that robot.
+    a = -math.radians(10) + PROXIMITY_BEARINGS[2]
+    assert abs(2.5 * math.cos(a)) < b.radius
+    assert p.proximity_kinds[2] == Kind.ROBOT
+    # Straight east (sensor 0 at heading 0): the east ray from y = 10.5 hits x = 12.25.
+    place(b, 0, 10.5, 10.5, 0.0)
+    place(b, 1, 3.0, 3.0, 0.0)
+    p = b.sense()[0]
     s = (12.5 - half) - 10.5 - b.radius
     assert p.proximity[0] == pytest.approx(1 - s / 5.0, abs=1e-9)
     assert p.proximity_kinds[0] == Kind.NP
-    # Sensor 2 points at 90 - 17 = 73 degrees; it passes the robot at (10.5, 13) at
-    # perpendicular distance 2.5 cos(73 deg) = 0.73 > 0.5, so it misses: nothing, or wall.
-    a = -math.radians(17) + PROXIMITY_BEARINGS[2]
-    perp = abs(2.5 * math.cos(a))
-    assert perp > b.radius
-    assert p.proximity_kinds[2] != Kind.ROBOT
-    # A robot straight along sensor 1 (50 - 17 = 33 deg) at centre distance 2.
-    a1 = -math.radians(17) + PROXIMITY_BEARINGS[1]
+    # A robot straight along sensor 1 (45 deg) at centre distance 2.
+    a1 = PROXIMITY_BEARINGS[1]
     place(b, 1, 10.5 + 2 * math.cos(a1), 10.5 + 2 * math.sin(a1), 0.0)
     p = b.sense()[0]
     assert p.proximity_kinds[1] == Kind.ROBOT

@@ -107,20 +107,23 @@ def test_proximity_readings_and_kinds():
     # heading east (0); NP two cells ahead, P adjacent north, wall two cells south
     b = scene([(10, 1, 0)], {(12, 1): Kind.NP, (10, 2): Kind.P})
     p = b.sense()[0]
-    assert p.proximity[0] == pytest.approx(0.8) and p.proximity_kinds[0] == Kind.NP
-    assert p.proximity[7] == pytest.approx(0.8) and p.proximity_kinds[7] == Kind.NP  # 343 deg
+    diagonal_wall = pytest.approx(1 - math.sqrt(2) / 5)  # the wall row y = -1, two steps away
+    assert p.proximity[0] == pytest.approx(0.8) and p.proximity_kinds[0] == Kind.NP  # ahead
     assert p.proximity[2] == pytest.approx(1.0) and p.proximity_kinds[2] == Kind.P  # 90 deg
-    assert p.proximity[5] == pytest.approx(0.8) and p.proximity_kinds[5] == Kind.WALL  # 270
-    assert p.proximity_kinds[3] == Kind.NOTHING and p.proximity[3] == 0.0
+    assert p.proximity[6] == pytest.approx(0.8) and p.proximity_kinds[6] == Kind.WALL  # 270
+    assert p.proximity[5] == diagonal_wall and p.proximity_kinds[5] == Kind.WALL  # 225
+    assert p.proximity[7] == diagonal_wall and p.proximity_kinds[7] == Kind.WALL  # 315
+    for j in (1, 3, 4):  # nothing within range at 45, 135 and straight behind
+        assert p.proximity_kinds[j] == Kind.NOTHING and p.proximity[j] == 0.0
 
 
 def test_proximity_diagonal_falls_with_the_gap_and_turns_with_heading():
     b = scene([(10, 10, 2)], {(12, 12): Kind.P})  # heading north; item at 45 deg = bearing -45
     p = b.sense()[0]
-    # sensor at 310 deg reads direction 315 = absolute 45 deg: two diagonal steps
-    assert p.proximity[6] == pytest.approx(1 - math.sqrt(2) / 5)
-    assert p.proximity_kinds[6] == Kind.P
-    assert max(p.proximity[:6]) == 0.0
+    # the sensor at 315 deg reads absolute 45 deg: two diagonal steps
+    assert p.proximity[7] == pytest.approx(1 - math.sqrt(2) / 5)
+    assert p.proximity_kinds[7] == Kind.P
+    assert max(p.proximity[:7]) == 0.0
 
 
 def test_camera_line_of_sight_occlusion():

@@ -15,7 +15,7 @@ Discretisation choices (each a documented default, see :class:`GridOptions`):
   heading stays exact (the grid's compass directions).
 - **Destroyed robots** (:meth:`GridBackend.disable`) stay on their cell as obstacles; a carried
   item is put down on the nearest free non-sink cell within 3 cells (else the wreck keeps it).
-- **Distance sensors.** Sensor j reads the grid direction nearest its e-puck bearing
+- **Distance sensors.** Sensor j reads neighbour direction j relative to the heading
   (:data:`.grid_tables.SENSOR_DIRECTIONS`): k = 1 for an adjacent obstacle, falling linearly
   with the gap between the cells to 0 at ``sensors.proximity_range``.
 - **Camera.** Items and robots whose cell centre is within ``sensors.camera_range`` and whose

@@ -28,10 +28,9 @@ DIR_ANGLES = np.arange(N_DIR) * (math.pi / 4)
 #: Length of one step along each direction (cells): 1 orthogonally, sqrt 2 diagonally.
 STEP_LENGTH = np.hypot(DIRECTIONS[:, 0], DIRECTIONS[:, 1]).astype(float)
 
-#: Grid direction (relative to the heading) that each e-puck distance sensor reads: the one
-#: nearest its bearing. The e-puck ring has no sensor straight behind (its rear pair sits at
-#: 150 and 210 degrees), so direction 4 is unsensed and the two front sensors (17 and 343
-#: degrees) both read straight ahead, as they nearly do on the real robot.
+#: Grid direction (relative to the heading) that each distance sensor reads. The sensors are
+#: equally spaced every 45 degrees (SPEC 2), so sensor j reads neighbour direction j exactly:
+#: the source's "k_j from the 8 directions".
 SENSOR_DIRECTIONS = np.array([int(round(b / (math.pi / 4))) % N_DIR for b in PROXIMITY_BEARINGS],
                              dtype=np.int64)
 
