@@ -232,6 +232,43 @@ class Physics:
 
 
 @dataclass(frozen=True)
+class GridOptions:
+    """The grid backend's own choices, where the source does not fix the discretisation.
+
+    Ignored by the continuous backend. Set with ``--param grid.<name>=<value>``.
+
+    Attributes:
+        skip_blocked: an occupied neighbour (kappa = 1) is a direction the robot cannot take
+            on the grid, so the flocking attractors choose among the free directions of the
+            field of view and stay put only when all are blocked. False takes the literal
+            minimum d_q even when it points at an occupied cell (the robot then waits).
+        tie_break: weight of |offset| added to d_q so that equal d_q go to the direction
+            nearest the goal (small enough never to override a real difference).
+        beacon_cache: how many (cell, heading) beacon pairs to keep before the cache is
+            cleared; bounds memory on the largest arenas.
+        reading_cache: how many distinct distance-sensor readings (the proximity and
+            proximity_kinds tuples, shared by every robot that reads the same) to keep
+            before that cache is cleared.
+    """
+
+    skip_blocked: bool = True
+    tie_break: float = 1e-6
+    beacon_cache: int = 200_000
+    reading_cache: int = 200_000
+
+    def __post_init__(self):
+        _require("grid", "skip_blocked", self.skip_blocked, isinstance(self.skip_blocked, bool),
+                 "true or false")
+        _require("grid", "tie_break", self.tie_break,
+                 isinstance(self.tie_break, int | float) and 0 <= self.tie_break <= 1e-3,
+                 "[0, 0.001] (a tie-break must never outweigh a real difference of d_q)")
+        for name in ("beacon_cache", "reading_cache"):
+            v = getattr(self, name)
+            _require("grid", name, v, isinstance(v, int) and not isinstance(v, bool) and v >= 1,
+                     "an integer >= 1")
+
+
+@dataclass(frozen=True)
 class Engine:
     """Everything about the robots' bodies and senses, by section."""
 
@@ -239,6 +276,7 @@ class Engine:
     sensors: Sensors = field(default_factory=Sensors)
     navigation: Navigation = field(default_factory=Navigation)
     physics: Physics = field(default_factory=Physics)
+    grid: GridOptions = field(default_factory=GridOptions)
 
     def step_seconds(self, cell_size: float) -> float:
         """The time mapping: seconds of continuous time per source step."""
@@ -309,7 +347,7 @@ def split_params(pairs: list[str], field: str = "--param") -> dict[str, dict[str
     return out
 
 
-ENGINE_SECTIONS = ("body", "sensors", "navigation", "physics")
+ENGINE_SECTIONS = ("body", "sensors", "navigation", "physics", "grid")
 #: Parameter sections of the trial rather than the engine (``epuck_swarm.faults.Faults``).
 TRIAL_SECTIONS = ("faults",)
 #: Every section that applies to all algorithms alike (a design keeps it for each one).

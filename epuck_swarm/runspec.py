@@ -53,7 +53,7 @@ class RunSpec:
         record_every: time-series period (steps); 200 in the source.
         world: a world file to use instead of generating one (then distribution, size,
             density and ratio come from the file).
-        params: overrides by section: engine sections (body, sensors, navigation, physics),
+        params: overrides by section: engine sections (body, sensors, navigation, physics, grid),
             ``faults`` (:class:`~epuck_swarm.faults.Faults`) or a controller name, e.g.
             ``{"honey_bee": {"t_wait": 300}}``.
     """

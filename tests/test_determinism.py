@@ -47,3 +47,4 @@ def test_perceptions_identical_step_by_step():
         t1.backend.step(a1)
         t2.backend.step(a2)
     assert np.array_equal(t1.backend.poses(), t2.backend.poses())
+

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
@@ -14,6 +13,7 @@ import numpy as np
 import pytest
 
 from epuck_swarm.backends.grid import TIME_MAPPING, GridBackend, GridOptions
+from epuck_swarm.backends.grid_tables import first_hit_table, linear_reading, reading_table
 from epuck_swarm.cli import main
 from epuck_swarm.config import Engine, engine_with
 from epuck_swarm.contract import STOP, Action, Beacon, Dance, Kind, Perception
@@ -103,6 +103,20 @@ def test_identical_across_processes():
 
 
 # ----------------------------------------------------------------------------- sensors
+@pytest.mark.parametrize("steps", [1, 5, 8, 9, 16])
+def test_lookup_tables_equal_the_direct_computation(steps):
+    rng = np.random.default_rng(steps)
+    hit = rng.random((400, 8, steps)) < 0.3
+    weights, table = first_hit_table(steps)
+    code = hit.view(np.uint8) @ weights if weights.dtype == np.uint8 \
+        else hit.astype(np.uint16) @ weights
+    direct = np.where(hit.any(axis=2), hit.argmax(axis=2) + 1, 0)
+    assert (table[code] == direct).all()
+    found = rng.integers(0, steps + 1, size=(50, 8))
+    assert (reading_table(3.5, steps)[np.arange(8)[None, :], found]
+            == linear_reading(found, 3.5)).all()
+
+
 def test_proximity_readings_and_kinds():
     # heading east (0); NP two cells ahead, P adjacent north, wall two cells south
     b = scene([(10, 1, 0)], {(12, 1): Kind.NP, (10, 2): Kind.P})
@@ -212,6 +226,16 @@ def test_literal_minimum_waits_behind_an_obstacle():
     b = scene([(10, 10, 0)], wall)
     b.step(idle(b, r0=Action(heading=0.0)))
     assert b.cells()[0].tolist() in ([10, 11], [10, 9])
+
+
+def test_grid_options_are_a_param_section(capsys):
+    spec = RunSpec(backend="grid", size=20, steps=5, params={"grid": {"skip_blocked": "false"}})
+    trial = Trial.build(spec, 1)
+    assert trial.backend.options == GridOptions(skip_blocked=False)
+    assert spec.resolved()["grid"]["skip_blocked"] is False
+    assert main(["run", "--backend", "grid", "--steps", "5", "--param", "grid.tie_break=0.5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "grid.tie_break" in err[0] and "[0, 0.001]" in err[0]
 
 
 def test_conflict_one_winner_and_queues_advance_together():

@@ -42,12 +42,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from itertools import compress
 
 import numpy as np
 
-from ..config import Engine
+from ..config import Engine, GridOptions
 from ..contract import STOP, Action, Dance, Kind, Perception
 from ..errors import ConfigError
 from ..rules import ItemLedger
@@ -74,30 +73,6 @@ _BLOCKED_PENALTY = 2.0
 _DIRECTION_COLUMNS = np.arange(N_DIR)[None, :]
 
 
-@dataclass(frozen=True)
-class GridOptions:
-    """Choices of the discretisation that the source does not fix.
-
-    Attributes:
-        skip_blocked: an occupied neighbour (kappa = 1) is a direction the robot cannot take
-            on the grid, so the flocking attractors choose among the free directions of the
-            field of view and stay put only when all are blocked. False takes the literal
-            minimum d_q even when it points at an occupied cell (the robot then waits).
-        tie_break: weight of |offset| added to d_q so that equal d_q go to the direction
-            nearest the goal (small enough never to override a real difference).
-        beacon_cache: how many (cell, heading) beacon pairs to keep before the cache is
-            cleared; bounds memory on the largest arenas.
-        reading_cache: how many distinct distance-sensor readings (the proximity and
-            proximity_kinds tuples, shared by every robot that reads the same) to keep
-            before that cache is cleared.
-    """
-
-    skip_blocked: bool = True
-    tie_break: float = 1e-6
-    beacon_cache: int = 200_000
-    reading_cache: int = 200_000
-
-
 class GridBackend:
     """The swarm's body on the grid (implements :class:`~epuck_swarm.backends.Backend`).
 
@@ -108,7 +83,7 @@ class GridBackend:
         n_robots: swarm size, at most the number of start cells.
         seed: the run's seed; every draw (start cells, headings, conflict order, noise)
             comes from its BACKEND stream.
-        options: discretisation choices (:class:`GridOptions` defaults).
+        options: discretisation choices; ``engine.grid`` when not given.
     """
 
     time_mapping = TIME_MAPPING
@@ -122,7 +97,7 @@ class GridBackend:
                               "(the world's start cells)")
         self.world = world
         self.engine = engine
-        self.options = options or GridOptions()
+        self.options = options or engine.grid
         self.n_robots = int(n_robots)
         self.step_seconds = 1.0
         self._rng = stream(seed, BACKEND)

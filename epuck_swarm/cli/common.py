@@ -77,8 +77,9 @@ def add_spec_flags(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="SECTION.NAME=VALUE",
-        help="override an engine or controller parameter, e.g. navigation.depth=4 or "
-        "honey_bee.t_wait=300 (repeatable)",
+        help="override a parameter of a section: body, sensors, navigation, physics, grid "
+        "(the grid backend's own choices), faults or a controller, e.g. navigation.depth=4, "
+        "grid.skip_blocked=false or honey_bee.t_wait=300 (repeatable)",
     )
 
 
