@@ -1,10 +1,11 @@
 """Perceptions for the grid backend, built for the whole swarm at once.
 
 The sensing is a few numpy gathers over all robots; the per-robot Python work is only the
-assembly of the Perception from ready-made pieces (distance-sensor readings shared by every
-robot that reads the same, precomputed Detection objects, cached beacons). A robot whose whole neighbourhood, cell, heading and load are as
-they were last step, and that hears no message, gets last step's Perception object again:
-Perceptions are immutable, so this is safe, and it makes blocked robots almost free.
+assembly of the Perception from ready-made pieces: distance-sensor readings shared by every
+robot that reads the same, precomputed Detection objects and cached beacons. A robot whose
+whole neighbourhood, cell, heading and load are as they were last step, and that hears no
+message, gets last step's Perception object again: Perceptions are immutable, so this is
+safe, and it makes blocked robots almost free.
 """
 
 from __future__ import annotations
