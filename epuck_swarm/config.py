@@ -246,15 +246,11 @@ class GridOptions:
             nearest the goal (small enough never to override a real difference).
         beacon_cache: how many (cell, heading) beacon pairs to keep before the cache is
             cleared; bounds memory on the largest arenas.
-        reading_cache: how many distinct distance-sensor readings (the proximity and
-            proximity_kinds tuples, shared by every robot that reads the same) to keep
-            before that cache is cleared.
     """
 
     skip_blocked: bool = True
     tie_break: float = 1e-6
     beacon_cache: int = 200_000
-    reading_cache: int = 200_000
 
     def __post_init__(self):
         _require("grid", "skip_blocked", self.skip_blocked, isinstance(self.skip_blocked, bool),
@@ -262,10 +258,9 @@ class GridOptions:
         _require("grid", "tie_break", self.tie_break,
                  isinstance(self.tie_break, int | float) and 0 <= self.tie_break <= 1e-3,
                  "[0, 0.001] (a tie-break must never outweigh a real difference of d_q)")
-        for name in ("beacon_cache", "reading_cache"):
-            v = getattr(self, name)
-            _require("grid", name, v, isinstance(v, int) and not isinstance(v, bool) and v >= 1,
-                     "an integer >= 1")
+        v = self.beacon_cache
+        _require("grid", "beacon_cache", v, isinstance(v, int) and not isinstance(v, bool)
+                 and v >= 1, "an integer >= 1")
 
 
 @dataclass(frozen=True)

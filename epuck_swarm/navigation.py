@@ -99,7 +99,7 @@ class RandomWalk:
             self.direction = TAU * draw()
             self.remaining = self.max_length * draw()
         self.remaining -= 1.0
-        return wrap(self.direction - perception.heading)
+        return (self.direction - perception.heading + math.pi) % TAU - math.pi  # wrap()
 
     def restart(self) -> None:
         """Forget the current leg (the next call draws a new one)."""

@@ -65,6 +65,7 @@ from .grid_tables import (
 TIME_MAPPING = "grid: one step = one cell move"
 
 _ROBOT = np.int8(Kind.ROBOT)
+_NO_GRIP = Kind.NOTHING
 _NAN = float("nan")
 #: Added to d_q of an occupied neighbour under ``skip_blocked``: more than any free direction
 #: can score (d_q <= 1 plus the tie-break), so a blocked one wins only when all are blocked.
@@ -211,7 +212,8 @@ class GridBackend:
                                                        strict=True)]
         columns = list(zip(*actions, strict=True))  # one tuple per Action field, at C speed
         headings, speeds, avoids, grips, releases, broadcasts = columns
-        if any(grips) or any(releases) or any(broadcasts):  # NOTHING, False, None are falsy
+        # NOTHING, False and None are falsy; counting NOTHING skips Enum truthiness (slow)
+        if grips.count(_NO_GRIP) != len(grips) or any(releases) or any(broadcasts):
             robots = range(len(actions))
             special = sorted({*compress(robots, grips), *compress(robots, releases),
                               *compress(robots, broadcasts)})

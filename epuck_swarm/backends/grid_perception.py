@@ -11,6 +11,8 @@ safe, and it makes blocked robots almost free.
 from __future__ import annotations
 
 import math
+from collections import deque
+from itertools import repeat
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,11 +28,21 @@ from .grid_tables import (
     wrap_array,
 )
 
+_new_tuple = tuple.__new__  # Perception is a NamedTuple: made from its fields in order
+#: Largest (cell, heading) key space kept as a dense slot table (int32: 64 MB at this size,
+#: Lambda up to about 1,400); larger arenas keep their beacons in dicts.
+DENSE_BEACON_KEYS = 16 * 2**20
+
 if TYPE_CHECKING:
     from .grid import GridBackend
 
 _KINDS = tuple(Kind(v) for v in range(len(Kind)))
 _N_SENSORS = len(SENSOR_DIRECTIONS)
+#: Bit of each kind in a loadable code (an index of ``_LOADABLE``): P 1, NP 2, others 0.
+_LOADABLE_BIT = np.array([{Kind.P: 1, Kind.NP: 2}.get(Kind(v), 0) for v in range(len(Kind))],
+                         dtype=np.int64)
+#: Digit weights of a sensor-kinds code: one base-5 digit (a Kind) per distance sensor.
+_KIND_WEIGHTS = len(Kind) ** np.arange(_N_SENSORS, dtype=np.int64)
 _LOADABLE = (frozenset(), frozenset({Kind.P}), frozenset({Kind.NP}),
              frozenset({Kind.P, Kind.NP}))
 _HEADING = [float(a) for a in wrap_array(np.arange(N_DIR) * (math.pi / 4))]
@@ -50,13 +62,18 @@ class PerceptionBuilder:
         self._prev_win = np.zeros((n, t.camera_offsets.size), dtype=np.int8)
         self._prev_rays = np.zeros((n, N_DIR, t.steps), dtype=np.int8)
         self._prev_msg = np.zeros(n, dtype=bool)
-        #: (proximity, proximity_kinds) by reading code (see :meth:`_reading_codes`).
-        self._readings: dict[int, tuple[tuple[float, ...], tuple[Kind, ...]]] = {}
-        base = (t.steps + 1) * len(Kind)
-        exact = base ** _N_SENSORS * 2 < 2 ** 62  # else Python ints: no int64 overflow
-        self._code_weights = np.array([base ** j for j in range(_N_SENSORS)],
-                                      dtype=np.int64 if exact else object)
-        self._beacons: dict[int, tuple[Beacon, Beacon]] = {}
+        #: The proximity_kinds tuples by kinds code (see ``_readings``).
+        self._proximity_kinds: dict[int, tuple[Kind, ...]] = {}
+        #: The P and the NP sink's Beacon by ``loc * 8 + heading``: a dense table of slots
+        #: into object arrays where it fits (a gather per step, no Python per robot), else
+        #: dicts.
+        keys = t.width * t.width * N_DIR
+        self._slot = np.full(keys, -1, dtype=np.int32) if keys <= DENSE_BEACON_KEYS else None
+        self._beacon_p: dict[int, Beacon] | np.ndarray = {} if self._slot is None \
+            else np.empty(1024, dtype=object)
+        self._beacon_np: dict[int, Beacon] | np.ndarray = {} if self._slot is None \
+            else np.empty(1024, dtype=object)
+        self._n_beacons = 0
         self._centres = np.array([backend.world.sink(k).centre for k in (Kind.P, Kind.NP)])
         self._zones = [backend.sink_zone(k) for k in (Kind.P, Kind.NP)]
 
@@ -102,19 +119,14 @@ class PerceptionBuilder:
         s_j = steps[rows, sd]
         prox = t.proximity_reading[sd, s_j]
         seen = prox > 0
-        s_j *= seen
         kind_j = rays[rows, sd, np.maximum(s_j - 1, 0)] * seen
-        noisy = sensors.proximity_noise > 0
-        if noisy:
+        if sensors.proximity_noise > 0:
             prox = np.clip(prox + b._rng.normal(0.0, sensors.proximity_noise, prox.shape), 0, 1)
-            noisy_readings = prox.tolist()
-            kinds_of = kind_j.tolist()
-        # the readings are a function of (s_j, kind_j) and the heading's parity (diagonal
-        # scans are longer), so noise-free ones are built once per code and shared
-        rcode = ((s_j * len(Kind) + kind_j) @ self._code_weights * 2 + (h & 1)).tolist()
-        adjacent = rays[:, :, 0]
-        lcode = ((adjacent == Kind.P).any(axis=1).astype(np.int64)
-                 + 2 * (adjacent == Kind.NP).any(axis=1)).tolist()
+            proximity = list(map(tuple, prox.tolist()))
+            proximity_kinds = [tuple(map(_KINDS.__getitem__, row)) for row in kind_j.tolist()]
+        else:
+            proximity, proximity_kinds = self._readings(kind_j, prox)
+        lcode = np.bitwise_or.reduce(_LOADABLE_BIT[rays[:, :, 0]], axis=1).tolist()
         # camera: occupied cells in range whose sight line crosses no occupied cell
         visible = (win >= Kind.P) & (win <= Kind.ROBOT) & ~occluded(win != 0, t.sight_masks)
         if not t.camera_fov.all():
@@ -124,39 +136,75 @@ class PerceptionBuilder:
         codes = (h[r] * m + j) * len(CAMERA_KINDS) + (win[r, j].astype(np.int64) - 1)
         dets = t.detections[codes].tolist()
         bounds = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=ch.size))]).tolist()
+        camera = list(map(tuple, map(dets.__getitem__, map(slice, bounds[:-1], bounds[1:]))))
         # beacons and path integration
         cells = np.stack([loc // t.width - t.pad, loc % t.width - t.pad], axis=1)
-        bkey = (loc * N_DIR + h).tolist()
-        if len(self._beacons) > b.options.beacon_cache:
-            self._beacons.clear()
-        start = b._start[ch]
-        pos = (cells - start).astype(float)
-        px, py = pos[:, 0].tolist(), pos[:, 1].tolist()
-        carry = b._carry[ch].tolist()
-        hl = h.tolist()
-        readings, beacons, prev = self._readings, self._beacons, self._prev
-        if len(readings) > b.options.reading_cache:
-            readings.clear()
-        get_msg = messages.get
-        make = tuple.__new__  # new_perception, without the call: Perception is a NamedTuple
-        get_beacons, beacon_pair = beacons.get, self._beacon_pair
-        for a, (i, rc, bk, lc, ca, x, y, hh, lo, hi) in enumerate(zip(
-                ch.tolist(), rcode, bkey, lcode, carry, px, py, hl, bounds[:-1], bounds[1:],
-                strict=True)):
-            if noisy:
-                reading = (tuple(noisy_readings[a]), tuple(map(_KINDS.__getitem__, kinds_of[a])))
-            else:
-                reading = readings.get(rc)
-                if reading is None:
-                    reading = readings[rc] = (tuple(prox[a].tolist()),
-                                              tuple(map(_KINDS.__getitem__, kind_j[a].tolist())))
-            bp, bnp = get_beacons(bk) or beacon_pair(bk)
-            prev[i] = make(Perception, (reading[0], reading[1], tuple(dets[lo:hi]),
-                                        _LOADABLE[lc], bp, bnp, _KINDS[ca], (x, y), _HEADING[hh],
-                                        get_msg(i, ())))
+        sink_p, sink_np = self._beacons(loc * N_DIR + h)
+        pos = (cells - b._start[ch]).astype(float)
+        robots = ch.tolist()
+        heard = map(messages.get, robots, repeat(())) if messages else repeat((), len(robots))
+        # Every field as a column, zipped into rows in the Perception's field order and made
+        # into Perceptions, all at C speed: this is most of the grid backend's sensing.
+        fields = zip(proximity, proximity_kinds, camera, map(_LOADABLE.__getitem__, lcode),
+                     sink_p, sink_np, map(_KINDS.__getitem__, b._carry[ch].tolist()),
+                     zip(pos[:, 0].tolist(), pos[:, 1].tolist(), strict=True),
+                     map(_HEADING.__getitem__, h.tolist()), heard, strict=True)
+        deque(map(self._prev.__setitem__, robots, map(_new_tuple, repeat(Perception), fields)),
+              maxlen=0)
+
+    def _readings(self, kind_j: np.ndarray, prox: np.ndarray) -> tuple[list, list]:
+        """The noise-free proximity and proximity_kinds tuples of the rebuilt robots.
+
+        The kinds tuples are shared by every robot that sees the same kinds (a few hundred
+        distinct ones in a whole run), because tuples of Enum members are slow to build;
+        the readings are cheaper to build afresh than to look up.
+        """
+        code = (kind_j @ _KIND_WEIGHTS).tolist()
+        cache = self._proximity_kinds
+        kinds = list(map(cache.get, code))
+        if None in kinds:
+            rows = [a for a, v in enumerate(kinds) if v is None]
+            for a, row in zip(rows, kind_j[rows].tolist(), strict=True):
+                cache[code[a]] = tuple(map(_KINDS.__getitem__, row))
+            kinds = list(map(cache.get, code))
+        return list(map(tuple, prox.tolist())), kinds
+
+    def _beacons(self, keys: np.ndarray) -> tuple[list[Beacon], list[Beacon]]:
+        """The P and NP beacons at each ``loc * 8 + heading`` key, cached."""
+        if self._slot is None:
+            return self._beacons_by_dict(keys.tolist())
+        slot = self._slot[keys]
+        if (slot < 0).any():
+            if self._n_beacons + keys.size > self.b.options.beacon_cache:
+                self._slot.fill(-1)
+                self._n_beacons = 0
+            new = np.unique(keys[slot < 0]).tolist()
+            n = self._n_beacons
+            if n + len(new) > self._beacon_p.size:
+                grow = max(2 * self._beacon_p.size, n + len(new))
+                self._beacon_p = np.resize(self._beacon_p, grow)
+                self._beacon_np = np.resize(self._beacon_np, grow)
+            for a, key in enumerate(new, start=n):
+                self._beacon_p[a], self._beacon_np[a] = self._beacon_pair(key)
+                self._slot[key] = a
+            self._n_beacons = n + len(new)
+            slot = self._slot[keys]
+        return self._beacon_p[slot].tolist(), self._beacon_np[slot].tolist()
+
+    def _beacons_by_dict(self, keys: list[int]) -> tuple[list[Beacon], list[Beacon]]:
+        cache_p, cache_np = self._beacon_p, self._beacon_np
+        if len(cache_p) > self.b.options.beacon_cache:
+            cache_p.clear()
+            cache_np.clear()
+        sink_p = list(map(cache_p.get, keys))
+        if None in sink_p:
+            for key in {k for k, v in zip(keys, sink_p, strict=True) if v is None}:
+                cache_p[key], cache_np[key] = self._beacon_pair(key)
+            sink_p = list(map(cache_p.get, keys))
+        return sink_p, list(map(cache_np.get, keys))
 
     def _beacon_pair(self, key: int) -> tuple[Beacon, Beacon]:
-        """The (P, NP) beacons at flat cell and heading ``key = loc * 8 + h``, cached.
+        """The (P, NP) beacons at flat cell and heading ``key = loc * 8 + h``.
 
         Computed one at a time: after the first steps only a few robots a step stand on a
         (cell, heading) not seen before, too few to pay for a vectorised pass.
@@ -172,8 +220,7 @@ class PerceptionBuilder:
             bearing = wrap(math.atan2(dy, dx) - heading)
             pair.append(Beacon(bearing, math.hypot(dx, dy),
                                lo_x <= x <= hi_x and lo_y <= y <= hi_y))
-        self._beacons[key] = pair = (pair[0], pair[1])
-        return pair
+        return pair[0], pair[1]
 
     def _messages(self) -> dict[int, tuple[Message, ...]]:
         """Last step's broadcasts as heard by every robot within the radius, by receiver."""
