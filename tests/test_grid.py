@@ -324,3 +324,18 @@ def test_compare_runs_both_backends(tmp_path, capsys):
     assert [r["t"] for r in out["table"]] == [0, 10, 20]
     assert out["time_mapping"]["grid"].startswith("grid: one step = one cell move")
     assert png.stat().st_size > 0
+
+
+def test_beacons_by_dict_equal_the_dense_table(monkeypatch):
+    # arenas too large for the dense (cell, heading) table keep beacons in dicts instead
+    from epuck_swarm.backends import grid_perception
+
+    spec = RunSpec(algorithm="honey_bee", backend="grid", size=24, density=0.3, steps=40)
+    dense = Trial.build(spec, 3)
+    monkeypatch.setattr(grid_perception, "DENSE_BEACON_KEYS", 0)
+    by_dict = Trial.build(spec, 3)
+    assert by_dict.backend._builder._slot is None and dense.backend._builder._slot is not None
+    for _ in range(40):
+        assert dense.backend.sense() == by_dict.backend.sense()
+        dense.step()
+        by_dict.step()

@@ -140,13 +140,12 @@ class GridBackend:
         t = self.tables
         cells = np.asarray(cells, dtype=np.int64).reshape(self.n_robots, 2)
         loc = (cells[:, 0] + t.pad) * t.width + (cells[:, 1] + t.pad)
-        self._flat[self._loc] = 0
+        self._occupy(self._loc, 0)
         if len(set(loc.tolist())) != loc.size or self._flat[loc].any():
-            self._flat[self._loc] = _ROBOT
+            self._occupy(self._loc, _ROBOT)
             raise ValueError("robots need distinct free cells inside the arena")
         self._loc = loc
-        self._flat[loc] = _ROBOT
-        self._scanned = None
+        self._occupy(loc, _ROBOT)
         self._start = cells.copy()
         self._h = np.asarray(headings, dtype=np.int64).reshape(self.n_robots) % N_DIR
         self._builder = PerceptionBuilder(self)
@@ -174,6 +173,15 @@ class GridBackend:
         c = self.cells() if cells is None else cells
         x_lo, x_hi, y_lo, y_hi = self.sink_zone(kind)
         return (c[:, 0] >= x_lo) & (c[:, 0] <= x_hi) & (c[:, 1] >= y_lo) & (c[:, 1] <= y_hi)
+
+    def _occupy(self, cells, code) -> None:
+        """Write ``code`` into flat occupancy cells, dropping the kept scan.
+
+        Every change of the occupancy after construction goes through here, so the scan that
+        :meth:`scan_all` keeps for the avoidance can never be stale.
+        """
+        self._flat[cells] = code
+        self._scanned = None
 
     def _scan(self, loc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Steps to, and codes of, the first occupied cell along each absolute direction.
@@ -247,8 +255,7 @@ class GridBackend:
         for q in order.tolist():
             cell = int(self._loc[i] + self.tables.neighbour_offsets[q])
             if self._flat[cell] == kind:
-                self._flat[cell] = 0
-                self._scanned = None
+                self._occupy(cell, 0)
                 t = self.tables
                 self._items[cell // t.width - t.pad, cell % t.width - t.pad] = 0
                 self.ledger.pick(Kind(kind))
@@ -303,9 +310,8 @@ class GridBackend:
             first = np.ones(order.size, dtype=bool)
             first[1:] = ctgt[1:] != ctgt[:-1]
             win = cand[order][first]
-            self._scanned = None
-            flat[loc[win]] = 0
-            flat[ctgt[first]] = _ROBOT
+            self._occupy(loc[win], 0)
+            self._occupy(ctgt[first], _ROBOT)
             self._measure_moves(win, ctgt[first] - loc[win])
             loc[win] = ctgt[first]
             self._h[win] = cq[order][first]
@@ -360,8 +366,7 @@ class GridBackend:
                 cell = (x + t.pad) * t.width + y + t.pad
                 inside = 0 <= x < self.world.size and 0 <= y < self.world.size
                 if inside and self._flat[cell] == 0 and cell not in sinks:
-                    self._flat[cell] = kind
-                    self._scanned = None
+                    self._occupy(cell, kind)
                     self._items[x, y] = kind
                     self.ledger.lose_carried(Kind(kind))
                     self._carry[i] = 0
