@@ -339,3 +339,25 @@ def test_beacons_by_dict_equal_the_dense_table(monkeypatch):
         assert dense.backend.sense() == by_dict.backend.sense()
         dense.step()
         by_dict.step()
+
+
+@pytest.mark.parametrize("dense", [True, False], ids=["dense", "dict"])
+def test_beacon_cache_evictions_change_nothing(monkeypatch, dense):
+    # A cache of one pair evicts at every step; the run must be bit-identical to one whose
+    # cache never evicts (issue 19: eviction used to hand robots stale or empty beacons).
+    from epuck_swarm.backends import grid_perception
+
+    if not dense:
+        monkeypatch.setattr(grid_perception, "DENSE_BEACON_KEYS", 0)
+    kw = dict(algorithm="desert_ant", backend="grid", size=24, density=0.2, steps=300,
+              record_every=50)
+    tiny = Trial.build(RunSpec(**kw, params={"grid": {"beacon_cache": 1}}), 5)
+    never = Trial.build(RunSpec(**kw, params={"grid": {"beacon_cache": 10**8}}), 5)
+    assert (tiny.backend._builder._slot is None) == (not dense)
+    for _ in range(kw["steps"]):
+        assert tiny.backend.sense() == never.backend.sense()
+        tiny.step()
+        never.step()
+    assert tiny.backend.ledger == never.backend.ledger
+    assert np.array_equal(tiny.backend.cells(), never.backend.cells())
+    assert tiny.backend.ledger.delivered[Kind.P] + tiny.backend.ledger.delivered[Kind.NP] > 0

@@ -174,11 +174,15 @@ class PerceptionBuilder:
         if self._slot is None:
             return self._beacons_by_dict(keys.tolist())
         slot = self._slot[keys]
-        if (slot < 0).any():
+        missing = slot < 0
+        if missing.any():
             if self._n_beacons + keys.size > self.b.options.beacon_cache:
+                # Evict everything: every key of this step is missing now, not only the ones
+                # that were missing before (those would read a stale slot otherwise).
                 self._slot.fill(-1)
                 self._n_beacons = 0
-            new = np.unique(keys[slot < 0]).tolist()
+                missing[:] = True
+            new = np.unique(keys[missing]).tolist()
             n = self._n_beacons
             if n + len(new) > self._beacon_p.size:
                 grow = max(2 * self._beacon_p.size, n + len(new))
