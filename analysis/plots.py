@@ -79,3 +79,35 @@ def plot_recruitment(table: pd.DataFrame, path: Path, title: str,
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=9)
     return _save(fig, path)
+
+
+def plot_stuck_map(cells: np.ndarray, counts: np.ndarray, size: int, path: Path, title: str,
+                   items: np.ndarray | None = None) -> Path:
+    """Where robots were stuck: stuck robot-steps per cell as a heat map (log colour scale).
+
+    Args:
+        cells: flat cell indices ``x * size + y`` (the ``stuck_cells`` column).
+        counts: stuck robot-steps in each of those cells (``stuck_counts``), summed over runs.
+        size: Lambda.
+        path: the PNG to write.
+        title: the figure title.
+        items: the ``(size, size)`` item lattice at the start, drawn faintly underneath.
+    """
+    from matplotlib.colors import LogNorm
+
+    grid = np.zeros(size * size)
+    np.add.at(grid, np.asarray(cells, dtype=np.int64), np.asarray(counts, dtype=float))
+    grid = grid.reshape(size, size)
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    if items is not None:
+        ax.imshow(np.where(items.T > 0, 1.0, np.nan), origin="lower", cmap="Greys", vmin=0,
+                  vmax=4, extent=(0, size, 0, size), interpolation="nearest")
+    shown = np.where(grid.T > 0, grid.T, np.nan)
+    vmax = max(float(np.nanmax(shown)) if np.isfinite(shown).any() else 1.0, 1.0)
+    im = ax.imshow(shown, origin="lower", cmap="inferno_r", norm=LogNorm(vmin=1, vmax=vmax),
+                   extent=(0, size, 0, size), interpolation="nearest")
+    fig.colorbar(im, ax=ax, label="stuck robot-steps per cell")
+    ax.set_xlabel("x (cells)")
+    ax.set_ylabel("y (cells)")
+    ax.set_title(title, fontsize=9)
+    return _save(fig, path)

@@ -36,15 +36,16 @@ def towards(site: tuple[float, float], p: Perception) -> Action:
 
 
 def approach(p: Perception, kind: Kind) -> Action | None:
-    """Drive straight at the nearest seen item of ``kind``; None when none is seen.
+    """Drive at the nearest seen item of ``kind``; None when none is seen.
 
     Avoidance is off: the item itself would otherwise count as an obstacle and push the
-    robot away from what it wants to grip.
+    robot away from what it wants to grip. Its distance goes with the action, so that a body
+    whose camera sees through gaps it cannot pass still steers around what lies nearer.
     """
     target = p.nearest(kind)
     if target is None:
         return None
-    return drive_at(target.bearing)
+    return drive_at(target.bearing, target.distance)
 
 
 def grip(kind: Kind) -> Action:

@@ -79,7 +79,7 @@ class Naive(StateMachine):
             self._enter(State.EXPLORE)
             self.walk.restart()
             return self._explore(p)
-        return drive_at(target.bearing)
+        return drive_at(target.bearing, target.distance)
 
     def _home(self, p: Perception) -> Action:
         if p.carrying == _NOTHING:  # offloaded last step

@@ -72,6 +72,12 @@ class Sensors:
         comm_radius: local broadcast radius (cells); the source's 5 robot sizes.
         proximity_noise: standard deviation of Gaussian noise added to each k_j (then kept in
             [0, 1]); 0 is the source's noiseless sensor.
+        camera_occluder: the side of the square around an item's cell centre that hides
+            what lies behind it from the continuous camera (cells). 1: its whole cell, as on
+            the source's grid, so an item is seen only across free cells. An item's body is
+            half a cell (``physics.item_size``), and with 0.5 the camera saw through gaps the
+            body could never pass: robots drove at items behind other items until the grip
+            timed out (scenario B, 3,000 steps: E_P 0.011 with 0.5, 0.136 with 1).
     """
 
     proximity_range: float = 5.0
@@ -80,9 +86,11 @@ class Sensors:
     camera_rays: int = 72
     comm_radius: float = 5.0
     proximity_noise: float = 0.0
+    camera_occluder: float = 1.0
 
     def __post_init__(self):
-        _positive("sensors", self, "proximity_range", "camera_range", "camera_fov", "comm_radius")
+        _positive("sensors", self, "proximity_range", "camera_range", "camera_fov", "comm_radius",
+                  "camera_occluder")
         _require(
             "sensors",
             "camera_fov",
@@ -120,7 +128,24 @@ class Navigation:
         candidates: number of candidate directions spread over the field of view (odd, so the
             goal direction itself is one). 9 gives 22.5-degree steps over pi.
         stop_clarity: when even the best direction is this blocked (kappa), the robot turns
-            towards it on the spot instead of driving into contact.
+            to the clearest direction of the whole circle instead of driving into contact
+            (continuous backend; not while driving straight at an item to grip it).
+        avoid_robots: which other robots the continuous e-puck steers around: ``stopped``
+            (default) avoids robots that are not driving (waiting, dancing, offloading,
+            destroyed) and meets driving ones as bodies that slide past each other; ``all``
+            avoids every robot like an item. A driving robot is gone a moment later, and a
+            crowd in which each robot steers around all the others zig-zags and jams at the
+            nest: scenario B, honey bee, 600 steps, seeds 1-2, 240 NP items delivered with
+            ``all`` against 390 with ``stopped`` (docs/continuous.md). The grid ignores it.
+        approach_margin: a continuous robot driving at a seen item steers around what lies
+            nearer than the item's closest corner less this margin (cells), and ignores what
+            lies beyond, which may be the item itself.
+        escape: how a blocked continuous robot chooses its way out, over the whole circle:
+            ``attractor`` (default) by the flocking attractors again (directness measured
+            against the goal over half a turn) among the directions not blocked themselves,
+            so that a robot in a bent tunnel backs out round the bend towards home;
+            ``clearest`` the direction with the most room, which in a tunnel is often back
+            into its dead end.
     """
 
     avoid_weight: float = 0.5
@@ -128,10 +153,21 @@ class Navigation:
     depth: float = 5.0
     candidates: int = 9
     stop_clarity: float = 0.97
+    avoid_robots: str = "stopped"
+    approach_margin: float = 0.1
+    escape: str = "attractor"
 
     def __post_init__(self):
         _unit("navigation", self, "avoid_weight", "stop_clarity")
         _positive("navigation", self, "field_of_view", "depth")
+        _require("navigation", "avoid_robots", self.avoid_robots,
+                 self.avoid_robots in ("stopped", "all"), "stopped or all")
+        _require("navigation", "escape", self.escape, self.escape in ("attractor", "clearest"),
+                 "attractor or clearest")
+        _require("navigation", "approach_margin", self.approach_margin,
+                 isinstance(self.approach_margin, int | float)
+                 and not isinstance(self.approach_margin, bool)
+                 and 0 <= self.approach_margin <= 5, "a number of cells in [0, 5]")
         _require(
             "navigation",
             "field_of_view",
@@ -154,9 +190,10 @@ class Physics:
 
     Attributes:
         cruise_speed: forward speed when the way is clear (m/s); 0.1, below the 0.129 wheel
-            limit so the robot can still turn while cruising. It fixes the time mapping: one
-            step is the time to cross one cell at this speed.
-        ticks_per_step: physics ticks per controller step; 7 gives 0.1 s ticks (1 cm per tick).
+            limit so the robot can still turn while cruising. With ``step_cells`` it fixes the
+            time mapping: one step is the time to cover ``step_cells`` cells at this speed.
+        ticks_per_step: physics ticks per controller step; 7 gives 0.12 s ticks (1.2 cm per
+            tick at cruise speed).
         solver_iterations: Chipmunk's contact iterations per tick.
         collision_slop: allowed overlap before contacts push back (m); Chipmunk's default 0.1
             assumes pixels (facts/pymunk.md), so a fifth of a millimetre here.
@@ -169,8 +206,8 @@ class Physics:
             cells (cells).
         turn_gain: heading controller gain (1/s): commanded turn rate per radian of error.
         replan_every: ticks between flocking-attractor decisions. 7 (with 7 ticks per step)
-            decides once per cell crossed, the source's decision rate, while the heading
-            controller and the brake run every tick; 1 decides every tick.
+            decides once per step, the source's decision rate, while the heading controller
+            and the brake run every tick; 1 decides every tick.
         drive_force: the most force the wheels exert to follow the commanded velocity (N);
             enough to reach cruise speed within one substep, far below what contacts resist.
         drive_torque: the same for the commanded turn rate (N m).
@@ -182,6 +219,23 @@ class Physics:
             positions move, so this bounds the overlap before a contact pushes back).
         odometry_noise: relative standard deviation of each wheel's measured displacement per
             tick; 0 gives exact path integration.
+        reverse: ``confined`` (default): the wheels turn both ways, as an e-puck's do; a
+            loaded robot whose way lies behind it and that cannot turn on the spot (its
+            item would hit an item or a wall) backs towards it, its back leading, until it
+            has room to turn. ``never``: it only drives forwards and turns on the spot, and
+            a loaded robot that has dug into a pocket stays wedged there (the first model:
+            loaded robots stuck in 78 % of their homing steps in scenario B).
+        carry_offset: distance from the body's centre to the carried item's centre,
+            straight ahead (cells). 0.75: the gripper holds the item against the front of
+            the body (radius 0.5 plus the item's half side 0.25), as a front gripper does.
+        turn_margin: clearance kept around the farthest corner of a loaded robot's item
+            when deciding whether it can turn on the spot (cells).
+        step_cells: the time mapping: one source step is the time a robot at cruise speed
+            needs to cover this many cells. A grid step moves a robot to one of its 8
+            neighbours, 1 cell away orthogonally and sqrt 2 diagonally, so over the
+            directions a robot heads in a step covers (1 + sqrt 2) / 2 = 1.207 cells on
+            average (measured: 1.22 cells per step for the grid's random walk in the open;
+            ``epuck-swarm bench --time-mapping``). 1 is one cell per step.
     """
 
     cruise_speed: float = 0.1
@@ -199,8 +253,19 @@ class Physics:
     brake_horizon: float = 0.3
     substep_travel: float = 0.025
     odometry_noise: float = 0.0
+    reverse: str = "confined"
+    carry_offset: float = 0.75
+    turn_margin: float = 0.02
+    step_cells: float = (1.0 + math.sqrt(2.0)) / 2.0
 
     def __post_init__(self):
+        _require("physics", "reverse", self.reverse, self.reverse in ("confined", "never"),
+                 "confined or never")
+        for n in ("carry_offset", "turn_margin"):
+            v = getattr(self, n)
+            _require("physics", n, v, isinstance(v, int | float) and not isinstance(v, bool)
+                     and 0 <= v <= 1, "a number of cells in [0, 1]")
+        _positive("physics", self, "step_cells")
         _positive(
             "physics",
             self,
@@ -275,7 +340,7 @@ class Engine:
 
     def step_seconds(self, cell_size: float) -> float:
         """The time mapping: seconds of continuous time per source step."""
-        return cell_size / self.physics.cruise_speed
+        return self.physics.step_cells * cell_size / self.physics.cruise_speed
 
 
 def parse_value(text: str, annotation: Any, field_name: str) -> Any:

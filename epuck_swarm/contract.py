@@ -156,6 +156,11 @@ class Action(NamedTuple):
         grip: grip an item of this kind if one is in reach (``NOTHING``: no grip).
         release: offload the carried item; it counts only at the sink of its own kind.
         broadcast: a dance to broadcast to robots within the communication radius.
+        target: with ``avoid`` off, the distance (cells) to the object driven at, if known.
+            The continuous body then still steers around whatever lies nearer than that
+            object: its camera sees through gaps between items that its body cannot pass.
+            On the grid a seen object has a free line of sight, so the approach is straight
+            and this is ignored.
     """
 
     heading: float | None
@@ -164,6 +169,7 @@ class Action(NamedTuple):
     grip: Kind = Kind.NOTHING
     release: bool = False
     broadcast: Dance | None = None
+    target: float | None = None
 
 
 STOP = Action(heading=None)
@@ -178,12 +184,16 @@ def steer(bearing: float) -> Action:
     Nearly every robot asks for this every step, so it is built straight from its fields
     (0.35 us here) rather than through the NamedTuple's constructor with keywords (0.85 us).
     """
-    return _new_tuple(Action, (bearing, 1.0, True, _NO_GRIP, False, None))
+    return _new_tuple(Action, (bearing, 1.0, True, _NO_GRIP, False, None, None))
 
 
-def drive_at(bearing: float) -> Action:
-    """``Action(heading=bearing, avoid=False)``: cruise straight at ``bearing`` (see steer)."""
-    return _new_tuple(Action, (bearing, 1.0, False, _NO_GRIP, False, None))
+def drive_at(bearing: float, distance: float | None = None) -> Action:
+    """``Action(heading=bearing, avoid=False, target=distance)``: cruise at an object.
+
+    ``distance`` is how far the object is (cells), when the robot knows it (see
+    :attr:`Action.target`). Built like :func:`steer`.
+    """
+    return _new_tuple(Action, (bearing, 1.0, False, _NO_GRIP, False, None, distance))
 
 
 @runtime_checkable

@@ -10,6 +10,7 @@ import numpy as np
 from worlds.accessible import accessible
 
 from .contract import ITEM_KINDS, Kind
+from .motion import MotionMeter
 
 if TYPE_CHECKING:
     from .trial import Trial
@@ -59,6 +60,12 @@ class Recorder:
       - ``t_wait_per_item`` and ``t_recruitment_per_item``: the robot-steps spent waiting
         and recruiting per item delivered (P and NP; NaN before the first delivery).
 
+    - ``stuck_share``: the share of the robot-steps since the previous sample in which a robot
+      asked to move and did not (:mod:`epuck_swarm.motion`; NaN at t = 0).
+
+    The run's totals of stuck robot-steps, grips, pick-ups and round trips are in
+    :attr:`motion` (:meth:`~epuck_swarm.motion.MotionMeter.summary`).
+
     One entry per pick-up, in parallel lists (a robot's carried item going from nothing to a
     kind between two steps): ``pickup_t`` (the step), ``pickup_robot``, ``pickup_kind``
     (the Kind value) and ``pickup_x``, ``pickup_y``, the robot's true position (cells).
@@ -70,7 +77,9 @@ class Recorder:
     def __init__(self, every: int = 200):
         self.every = every
         self.series: dict[str, list] = {"t": [], "E_P": [], "E_NP": [], "tau": [],
-                                        "tau_active": []}
+                                        "tau_active": [], "stuck_share": []}
+        #: Stuck robots, grips and round trips over the whole run.
+        self.motion = MotionMeter()
         self.series.update({k: [] for k in PICKUP_KEYS})
         self._last = -1
         self._carried: np.ndarray | None = None
@@ -83,6 +92,7 @@ class Recorder:
     def start(self, trial: Trial) -> None:
         """Take the t = 0 sample and the initial carried items and states."""
         self._carried = np.asarray(trial.backend.carried()).copy()
+        self.motion.start(trial)
         self._budgets = trial.spec.algorithm in RECRUITING_ALGORITHMS
         if self._budgets:
             for key in ("t_wait", "t_recruitment", "t_wait_per_item", "t_recruitment_per_item"):
@@ -93,8 +103,10 @@ class Recorder:
     def after_step(self, trial: Trial) -> None:
         """Detect pick-ups, count time budgets, and sample on the period."""
         self._pickups(trial)
+        states = [c.state for c in trial.controllers]
+        self.motion.after_step(trial, states)
         if self._budgets:
-            self._count_budgets(trial)
+            self._count_budgets(trial, states)
         if trial.t % self.every == 0:
             self._sample(trial)
 
@@ -118,8 +130,7 @@ class Recorder:
                 s["pickup_y"].extend(xy[:, 1].astype(float).tolist())
         self._carried = now.copy()
 
-    def _count_budgets(self, trial: Trial) -> None:
-        states = [c.state for c in trial.controllers]
+    def _count_budgets(self, trial: Trial, states: list[str]) -> None:
         roles = [c.role for c in trial.controllers]
         self._waited += states.count(WAITING)
         self._recruiting += states.count(DANCING)
@@ -142,6 +153,7 @@ class Recorder:
         s["E_P"].append(led.efficiency(Kind.P))
         s["E_NP"].append(led.efficiency(Kind.NP))
         s["tau"].append(trial.tau)
+        s["stuck_share"].append(self.motion.period_stuck_share() if trial.t else float("nan"))
         active = [c for c in controllers if c.state not in (WAITING, DESTROYED)]
         s["tau_active"].append(_share(sum(c.item_type == Kind.P for c in active), len(active)))
         # The accessible environment (SPEC 5): what robots can reach without removing an

@@ -1,8 +1,12 @@
 """Result rows and Parquet files: one row per run, readable with plain pandas.
 
 A row holds the full resolved configuration (flattened, ``cfg.<section>.<name>``), the seed,
-backend, algorithm, final efficiencies, the time mapping, the wall time, and the time series
-as list columns (``series.t``, ``series.E_P``, ...).
+backend, algorithm, final efficiencies, the time mapping, the wall time, the time series
+as list columns (``series.t``, ``series.E_P``, ...), and the run's motion totals
+(:mod:`epuck_swarm.motion`): ``stuck_share``, ``pickups_per_robot_step``, ``failed_grips``,
+``round_trip_steps`` and the rest as columns, per-state shares as
+``stuck_share_by_state.<state>``, and the stuck map as the list columns ``stuck_cells``
+(flat cell ``x * size + y``) and ``stuck_counts``.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import pandas as pd
 from .trial import TrialResult
 
 #: Bumped whenever the meaning or layout of a column changes.
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 
 def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -57,6 +61,8 @@ def to_row(result: TrialResult, **extra: Any) -> dict[str, Any]:
         row[f"cfg.{k}"] = v if not isinstance(v, list | tuple) else json.dumps(v)
     for k, v in result.series.items():
         row[f"series.{k}"] = list(v)
+    for k, v in flatten(result.motion).items():
+        row[k] = list(v) if isinstance(v, list | tuple) else v
     row.update(extra)
     return row
 

@@ -31,8 +31,5 @@ class StateMachine:
     def _state(self, state: Enum) -> None:
         self._state_now = state
         self._handler = self.handlers[state]
-
-    @property
-    def state(self) -> str:
-        """The current state's name."""
-        return self._state_now.value
+        #: The current state's name, a plain attribute: observers read it every step.
+        self.state = state.value

@@ -16,6 +16,9 @@ from .runspec import RunSpec
 from .seeding import SWARM, robot_streams, stream
 from .world import World
 
+#: The sparse map of stuck robot-steps per cell in ``TrialResult.motion`` (heat maps).
+MAP_KEYS = ("stuck_cells", "stuck_counts")
+
 
 class Observer(Protocol):
     """Something that watches a trial (recorder, viewer, fault injector)."""
@@ -129,6 +132,7 @@ class TrialResult:
     wall_seconds: float
     series: dict[str, list]
     config: dict[str, Any]
+    motion: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def of(cls, trial: Trial, recorder: Recorder, wall: float) -> TrialResult:
@@ -147,14 +151,16 @@ class TrialResult:
             delivered_P=led.delivered[Kind.P], delivered_NP=led.delivered[Kind.NP],
             step_seconds=trial.backend.step_seconds, wall_seconds=wall,
             series=recorder.series, config=trial.spec.resolved() | extra,
+            motion=recorder.motion.summary(),
         )
 
     def final(self) -> dict[str, Any]:
-        """The per-run summary used in JSON output."""
+        """The per-run summary used in JSON output (the stuck map is left to result rows)."""
+        motion = {k: v for k, v in self.motion.items() if k not in MAP_KEYS}
         return {"seed": self.seed, "E_P": self.E_P, "E_NP": self.E_NP,
                 "delivered_P": self.delivered_P, "delivered_NP": self.delivered_NP,
                 "items_P": self.items_P, "items_NP": self.items_NP,
-                "n_robots": self.n_robots, "wall_seconds": self.wall_seconds}
+                "n_robots": self.n_robots, "wall_seconds": self.wall_seconds, **motion}
 
 
 def run_one(spec: RunSpec, seed: int, observers: Sequence[Any] = (), progress=None) -> TrialResult:

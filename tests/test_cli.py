@@ -61,15 +61,59 @@ def test_json_output_and_parquet(tmp_path, capsys):
     assert doc["seeds"] == [7, 8]
     assert doc["series"]["t"] == [0, 20, 40, 60]
     assert set(doc["series"]) >= {"t", "E_P", "E_NP", "tau"}
-    assert doc["step_seconds"] == pytest.approx(0.7)
+    assert doc["step_seconds"] == pytest.approx((1 + 2 ** 0.5) / 2 * 0.07 / 0.1)
+    for key in ("stuck_share", "pickups_per_robot_step", "failed_grips", "round_trip_steps"):
+        assert key in doc and all(key in r for r in doc["runs"])
+    assert 0 <= doc["stuck_share"] <= 1 and doc["failed_grips"] >= 0
     assert doc["config"]["navigation"]["avoid_weight"] == 0.5
     assert captured.err == ""  # no progress bar with --json
     frame = pd.read_parquet(out)
     assert len(frame) == 2 and list(frame["seed"]) == [7, 8]
+    assert {"stuck_share", "pickups_per_robot_step", "failed_grips", "round_trip_steps",
+            "stuck_cells", "stuck_counts"} <= set(frame.columns)
     assert list(frame["series.t"].iloc[0]) == [0, 20, 40, 60]
 
 
 def test_help_states_units_and_defaults():
     r = run_cli("run", "--help")
     assert r.returncode == 0
-    assert "cells" in r.stdout and "default 10000" in r.stdout and "0.7 s" in r.stdout
+    assert "cells" in r.stdout and "default 10000" in r.stdout and "0.845 s" in r.stdout
+
+
+def test_a_crashing_trial_is_one_line_naming_seed_and_report(tmp_path, monkeypatch, capsys):
+    # A controller with a bug (it raises at its third step): `run` must say which run failed
+    # and where the traceback went, in one line, with exit code 1.
+    from dataclasses import dataclass
+
+    from epuck_swarm import registry
+    from epuck_swarm.contract import STOP
+
+    @dataclass(frozen=True)
+    class Params:
+        pass
+
+    class Buggy:
+        state, role = "explore", "forager"
+
+        def __init__(self, kind):
+            self.item_type, self.steps = kind, 0
+
+        def act(self, p):
+            self.steps += 1
+            if self.steps == 3:
+                raise ZeroDivisionError("a bug in the controller")
+            return STOP
+
+    monkeypatch.setitem(registry._REGISTRY, "buggy", registry.ControllerSpec(
+        "buggy", Params, lambda prm, kinds, rngs: [Buggy(k) for k in kinds]))
+    monkeypatch.setenv("EPUCK_SWARM_CRASH_DIR", str(tmp_path))
+    code = main(["run", "--algorithm", "buggy", "--backend", "grid", "--size", "12",
+                 "--steps", "10", "--seed", "41", "--quiet"])
+    assert code == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "seed 41" in err and "buggy on grid" in err and "ZeroDivisionError" in err
+    reports = list(tmp_path.glob("crash-*.txt"))
+    assert len(reports) == 1 and str(reports[0]) in err
+    text = reports[0].read_text()
+    assert "Traceback" in text and "a bug in the controller" in text and '"seed": 41' in text

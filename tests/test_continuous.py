@@ -42,7 +42,7 @@ def test_turns_at_the_commanded_rate():
     b.step([Action(heading=math.pi / 2, speed=0.0)])  # turn on the spot
     cfg = b.engine
     w_max = cfg.body.max_wheel_speed / (cfg.body.axle / 2)
-    # A quarter turn needs pi/2 / w_max = 0.32 s of full-rate turning, under one 0.7 s step;
+    # A quarter turn needs pi/2 / w_max = 0.32 s of full-rate turning, under one 0.845 s step;
     # the first tick turns at the wheel limit, later ticks at gain x remaining error.
     assert b.poses()[0, 2] == pytest.approx(math.pi / 2, abs=0.05)  # P-controller tail
     assert np.hypot(*(b.poses()[0, :2] - (30.5, 30.5))) < 0.01  # on the spot

@@ -46,7 +46,7 @@ def test_explore_to_load_on_seeing_its_type_drives_straight_at_it():
     a = ant(Kind.NP)
     act = a.act(perceive(camera=[seen(Kind.P, 0.1), seen(Kind.NP, 0.7, 4.0)]))
     assert a.state == "load"
-    assert act == Action(heading=0.7, avoid=False)
+    assert act == Action(heading=0.7, avoid=False, target=4.0)
 
 
 def test_load_grips_and_memorises_the_pi_vector():
@@ -77,7 +77,7 @@ def test_load_to_explore_when_the_item_is_gone():
 def test_load_gives_up_an_unreachable_item_after_t_load():
     a = ant(Kind.P, t_load=3)
     view = perceive(camera=[seen(Kind.P, 0.3)])
-    assert run(a, view, 3) == Action(heading=0.3, avoid=False)
+    assert run(a, view, 3) == Action(heading=0.3, avoid=False, target=3.0)
     assert a.state == "load"
     act = a.act(view)
     assert a.state == "explore" and act.avoid  # walks away, blind to the item for t_load steps
@@ -131,7 +131,7 @@ def test_locate_keeps_walking_until_arrived_even_past_items():
 def test_locate_arrived_with_an_item_there_loads_it():
     a = _locating(Kind.P)
     act = a.act(perceive(position=(11.0, 5.0), camera=[seen(Kind.P, -0.5, 2.0)]))
-    assert (a.state, act) == ("load", Action(heading=-0.5, avoid=False))
+    assert (a.state, act) == ("load", Action(heading=-0.5, avoid=False, target=2.0))
 
 
 def test_locate_arrived_with_nothing_there_explores():

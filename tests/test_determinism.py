@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 
+from epuck_swarm.cli.common import clean_json
 from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
 
@@ -15,9 +16,11 @@ SPEC = RunSpec(size=16, density=0.2, swarm_density=0.5, steps=120, record_every=
 def fingerprint(seed: int) -> dict:
     trial = Trial.build(SPEC, seed)
     r = trial.run()
-    return {"series": r.series, "poses": trial.backend.poses().round(12).tolist(),
-            "delivered": [r.delivered_P, r.delivered_NP],
-            "states": [c.state for c in trial.controllers]}
+    # NaN (no sample yet, e.g. the stuck share at t = 0) as None, so that equal runs compare
+    # equal.
+    return clean_json({"series": r.series, "poses": trial.backend.poses().round(12).tolist(),
+                       "delivered": [r.delivered_P, r.delivered_NP], "motion": r.motion,
+                       "states": [c.state for c in trial.controllers]})
 
 
 def test_same_seed_identical_and_other_seed_differs():

@@ -324,6 +324,9 @@ def test_compare_runs_both_backends(tmp_path, capsys):
     assert [r["t"] for r in out["table"]] == [0, 10, 20]
     assert out["time_mapping"]["grid"].startswith("grid: one step = one cell move")
     assert png.stat().st_size > 0
+    assert out["stuck_map"] == str(tmp_path / "cmp_stuck.png")
+    assert Path(out["stuck_map"]).stat().st_size > 0
+    assert 0 <= out["backends"]["continuous"]["stuck_share"] <= 1
 
 
 def test_beacons_by_dict_equal_the_dense_table(monkeypatch):

@@ -69,7 +69,8 @@ def test_scout_explore_random_walk_then_load_on_its_type():
     act = b.act(perceive(camera=[seen(Kind.NP)]))
     assert b.state == "explore" and act.heading is not None and act.avoid
     act = b.act(perceive(camera=[seen(Kind.NP, 0.1, 1.5), seen(Kind.P, -0.6, 4.0)]))
-    assert (b.state, b.role, act) == ("load", "scout", Action(heading=-0.6, avoid=False))
+    drive = Action(heading=-0.6, avoid=False, target=4.0)
+    assert (b.state, b.role, act) == ("load", "scout", drive)
 
 
 def test_rule1_p_scout_turns_np_after_f_max_steps_exactly():
@@ -293,7 +294,7 @@ def test_locate_walks_along_omega_until_arrived_then_loads():
 def test_locate_loads_an_item_of_its_type_seen_on_the_way():
     b = put(bee(Kind.P), State.LOCATE, Role.EMPLOYED, site=(30.0, 0.0))
     act = b.act(perceive(camera=[seen(Kind.NP), seen(Kind.P, 0.2)]))
-    assert (b.state, act) == ("load", Action(heading=0.2, avoid=False))
+    assert (b.state, act) == ("load", Action(heading=0.2, avoid=False, target=3.0))
 
 
 def test_locate_gives_up_after_t_forage():
@@ -321,7 +322,8 @@ def test_employed_load_keeps_omega_when_refresh_is_off():
 
 def test_local_search_moves_to_a_seen_item_grips_it_and_homes():
     b = put(bee(Kind.NP), State.LOCAL_SEARCH, Role.EMPLOYED, site=(5.0, 5.0))
-    assert b.act(perceive(camera=[seen(Kind.NP, 1.0)])) == Action(heading=1.0, avoid=False)
+    act = b.act(perceive(camera=[seen(Kind.NP, 1.0)]))
+    assert act == Action(heading=1.0, avoid=False, target=3.0)
     act = b.act(perceive(loadable=[Kind.NP], position=(6.0, 7.0)))
     assert act == Action(heading=None, grip=Kind.NP) and b.site == (6.0, 7.0)
     b.act(perceive(carrying=Kind.NP))
@@ -352,7 +354,7 @@ def test_rule2_np_forager_seeing_a_p_item_turns_p_and_goes_for_it(state):
                          position=(1.0, 1.0)))
     assert b.item_type == Kind.P
     assert b.state == ("local_search" if state is State.LOCAL_SEARCH else "load")
-    assert act == Action(heading=-0.3, avoid=False)
+    assert act == Action(heading=-0.3, avoid=False, target=2.0)
 
 
 def test_rule2_while_carrying_np_it_delivers_first_then_returns_to_the_p_item():

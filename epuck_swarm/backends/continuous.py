@@ -33,11 +33,12 @@ from ..contract import (
     Perception,
     new_perception,
 )
-from ..navigation import candidate_offsets, local_attractor
 from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
 from ..world import World
-from . import sensing
+from . import drive, sensing
+from .steering import Body as SteeringBody
+from .steering import Steering
 
 _ROBOT_CAT = 0b001
 _ITEM_CAT = 0b010
@@ -74,18 +75,21 @@ class ContinuousBackend:
         self.ledger = ItemLedger(
             {k: int(np.count_nonzero(self.grid_items == k)) for k in ITEM_KINDS}
         )
-        self._offsets = candidate_offsets(
-            engine.navigation.field_of_view, engine.navigation.candidates
-        )
-        self._centre = int(np.argmin(np.abs(self._offsets)))
-        n_esc = engine.navigation.candidates * 2
-        self._escape = np.arange(n_esc) * (2 * math.pi / n_esc)
         self._build_space()
         self._place_robots()
         self._goal = np.zeros(n_robots)  # world direction of the global attractor
         self._moving = np.zeros(n_robots, dtype=bool)
         self._avoid = np.ones(n_robots, dtype=bool)
         self._speed = np.ones(n_robots)
+        self._reverse = np.zeros(n_robots, dtype=bool)
+        self._target = np.full(n_robots, math.inf)  # distance to what it drives at (cells)
+        # The carried item rides carry_offset ahead of the centre; its outer corners are the
+        # farthest point of a loaded robot, which must be clear for it to turn on the spot.
+        self._carry_centre = phys.carry_offset
+        front = self._carry_centre + self.half
+        self._steering = Steering(engine.navigation, phys, SteeringBody(
+            self.radius, self.half, front,
+            max(self.radius, math.hypot(front, self.half)) + phys.turn_margin))
         self._pending: list[tuple[float, float, int, object]] = []
         self._sinks = [world.sink(k) for k in ITEM_KINDS]
         #: Seconds spent per part (sensing, avoidance, physics), for ``epuck-swarm bench``.
@@ -235,7 +239,7 @@ class ContinuousBackend:
         owners = [np.arange(n)]
         carrying = np.flatnonzero(self._carried)
         if carrying.size:
-            d = self.radius + self.half
+            d = self._carry_centre
             th = pose[carrying, 2]
             circles.append(
                 np.column_stack(
@@ -258,31 +262,6 @@ class ContinuousBackend:
             np.concatenate(owners),
         )
 
-    @staticmethod
-    def _scene_subset(scene: sensing.Scene, rows: np.ndarray) -> sensing.Scene:
-        """The same scene with rays cast from some robots only (all bodies still obstacles).
-
-        The chosen robots' circles move to the front so that row i of the subset is robot
-        ``rows[i]``; owners are renumbered to match.
-        """
-        n = scene.x.shape[0]
-        order = np.concatenate([rows, np.setdiff1d(np.arange(len(scene.circles)), rows)])
-        remap = np.full(n, -1, dtype=np.int64)
-        remap[rows] = np.arange(rows.size)
-        owner = scene.owner[order]
-        # Bodies of robots outside the subset keep a distinct owner id that is never a ray row.
-        new_owner = np.where(remap[owner] >= 0, remap[owner], rows.size + owner)
-        return sensing.Scene(
-            scene.lattice,
-            scene.half,
-            scene.x[rows],
-            scene.y[rows],
-            scene.theta[rows],
-            scene.radius,
-            scene.circles[order],
-            new_owner,
-        )
-
     def sense(self) -> list[Perception]:
         """Every robot's Perception (distance sensors, camera, gripper, beacons, PI)."""
         t0 = time.perf_counter()
@@ -292,7 +271,8 @@ class ContinuousBackend:
         k, kinds = sensing.proximity(scene, np.asarray(PROXIMITY_BEARINGS), sens.proximity_range)
         if sens.proximity_noise > 0:
             k = np.clip(k + self.rng.normal(0.0, sens.proximity_noise, size=k.shape), 0.0, 1.0)
-        cam = sensing.camera(scene, sens.camera_rays, sens.camera_fov, sens.camera_range)
+        cam = sensing.camera(scene, sens.camera_rays, sens.camera_fov, sens.camera_range,
+                             sens.camera_occluder / 2.0)
         _, gkinds, _ = sensing.grippable(
             scene, self.engine.physics.gripper_reach, self.engine.physics.gripper_half_angle
         )
@@ -349,6 +329,7 @@ class ContinuousBackend:
                 self._goal[i] = pose[i, 2] + a.heading
                 self._avoid[i] = a.avoid
                 self._speed[i] = min(max(a.speed, 0.0), 1.0)
+                self._target[i] = math.inf if a.target is None else a.target
         every = self.engine.physics.replan_every
         for k in range(self.engine.physics.ticks_per_step):
             self._tick(replan=k % every == 0)
@@ -391,7 +372,7 @@ class ContinuousBackend:
         self.ledger.pick(kind)
         c = self.cell
         h = self.half * c
-        front = self.engine.body.radius + h
+        front = self._carry_centre * c
         body = self.bodies[i]
         box = pymunk.Poly(body, [(front - h, -h), (front + h, -h), (front + h, h), (front - h, h)])
         box.filter = pymunk.ShapeFilter(categories=_ROBOT_CAT)
@@ -441,23 +422,12 @@ class ContinuousBackend:
         else:
             moved = np.hypot(pose[:, 0] - self._odo_prev[:, 0], pose[:, 1] - self._odo_prev[:, 1])
             self._free = np.maximum(self._free - moved, 0.0)
-        direction = self._direction
         speed = phys.cruise_speed * self._speed
         speed = np.minimum(speed, self._free * self.cell / phys.brake_horizon)
-        err = (direction - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
-        half_axle = body.axle / 2.0
-        w = np.clip(
-            phys.turn_gain * err,
-            -body.max_wheel_speed / half_axle,
-            body.max_wheel_speed / half_axle,
-        )
-        v = speed * np.maximum(np.cos(err), 0.0)
-        # Wheel-speed limit: scale both wheels together, keeping the curvature.
-        peak = np.maximum(np.abs(v - w * half_axle), np.abs(v + w * half_axle))
-        scale = np.where(
-            peak > body.max_wheel_speed, body.max_wheel_speed / np.maximum(peak, 1e-12), 1.0
-        )
-        v, w = v * scale, w * scale
+        # The side that leads: the front, or the back of a robot backing out of a tight spot.
+        err = drive.wrap(self._direction - pose[:, 2] - math.pi * self._reverse)
+        v, w = drive.wheel_command(err, speed, self._reverse, body.axle / 2.0,
+                                   body.max_wheel_speed, phys.turn_gain)
         v = np.where(self._moving, v, 0.0)
         w = np.where(self._moving, w, 0.0)
         t1 = time.perf_counter()
@@ -474,30 +444,10 @@ class ContinuousBackend:
         self.ticks += 1
 
     def _replan(self, pose: np.ndarray) -> None:
-        """Choose each robot's local attractor: the flocking attractors over the fan."""
-        nav = self.engine.navigation
-        scene = self._scene(pose)
-        angles = self._goal[:, None] + self._offsets[None, :]
-        clear = sensing.clearance(scene, angles, nav.depth)
-        kappa = 1.0 - clear / nav.depth
-        choice = local_attractor(kappa, self._offsets, nav.field_of_view, nav.avoid_weight)
-        choice = np.where(self._avoid, choice, self._centre)
-        rows = np.arange(self.n_robots)
-        direction = angles[rows, choice]
-        free = clear[rows, choice]
-        blocked = self._moving & (kappa[rows, choice] >= nav.stop_clarity)
-        if blocked.any():
-            # Every direction in the field of view is blocked: back off along the clearest
-            # direction of the whole circle rather than wait (a crowd of waiting robots at
-            # the nest never clears).
-            b = np.flatnonzero(blocked)
-            around = pose[b, 2][:, None] + self._escape[None, :]
-            c2 = sensing.clearance(self._scene_subset(scene, b), around, nav.depth)
-            best = np.argmax(c2, axis=1)
-            direction[b] = around[np.arange(b.size), best]
-            free[b] = c2[np.arange(b.size), best]
-        self._direction = direction
-        self._free = free
+        """This step's direction, room and drive sense of every robot (``steering.py``)."""
+        plan = self._steering.plan(self._scene(pose), self._goal, self._moving, self._avoid,
+                                   self._target, self._carried)
+        self._direction, self._free, self._reverse = plan.direction, plan.free, plan.reverse
 
     def _drive(self, v: np.ndarray, w: np.ndarray, th: np.ndarray) -> None:
         """Set every control body's velocity: speed v along direction th, turn rate w."""
@@ -591,7 +541,7 @@ class ContinuousBackend:
             if not kind:
                 continue
             pose = self.poses()
-            d = self.radius + self.half
+            d = self._carry_centre
             held = (pose[i, 0] + d * math.cos(pose[i, 2]), pose[i, 1] + d * math.sin(pose[i, 2]))
             shape = self._carried_shape[i]
             self._drop(i)

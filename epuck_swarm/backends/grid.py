@@ -219,7 +219,7 @@ class GridBackend:
             actions = [STOP if d else a for a, d in zip(actions, self.disabled.tolist(),
                                                        strict=True)]
         columns = list(zip(*actions, strict=True))  # one tuple per Action field, at C speed
-        headings, speeds, avoids, grips, releases, broadcasts = columns
+        headings, speeds, avoids, grips, releases, broadcasts = columns[:6]
         # NOTHING, False and None are falsy; counting NOTHING skips Enum truthiness (slow)
         if grips.count(_NO_GRIP) != len(grips) or any(releases) or any(broadcasts):
             robots = range(len(actions))

@@ -96,16 +96,22 @@ def _circle_t(
     return np.where(hit, np.maximum(t, 0.0), np.inf)
 
 
-def clearance(scene: Scene, angles: np.ndarray, depth: float) -> np.ndarray:
+def clearance(scene: Scene, angles: np.ndarray, depth: float, bodies: bool = True,
+              include: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """How far each robot's disc can travel along each direction before touching (cells).
 
     Args:
         scene: the bodies and items.
         angles: ``(n, k)`` world directions.
         depth: eta; results are capped there.
+        bodies: True: one array, the travel before the disc touches anything. False: the
+            pair ``(static, bodies)``, the travel before it touches an item or a wall and
+            before it touches another robot or a carried item, kept apart because robots
+            move out of the way and items do not.
+        include: ``(m,)`` which circles of the scene count as obstacles (default all).
 
     Returns:
-        ``(n, k)`` travel distances in [0, depth].
+        ``(n, k)`` travel distances in [0, depth] (or two such arrays).
     """
     n, k = angles.shape
     r = scene.radius
@@ -126,22 +132,31 @@ def clearance(scene: Scene, angles: np.ndarray, depth: float) -> np.ndarray:
         t_max,
         scene.half,
     )
-    best = (t.reshape(reps, n, k) - surface[:, None, None]).min(axis=0)
-    best = np.minimum(best, float(depth))
-    best = np.minimum(
-        best,
+    static = (t.reshape(reps, n, k) - surface[:, None, None]).min(axis=0)
+    static = np.minimum(static, float(depth))
+    static = np.minimum(
+        static,
         walls(
             np.broadcast_to(px, (n, k)), np.broadcast_to(py, (n, k)), ux, uy, scene.size, inset=r
         ),
     )
+    static = np.clip(static, 0.0, depth)
+    others = np.full((n, k), float(depth))
     j, ok = scene.near(depth + 2 * r + scene.radius)
-    if j.shape[1]:
-        best = np.minimum(best, _circle_t(scene, j, ok, ux, uy, r).min(axis=1))
-    return np.clip(best, 0.0, depth)
+    if include is not None:
+        ok = ok & include[j]
+    if j.shape[1] and ok.any():
+        others = np.clip(_circle_t(scene, j, ok, ux, uy, r).min(axis=1), 0.0, depth)
+    if not bodies:
+        return static, others
+    return np.minimum(static, others)
 
 
-def _first_hits(scene: Scene, angles: np.ndarray, t_max: float):
+def _first_hits(scene: Scene, angles: np.ndarray, t_max: float, half: float | None = None):
     """Nearest hit along thin rays from robot centres: distance, kind, and what was hit.
+
+    ``half``: half the side of the square each item blocks the ray with (default: the
+    item's own, ``scene.half``).
 
     Returns:
         ``(t, kind, cell, circle)`` each ``(n, k)``: distance (inf if none), Kind value,
@@ -151,7 +166,8 @@ def _first_hits(scene: Scene, angles: np.ndarray, t_max: float):
     ux, uy = np.cos(angles), np.sin(angles)
     px = np.repeat(scene.x, k)
     py = np.repeat(scene.y, k)
-    t_item, cell = march_lattice(scene.lattice, px, py, ux.ravel(), uy.ravel(), t_max, scene.half)
+    t_item, cell = march_lattice(scene.lattice, px, py, ux.ravel(), uy.ravel(), t_max,
+                                 scene.half if half is None else half)
     t_item = t_item.reshape(n, k)
     cell = cell.reshape(n, k)
     t_wall = walls(px, py, ux.ravel(), uy.ravel(), scene.size).reshape(n, k)
@@ -193,11 +209,13 @@ def proximity(scene: Scene, bearings: np.ndarray, sensor_range: float):
     return k, kind
 
 
-def camera(scene: Scene, n_rays: int, fov: float, camera_range: float):
+def camera(scene: Scene, n_rays: int, fov: float, camera_range: float,
+           occluder_half: float | None = None):
     """Unoccluded objects within range of each robot's camera.
 
     A ray is cast every fov / n_rays; an object is seen if some ray's first hit is on it
-    and its centre is within range.
+    and its centre is within range. ``occluder_half``: half the side of the square an item
+    hides what lies behind it with (default its own half side; 0.5 is its whole cell).
 
     Returns:
         A list per robot of ``(kind, bearing, distance)`` tuples, nearest first.
@@ -209,7 +227,7 @@ def camera(scene: Scene, n_rays: int, fov: float, camera_range: float):
         rel = np.linspace(-fov / 2, fov / 2, n_rays)
     angles = scene.theta[:, None] + rel[None, :]
     reach = camera_range + scene.half * np.sqrt(2.0)
-    _, kind, cell, circ = _first_hits(scene, angles, reach)
+    _, kind, cell, circ = _first_hits(scene, angles, reach, occluder_half)
     size = scene.size
     out: list[list[tuple[int, float, float]]] = [[] for _ in range(n)]
     robot_idx = np.repeat(np.arange(n), n_rays)
@@ -266,3 +284,78 @@ def grippable(scene: Scene, reach: float, half_angle: float):
     bearing = (np.arctan2(dy, dx) - scene.theta[:, None] + np.pi) % (2 * np.pi) - np.pi
     ok = (kinds > 0) & (dist <= scene.radius + reach) & (np.abs(bearing) <= half_angle)
     return np.where(ok, cell, -1), np.where(ok, kinds, 0), np.where(ok, dist, np.inf)
+
+
+def front_clearance(scene: Scene, rows: np.ndarray, angles: np.ndarray, depth: float,
+                    front: float, half_width: float) -> np.ndarray:
+    """How far a carried item can travel along each direction before it touches (cells).
+
+    A loaded robot that drives along a direction ahead of it pushes its carried item first,
+    so its clearance is the smaller of its disc's (:func:`clearance`) and the item's. The
+    item is taken as lying across the direction of travel, its front ``front`` from the
+    robot's centre and ``half_width`` to each side (it sits inside the disc's corridor, so
+    the disc's rays see everything beside it).
+
+    Args:
+        scene: the bodies and items.
+        rows: ``(m,)`` the loaded robots.
+        angles: ``(m, k)`` world directions for those robots.
+        depth: eta; results are capped there.
+        front: distance from the robot's centre to the item's front face (cells).
+        half_width: half the carried item's width (cells).
+
+    Returns:
+        ``(m, k)`` travel distances in [0, depth].
+    """
+    m, k = angles.shape
+    if m == 0:
+        return np.zeros((0, k))
+    ux, uy = np.cos(angles), np.sin(angles)
+    px, py = scene.x[rows][:, None], scene.y[rows][:, None]
+    offs = np.array([0.0, -0.9 * half_width, 0.9 * half_width])
+    ox = (px[None] - offs[:, None, None] * uy[None]).ravel()
+    oy = (py[None] + offs[:, None, None] * ux[None]).ravel()
+    reps = len(offs)
+    t, _ = march_lattice(scene.lattice, ox, oy, np.tile(ux.ravel(), reps),
+                         np.tile(uy.ravel(), reps), depth + front, scene.half)
+    best = t.reshape(reps, m, k).min(axis=0) - front
+    # The item's leading edge as a disc of radius half_width, centred that far behind it.
+    lead = front - half_width
+    best = np.minimum(best, walls(np.broadcast_to(px, (m, k)), np.broadcast_to(py, (m, k)),
+                                  ux, uy, scene.size, inset=half_width) - lead)
+    j, ok = scene.near(depth + 2 * scene.radius + front)
+    if j.shape[1]:
+        sub = Scene(scene.lattice, scene.half, scene.x[rows], scene.y[rows], scene.theta[rows],
+                    scene.radius, scene.circles, scene.owner)
+        tc = _circle_t(sub, j[rows], ok[rows], ux, uy, half_width).min(axis=1)
+        best = np.minimum(best, tc - lead)
+    return np.clip(best, 0.0, depth)
+
+
+def rotation_clear(scene: Scene, rows: np.ndarray, radius: float) -> np.ndarray:
+    """Whether each robot of ``rows`` can turn on the spot: nothing within ``radius``.
+
+    ``radius`` is the farthest point of the robot and its load from its centre (for a
+    loaded e-puck the outer corners of the carried item). Items and walls count; other
+    robots do not: a turning robot only nudges a neighbour, which gives way.
+
+    Returns:
+        ``(m,)`` bool.
+    """
+    m = rows.size
+    if m == 0:
+        return np.zeros(0, dtype=bool)
+    x, y = scene.x[rows], scene.y[rows]
+    size = scene.size
+    clear = (x >= radius) & (y >= radius) & (x <= size - radius) & (y <= size - radius)
+    w = int(np.ceil(radius + scene.half))
+    offs = np.arange(-w, w + 1)
+    cx = np.floor(x).astype(np.int64)[:, None, None] + offs[None, :, None]
+    cy = np.floor(y).astype(np.int64)[:, None, None] + offs[None, None, :]
+    inside = (cx >= 0) & (cx < size) & (cy >= 0) & (cy < size)
+    kinds = np.where(inside, scene.lattice[np.clip(cx, 0, size - 1), np.clip(cy, 0, size - 1)],
+                     0)
+    gx = np.maximum(np.abs(cx + 0.5 - x[:, None, None]) - scene.half, 0.0)
+    gy = np.maximum(np.abs(cy + 0.5 - y[:, None, None]) - scene.half, 0.0)
+    clear &= ~((kinds > 0) & (np.hypot(gx, gy) < radius)).any(axis=(1, 2))
+    return clear

@@ -1,6 +1,7 @@
 """The ``epuck-swarm`` command line. Each subcommand lives in its own module here.
 
-Every user error becomes one line on stderr and exit code 2; no traceback.
+Every user error becomes one line on stderr and exit code 2; no traceback. An unexpected
+error (a bug) becomes one line naming the file its traceback was written to, and exit code 1.
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ import argparse
 import importlib
 import sys
 
+from ..crash import TrialCrashed, one_line, write_report
 from ..errors import ConfigError
 
 #: Subcommand modules, in the order ``--help`` lists them. Each has ``add_parser(subparsers)``
@@ -54,6 +56,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("epuck-swarm: interrupted", file=sys.stderr)
         return 130
+    except TrialCrashed as e:
+        print(f"epuck-swarm: error: {e}", file=sys.stderr)
+        return 1
+    except Exception as e:  # noqa: BLE001  (a bug: report it in a file, not on the terminal)
+        report = write_report(e, {"command": argv})
+        print(f"epuck-swarm: internal error: {one_line(e)}; full traceback in {report}",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

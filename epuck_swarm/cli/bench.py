@@ -33,11 +33,16 @@ def add_parser(sub) -> None:
         help="ticks to time per point (default 140 = 20 steps continuous)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON list, one object per point")
+    p.add_argument("--time-mapping", action="store_true",
+                   help="instead: cells covered per source step on both backends, in the open, "
+                   "in a corridor and in the crowd at the nest (epuck_swarm.timemap)")
     p.set_defaults(func=cmd_bench)
 
 
 def cmd_bench(args) -> int:
     """Run the benchmark points and print them."""
+    if args.time_mapping:
+        return _time_mapping(args)
     if args.ticks is None or args.ticks < 1:
         raise ConfigError("--ticks", args.ticks, "an integer >= 1")
     if args.size is None and args.density is None and args.robots is None:
@@ -68,4 +73,22 @@ def cmd_bench(args) -> int:
             )
     if args.json:
         print_json(rows)
+    return 0
+
+
+def _time_mapping(args) -> int:
+    """Print cells per step per backend and situation (``--time-mapping``)."""
+    from ..timemap import measure
+
+    rows = measure()
+    if args.json:
+        print_json(rows)
+        return 0
+    print(f"machine: {machine()}")
+    print("cells covered per source step by robots that asked to move")
+    print(f"{'backend':>10}  {'open':>6}  {'corridor':>8}  {'nest':>6}  step")
+    for r in rows:
+        step = "one cell move" if r["backend"] == "grid" else f"{r['step_seconds']:.3f} s"
+        print(f"{r['backend']:>10}  {r['open']:6.2f}  {r['corridor']:8.2f}  {r['nest']:6.2f}  "
+              f"{step}")
     return 0

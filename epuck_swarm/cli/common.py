@@ -63,8 +63,9 @@ def add_spec_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--steps",
         type=int,
-        help=f"trial length in source steps; one step = the time to cross one cell at "
-        f"cruise speed, 0.7 s (default {d['steps'].default})",
+        help=f"trial length in source steps; on the continuous backend one step = the time "
+        f"to cover a grid move's mean length (1.207 cells) at cruise speed, 0.845 s "
+        f"(default {d['steps'].default})",
     )
     g.add_argument(
         "--record-every",

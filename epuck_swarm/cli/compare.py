@@ -13,7 +13,7 @@ from pathlib import Path
 from ..backends import BACKENDS
 from ..trial import TrialResult, run_one
 from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_from_args
-from .run import _mapping, _mean, _source, mean_series
+from .run import _mapping, _mean, _source, mean_series, motion_means
 
 #: The measures compared, in table order.
 MEASURES = ("E_P", "E_NP", "tau")
@@ -27,15 +27,20 @@ def add_parser(sub) -> None:
         "E_P(t), E_NP(t) and tau(t) side by side (a table and a PNG plot). SOURCE is a "
         "scenario (.toml) or a world file; its 'backend' key (and --backend) are ignored.",
     )
-    p.add_argument("source", metavar="WORLD_OR_SCENARIO",
-                   help="a scenario (.toml) or world file (epuck-swarm world generate)")
+    p.add_argument("source", metavar="WORLD_OR_SCENARIO", nargs="?",
+                   help="a scenario (.toml) or world file (epuck-swarm world generate); "
+                   "default: generate the world from the flags, as run does")
     add_spec_flags(p)
     g = p.add_argument_group("runs and output")
     g.add_argument("--seed", type=int, help="seed of the first run; run i uses seed + i "
                    "(default: the scenario's, else 0)")
     g.add_argument("--runs", type=int, help="runs per backend (default: the scenario's, else 1)")
     g.add_argument("--plot", type=Path, metavar="FILE.png",
-                   help="where the plot goes (default: compare_<source name>.png)")
+                   help="where the plot goes (default: compare_<source name>.png, or "
+                   "compare_flags.png without a source)")
+    g.add_argument("--stuck-map", type=Path, metavar="FILE.png",
+                   help="where the heat map of the continuous robots' stuck steps goes "
+                   "(default: beside the plot, <plot name>_stuck.png)")
     g.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     g.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     p.set_defaults(func=cmd_compare)
@@ -54,17 +59,24 @@ def cmd_compare(args) -> int:
     if chatty and description:
         print(description, file=sys.stderr)
     out: dict[str, dict] = {}
+    runs: dict[str, list[TrialResult]] = {}
     for backend in ("grid", "continuous"):
         spec = spec_from_args(args, base | {"backend": backend})
         bar = progress_bar(spec.steps * len(seeds), f"{spec.algorithm}/{backend}", chatty)
         try:
-            results = [run_one(spec, s, progress=bar.update if bar else None) for s in seeds]
+            runs[backend] = [run_one(spec, s, progress=bar.update if bar else None)
+                             for s in seeds]
         finally:
             if bar:
                 bar.close()
-        out[backend] = _summary(results)
-    plot = args.plot or Path(f"compare_{Path(args.source).stem}.png")
+        out[backend] = _summary(runs[backend])
+    name = Path(args.source).stem if args.source else "flags"
+    plot = args.plot or Path(f"compare_{name}.png")
     write_plot(out, plot, title=_title(out))
+    stuck_map = args.stuck_map or plot.with_name(f"{plot.stem}_stuck.png")
+    write_stuck_map(runs["continuous"], spec.load_world(seeds[0]), stuck_map,
+                    title=f"where continuous robots were stuck\n{_title(out)}, "
+                    f"{len(seeds)} run(s) of {spec.steps} steps")
     summary = {
         "algorithm": out["grid"]["config"]["algorithm"],
         "seeds": seeds,
@@ -72,6 +84,7 @@ def cmd_compare(args) -> int:
         "backends": out,
         "table": table_rows(out),
         "plot": str(plot),
+        "stuck_map": str(stuck_map),
     }
     if args.json:
         print_json(summary)
@@ -84,6 +97,7 @@ def _summary(results: list[TrialResult]) -> dict:
     return {
         "E_P": _mean([r.E_P for r in results]),
         "E_NP": _mean([r.E_NP for r in results]),
+        **motion_means(results),
         "runs": [r.final() for r in results],
         "series": mean_series(results),
         "step_seconds": results[0].step_seconds,
@@ -125,9 +139,11 @@ def print_table(summary: dict) -> None:
         print(f"{row['t']:>6}  " + "  ".join(f"{c:>9}" for c in cells))
     for b in BACKENDS[::-1]:
         s = summary["backends"][b]
-        print(f"final {b}: E_P = {_fmt(s['E_P'])}, E_NP = {_fmt(s['E_NP'])} "
-              f"(wall {s['wall_seconds']:.1f} s)")
+        print(f"final {b}: E_P = {_fmt(s['E_P'])}, E_NP = {_fmt(s['E_NP'])}, stuck "
+              f"{_fmt(s['stuck_share'])} of the moving robot-steps (wall "
+              f"{s['wall_seconds']:.1f} s)")
     print(f"plot: {summary['plot']}  ({cfg['steps']} steps, seeds {summary['seeds']})")
+    print(f"where continuous robots were stuck: {summary['stuck_map']}")
 
 
 def _title(out: dict[str, dict]) -> str:
@@ -137,6 +153,15 @@ def _title(out: dict[str, dict]) -> str:
     return (f"{cfg['algorithm']}: Lambda={cfg['size']} {dist} "
             f"p={meta.get('density', cfg['density'])} r={meta.get('ratio', cfg['ratio'])} "
             f"tau0={cfg['tau']} c={cfg['swarm_density']}")
+
+
+def write_stuck_map(results: list[TrialResult], world, path: Path, title: str) -> Path:
+    """The heat map of stuck robot-steps per cell, summed over ``results``."""
+    from analysis.plots import plot_stuck_map
+
+    cells = [c for r in results for c in r.motion["stuck_cells"]]
+    counts = [k for r in results for k in r.motion["stuck_counts"]]
+    return plot_stuck_map(cells, counts, world.size, path, title, items=world.items)
 
 
 def write_plot(out: dict[str, dict], path: Path, title: str = "") -> Path:

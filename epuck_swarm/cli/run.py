@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..crash import TrialCrashed, describe, write_report
 from ..errors import ConfigError
 from ..results import to_row, write_parquet
 from ..trial import TrialResult, run_one
@@ -92,9 +93,18 @@ def _mean(values: list[float]) -> float:
     return float(np.mean(finite)) if finite else float("nan")
 
 
+#: Motion totals (epuck_swarm.motion) that ``run --json`` also gives as means over runs.
+MOTION_MEANS = ("stuck_share", "pickups_per_robot_step", "failed_grips", "round_trip_steps")
+
+
+def motion_means(results: list[TrialResult]) -> dict[str, float]:
+    """The means over runs of the motion totals in :data:`MOTION_MEANS`."""
+    return {k: _mean([float(r.motion[k]) for r in results]) for k in MOTION_MEANS}
+
+
 def mean_series(results: list[TrialResult]) -> dict[str, list]:
     """The time series averaged over runs (all runs share the sample times)."""
-    keys = ["t", "E_P", "E_NP", "tau"]
+    keys = ["t", "E_P", "E_NP", "tau", "stuck_share"]
     out: dict[str, list] = {"t": list(results[0].series["t"])}
     for k in keys[1:]:
         arr = np.array([r.series[k] for r in results], dtype=float)
@@ -123,7 +133,7 @@ def cmd_run(args) -> int:
     try:
         for s in seeds:
             observers = [viewer.observer()] if viewer else []
-            r = run_one(spec, s, observers, progress=bar.update if bar else None)
+            r = _run_reported(spec, s, observers, bar)
             results.append(r)
             if args.out:
                 rows.append(to_row(r))
@@ -138,6 +148,7 @@ def cmd_run(args) -> int:
         "seeds": seeds,
         "E_P": _mean([r.E_P for r in results]),
         "E_NP": _mean([r.E_NP for r in results]),
+        **motion_means(results),
         "runs": [r.final() for r in results],
         "series": mean_series(results),
         "config": results[0].config,
@@ -155,6 +166,17 @@ def cmd_run(args) -> int:
     return 0
 
 
+def _run_reported(spec, seed: int, observers: list, bar) -> TrialResult:
+    """``run_one``, with an unexpected error turned into a crash report naming the run."""
+    try:
+        return run_one(spec, seed, observers, progress=bar.update if bar else None)
+    except (ConfigError, KeyboardInterrupt):
+        raise
+    except Exception as e:  # noqa: BLE001  (a bug in a trial: report it, do not dump it)
+        context = {"command": "run", "seed": seed, "config": spec.resolved()}
+        raise TrialCrashed(seed, describe(spec), write_report(e, context), e) from e
+
+
 def _viewer(args, runs: int):
     """The Rerun session of ``--rerun`` (rerun imported only then), or None."""
     if args.rerun is None:
@@ -169,10 +191,12 @@ def _viewer(args, runs: int):
 def _mapping(r: TrialResult) -> str:
     if r.backend == "grid":
         return "grid: one step = one cell move (the source's unit)"
+    phys = r.config["physics"]
     return (
-        f"continuous: one step = {r.step_seconds:.3f} s, the time an e-puck needs to cross "
-        f"one cell ({r.config['cell_size']} m) at "
-        f"cruise speed {r.config['physics']['cruise_speed']} m/s"
+        f"continuous: one step = {r.step_seconds:.3f} s, the time an e-puck needs to cover "
+        f"{phys['step_cells']:.3f} cells ({r.config['cell_size']} m each, the mean length "
+        f"of a grid move when step_cells is its default) at cruise speed "
+        f"{phys['cruise_speed']} m/s"
     )
 
 

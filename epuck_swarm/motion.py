@@ -1,0 +1,156 @@
+"""Where a run's time goes: stuck robots, grips, pick-ups and round trips, on any backend.
+
+The measures need nothing but what every backend shows observers (true poses, carried items)
+and the actions the controllers asked for, so they mean the same on both backends:
+
+- a robot-step is **stuck** when the robot asked to move (a heading and a speed > 0) and its
+  centre moved less than :data:`STUCK_DISTANCE` over the step. On the grid that is exactly a
+  refused move (a move is a whole cell or nothing); in continuous space it is a robot pushing
+  against something, turning on the spot for a whole step, or wedged;
+- a **failed grip** is a grip request that took nothing (the item was out of reach or another
+  robot took it first);
+- a **round trip** is the time from a robot's delivery (or the start) to its next delivery,
+  split into the way out (to the pick-up) and the way home.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from itertools import compress
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .contract import Kind
+
+if TYPE_CHECKING:
+    from .trial import Trial
+
+_NO_GRIP = Kind.NOTHING
+
+#: A robot that asked to move and whose centre moved less than this over a step (cells) is
+#: stuck: a tenth of a cell is a seventh of what a cruising e-puck covers in a step.
+STUCK_DISTANCE = 0.1
+
+
+def _mean(values: list[float]) -> float:
+    return float(np.mean(values)) if values else float("nan")
+
+
+def _share(part: int, whole: int) -> float:
+    return part / whole if whole else float("nan")
+
+
+class MotionMeter:
+    """Counts stuck robot-steps (by state and by cell), grips and round trips of one trial.
+
+    Call :meth:`start` before the first step and :meth:`after_step` after every step; read
+    :meth:`period_stuck_share` at each time-series sample and :meth:`summary` at the end.
+    """
+
+    def __init__(self) -> None:
+        self._xy: np.ndarray | None = None
+        self._carried: np.ndarray | None = None
+        self._size = 0
+        self.asked = 0  # robot-steps that asked to move
+        self.stuck = 0  # of those, the stuck ones
+        self._period = [0, 0]  # asked, stuck since the last sample
+        self.asked_by_state: Counter[str] = Counter()
+        self.stuck_by_state: Counter[str] = Counter()
+        self.stuck_cells: Counter[int] = Counter()  # flat cell x * size + y -> stuck steps
+        self.grips = 0
+        self.failed_grips = 0
+        self.pickups = 0
+        self.robot_steps = 0
+        self._trip_start: np.ndarray | None = None  # step of the last delivery (or 0)
+        self._picked_at: np.ndarray | None = None  # step of the pick-up of the carried item
+        self.trips_out: list[int] = []
+        self.trips_home: list[int] = []
+
+    def start(self, trial: Trial) -> None:
+        """Remember where every robot is and what it carries at t = 0."""
+        b = trial.backend
+        self._xy = np.asarray(b.poses())[:, :2].copy()
+        self._carried = np.asarray(b.carried()).copy()
+        self._size = int(trial.world.size)
+        n = self._xy.shape[0]
+        self._trip_start = np.zeros(n, dtype=np.int64)
+        self._picked_at = np.full(n, -1, dtype=np.int64)
+
+    def after_step(self, trial: Trial, states: list[str]) -> None:
+        """Count the step just done; ``states`` are the controllers' states after it."""
+        b = trial.backend
+        xy = np.asarray(b.poses())[:, :2]
+        carried = np.asarray(b.carried())
+        n = xy.shape[0]
+        self.robot_steps += n
+        actions = getattr(trial, "actions", ())
+        if len(actions) == n:
+            headings, speeds, _, grip_kinds = list(zip(*actions, strict=True))[:4]
+            asked = np.fromiter((h is not None and s > 0 for h, s in zip(headings, speeds,
+                                                                           strict=True)),
+                                dtype=bool, count=n)
+            moved = np.hypot(xy[:, 0] - self._xy[:, 0], xy[:, 1] - self._xy[:, 1])
+            stuck = asked & (moved < STUCK_DISTANCE)
+            n_asked, n_stuck = int(asked.sum()), int(stuck.sum())
+            self.asked += n_asked
+            self.stuck += n_stuck
+            self._period[0] += n_asked
+            self._period[1] += n_stuck
+            self.asked_by_state.update(compress(states, asked.tolist()))
+            if n_stuck:
+                self.stuck_by_state.update(compress(states, stuck.tolist()))
+                cells = np.floor(xy[stuck]).astype(np.int64)
+                self.stuck_cells.update((cells[:, 0] * self._size + cells[:, 1]).tolist())
+            gripping = [] if grip_kinds.count(_NO_GRIP) == n else [
+                i for i, k in enumerate(grip_kinds) if k is not _NO_GRIP and not self._carried[i]]
+            if gripping:
+                self.grips += len(gripping)
+                self.failed_grips += int(np.count_nonzero(carried[gripping] == Kind.NOTHING))
+        disabled = getattr(b, "disabled", None)
+        self._trips(trial.t, carried, np.zeros(n, bool) if disabled is None else disabled)
+        self._xy = xy.copy()
+        self._carried = carried.copy()
+
+    def _trips(self, t: int, carried: np.ndarray, disabled: np.ndarray) -> None:
+        before = self._carried
+        picked = np.flatnonzero((before == Kind.NOTHING) & (carried != Kind.NOTHING))
+        if picked.size:
+            self.pickups += int(picked.size)
+            self._picked_at[picked] = t
+        dropped = np.flatnonzero((before != Kind.NOTHING) & (carried == Kind.NOTHING)
+                                 & ~disabled)
+        for i in dropped.tolist():  # a drop by a working robot is a delivery
+            if self._picked_at[i] >= 0:
+                self.trips_out.append(int(self._picked_at[i] - self._trip_start[i]))
+                self.trips_home.append(int(t - self._picked_at[i]))
+            self._trip_start[i] = t
+            self._picked_at[i] = -1
+
+    def period_stuck_share(self) -> float:
+        """The stuck share since the last call (NaN if no robot asked to move), then reset."""
+        asked, stuck = self._period
+        self._period = [0, 0]
+        return _share(stuck, asked)
+
+    def summary(self) -> dict[str, Any]:
+        """The run's totals, as plain values for JSON and result rows."""
+        out_, home = self.trips_out, self.trips_home
+        cells = sorted(self.stuck_cells.items())
+        return {
+            "stuck_share": _share(self.stuck, self.asked),
+            "stuck_share_by_state": {s: _share(self.stuck_by_state[s], a)
+                                     for s, a in sorted(self.asked_by_state.items())},
+            "moving_share_by_state": {s: _share(a, self.asked)
+                                      for s, a in sorted(self.asked_by_state.items())},
+            "pickups": self.pickups,
+            "pickups_per_robot_step": _share(self.pickups, self.robot_steps),
+            "grips": self.grips,
+            "failed_grips": self.failed_grips,
+            "round_trips": len(home),
+            "round_trip_steps": _mean([a + b for a, b in zip(out_, home, strict=True)]),
+            "trip_out_steps": _mean(out_),
+            "trip_home_steps": _mean(home),
+            "stuck_cells": [c for c, _ in cells],
+            "stuck_counts": [k for _, k in cells],
+        }

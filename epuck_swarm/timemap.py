@@ -1,0 +1,139 @@
+"""The time mapping checked against the bodies: cells a robot covers per source step.
+
+The continuous backend maps one source step to ``physics.step_cells`` cells at cruise speed
+(:meth:`~epuck_swarm.config.Engine.step_seconds`). Whether a step then means the same on
+both backends is an empirical question: turning, braking and queuing slow a body down, and a
+grid robot moves diagonally as often as straight. This measures the path length per step of
+robots that asked to move, in three situations, on either backend:
+
+- ``open``: naive robots random-walking over an empty floor;
+- ``corridor``: a loaded robot homing down a straight corridor one cell wide;
+- ``nest``: loaded robots within ``NEST_RADIUS`` cells of the sinks in scenario B (honey
+  bee, 50 robots), over steps ``NEST_WINDOW``: the crowd at the nest.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .contract import Action, Kind
+from .runspec import RunSpec
+from .trial import Trial
+from .world import World, nest_layout
+
+#: Loaded robots this close to the middle between the sinks count as "at the nest" (cells).
+NEST_RADIUS = 8.0
+#: The corridor robot's time is taken until its centre is this far from the sink wall (cells):
+#: the corridor's mouth, before the nest.
+CORRIDOR_EXIT = 3.5
+#: The steps of scenario B whose crowd at the nest is measured: after the start block has
+#: emptied, while the swarm clears the ground next to the sinks.
+NEST_WINDOW = (100, 400)
+
+
+def _path_per_step(trial: Trial, steps: int, keep=None) -> float:
+    """Mean distance per step (cells) of the robots that asked to move (and ``keep``)."""
+    b = trial.backend
+    prev = np.asarray(b.poses())[:, :2].copy()
+    total, count = 0.0, 0
+    for _ in range(steps):
+        trial.step()
+        xy = np.asarray(b.poses())[:, :2]
+        asked = np.array([a.heading is not None and a.speed > 0 for a in trial.actions])
+        if keep is not None:
+            asked &= keep(trial, prev)
+        moved = np.hypot(*(xy - prev).T)
+        total += float(moved[asked].sum())
+        count += int(asked.sum())
+        prev = xy.copy()
+    return total / count if count else float("nan")
+
+
+def open_floor(backend: str, seed: int = 1) -> float:
+    """Naive robots random-walking over a floor with no items near them."""
+    size = 100
+    sinks, start = nest_layout(size)
+    items = np.zeros((size, size), dtype=np.int8)
+    items[size - 1, size - 1] = Kind.P  # one far item, so the world has items at all
+    world = World(items=items, sinks=sinks, start_cells=start)
+    spec = RunSpec(algorithm="naive", backend=backend, size=size, swarm_density=0.1, steps=300)
+    trial = Trial.build(spec, seed, world=world)
+    for _ in range(50):  # leave the start block
+        trial.step()
+    return _path_per_step(trial, 200)
+
+
+def corridor(backend: str, length: int = 30) -> float:
+    """A robot with an item homing down a corridor one cell wide, ``length`` cells long."""
+    size = length + 10
+    sinks, start = nest_layout(size)
+    x = sinks[0].x0  # the corridor runs north from the P sink's first column
+    items = np.full((size, size), Kind.NP, dtype=np.int8)
+    items[:, :3] = 0  # the nest row and the start block stay free
+    items[x, :length + 3] = 0
+    items[x, length + 3] = Kind.P  # the item the robot picks up at the corridor's end
+    keep_start = {tuple(c) for c in start.tolist() if items[c[0], c[1]] == 0}
+    world = World(items=items, sinks=sinks,
+                  start_cells=np.array(sorted(keep_start), dtype=np.int32))
+    spec = RunSpec(algorithm="naive", backend=backend, size=size, swarm_density=1 / size,
+                   steps=10_000)
+    trial = Trial.build(spec, 0, world=world)
+    _place_at(trial, x, length + 2)
+    trial.backend.step([Action(heading=None, grip=Kind.P)])
+    if not trial.backend.carried()[0]:
+        raise RuntimeError("the corridor robot could not grip its item")
+    b = trial.backend
+    y0, y1 = b.poses()[0, 1], CORRIDOR_EXIT
+    for step in range(1, 10 * length):
+        trial.step()
+        if b.poses()[0, 1] <= y1:
+            return (y0 - y1) / step  # straight down the corridor
+    return float("nan")
+
+
+def _place_at(trial: Trial, x: int, y: int) -> None:
+    """Put robot 0 on cell (x, y), facing north (the corridor's dead end)."""
+    b = trial.backend
+    if hasattr(b, "place"):  # the grid
+        b.place(np.array([(x, y)]), [2])
+        return
+    body = b.bodies[0]
+    body.position = ((x + 0.5) * b.cell, (y + 0.5) * b.cell)
+    body.angle = math.pi / 2
+    b.space.reindex_shapes_for_body(body)
+    b._odo_prev = b.poses().copy()
+
+
+def nest(backend: str, seed: int = 1) -> float:
+    """Loaded robots near the sinks in scenario B (the crowd at the nest)."""
+    from worlds.scenario import SCENARIO_DIR, load_scenario
+
+    sc = load_scenario(SCENARIO_DIR / "scenario_b.toml")
+    spec = RunSpec(**(dict(sc.spec) | {"backend": backend, "steps": NEST_WINDOW[1]}))
+    trial = Trial.build(spec, seed)
+    lo, hi = NEST_WINDOW
+    for _ in range(lo):
+        trial.step()
+    centre = np.mean([s.centre for s in trial.world.sinks], axis=0)
+
+    def near_and_loaded(tr: Trial, xy: np.ndarray) -> np.ndarray:
+        return (np.hypot(*(xy - centre).T) < NEST_RADIUS) & (tr.backend.carried() != 0)
+
+    return _path_per_step(trial, hi - lo, near_and_loaded)
+
+
+def measure(backends=("grid", "continuous")) -> list[dict]:
+    """One row per backend: cells per step in the open, in a corridor and at the nest."""
+    rows = []
+    for backend in backends:
+        spec = RunSpec(backend=backend)
+        rows.append({
+            "backend": backend,
+            "step_seconds": spec.engine().step_seconds(0.07) if backend == "continuous" else None,
+            "open": open_floor(backend),
+            "corridor": corridor(backend),
+            "nest": nest(backend),
+        })
+    return rows
