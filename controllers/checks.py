@@ -12,8 +12,12 @@ from typing import Any
 from epuck_swarm.errors import ConfigError
 
 
-def _fail(section: str, name: str, value: object, allowed: str) -> None:
+def fail(section: str, name: str, value: object, allowed: str) -> None:
+    """Raise the ConfigError for ``section.name``."""
     raise ConfigError(f"{section}.{name}", value, allowed)
+
+
+_fail = fail
 
 
 def steps(section: str, obj: Any, *names: str) -> None:

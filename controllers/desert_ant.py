@@ -13,13 +13,13 @@ from enum import Enum
 
 import numpy as np
 
-from epuck_swarm.contract import Action, Kind, Perception, steer
-from epuck_swarm.navigation import RandomWalk
+from epuck_swarm.contract import STOP, Action, Kind, Perception, steer
 from epuck_swarm.registry import ControllerSpec, register
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
 
 from . import checks, moves
+from .walking import WalkParams
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
 # per-robot, per-step path (about 0.17 us each on Python 3.11).
@@ -28,17 +28,19 @@ _NOTHING = Kind.NOTHING
 SECTION = "desert_ant"
 
 
+#: How a loaded desert ant finds its way home.
+HOME_BY = ("pi", "beacon")
+
+
 @dataclass(frozen=True)
-class DesertAntParams:
+class DesertAntParams(WalkParams):
     """Parameters of the desert ant (all unpublished in the source; SPEC 10).
 
-    The avoidance field of view f is an engine parameter (``navigation.field_of_view``),
-    shared by every algorithm, so it is not repeated here.
+    The random walk's fields (M and the wall rule) come from :class:`WalkParams`. The
+    avoidance field of view f is an engine parameter (``navigation.field_of_view``), shared
+    by every algorithm, so it is not repeated here.
 
     Attributes:
-        walk_max_length: M, the longest random-walk leg (steps = cells at cruise speed). 10,
-            the naive forager's value (calibrated on scenario B, docs/calibration.md), so the
-            two differ only in their memory.
         arrival_radius: the PI vector counts as exhausted (the robot is at its site) within
             this distance of omega (cells). 1.5: wider than the e-puck's turning circle at
             cruise speed (about 1.3 cells), so a robot cannot orbit the point, and far inside
@@ -52,16 +54,31 @@ class DesertAntParams:
             and behaves as if it had arrived (looks for an item there, else explores). 1000:
             longer than the straight walk to the farthest cell of the largest arena
             (500 x sqrt 2 = 707 cells), so it only ends walks that are blocked.
+        home_by: ``pi`` (default): "in the homing state, the robot uses the PI vector to
+            move to the sink" (SPEC 4.2 step 3): it heads for where it last delivered an
+            item of that kind (its start cell, next to the sinks, before the first delivery)
+            by path integration, and the sink's beacon guides it over the last
+            ``pi_handover`` cells. ``beacon``: by the beacon all the way, as the naive forager
+            does (the first model).
+        pi_handover: within this distance of the remembered sink position (cells) the beacon
+            takes over. 2: path integration ends where the robot delivered last time, but
+            another robot may stand there now and the delivery zone reaches round the sink;
+            the beacon's at_sink says when it is there. Before the first delivery the
+            remembered position is the start cell, up to 10 cells from the sink, and the
+            beacon covers that.
     """
 
-    walk_max_length: float = 10.0
     arrival_radius: float = 1.5
     t_load: int = 15
     t_forage: int = 1000
+    home_by: str = "pi"
+    pi_handover: float = 2.0
 
     def __post_init__(self):
-        checks.positive(SECTION, self, "walk_max_length", "arrival_radius")
+        self.check_walk(SECTION)
+        checks.positive(SECTION, self, "arrival_radius", "pi_handover")
         checks.steps(SECTION, self, "t_load", "t_forage")
+        checks.choice(SECTION, self, "home_by", HOME_BY)
 
 
 class State(Enum):
@@ -77,9 +94,14 @@ class State(Enum):
 class DesertAnt(StateMachine):
     """One desert-ant robot. Its item type never changes.
 
+    Each state runs once per step: a step that changes state does not also run the new state
+    (SPEC 4), except that exploring keeps walking on the step it sees an item.
+
     Attributes:
         item_type: varsigma, the item type it forages.
         site: omega, its PI position when it last gripped an item (None before the first).
+        nest: its PI position when it last delivered an item of each kind (its start, next
+            to the sinks, before the first delivery): where PI homing heads.
     """
 
     role = "forager"
@@ -88,8 +110,10 @@ class DesertAnt(StateMachine):
         self.params = params
         self.item_type = item_type
         self.draw = UniformDraws(rng)  # every draw of this robot, in one stream
-        self.walk = RandomWalk(params.walk_max_length, self.draw)
+        self.walk = params.random_walk(self.draw)
         self.site: tuple[float, float] | None = None
+        self.nest: dict[Kind, tuple[float, float]] = {}
+        self._delivering = item_type  # the kind being offloaded
         self._state = State.EXPLORE
         self._steps = 0  # i_state: steps in the current state, this one included
         self._blind = 0  # first explore steps that ignore items (after a failed grip)
@@ -99,59 +123,67 @@ class DesertAnt(StateMachine):
         self._steps += 1
         return self._handler(self, p)
 
-    def _enter(self, state: State, p: Perception, blind: int = 0) -> Action:
-        """Switch state and run the new state's first step at once (no idle step).
+    def _switch(self, state: State, blind: int = 0) -> Action:
+        """Change state from the next step (SPEC 4: one state per step); stand still now.
 
         ``blind``: explore's first steps that ignore items, so that a robot walks away from
         an item it could not reach instead of driving at it again at once.
         """
         self._state = state
-        self._steps = 1
+        self._steps = 0
         self._blind = blind
         if state is State.EXPLORE:
             self.walk.restart()
-        return _STATES[state](self, p)
+        return STOP
 
     def _explore(self, p: Perception) -> Action:
+        walk = steer(self.walk.bearing(p))
         if self._steps > self._blind and p.nearest(self.item_type) is not None:
-            return self._enter(State.LOAD, p)
-        return steer(self.walk.bearing(p))
+            self._switch(State.LOAD)
+        return walk
 
     def _load(self, p: Perception) -> Action:
         if p.carrying != _NOTHING:  # last step's grip took
-            return self._enter(State.HOME, p)
+            return self._switch(State.HOME)
         if self.item_type in p.loadable:
             self.site = p.position  # omega: the current PI vector
             return moves.grip(self.item_type)
         drive = moves.approach(p, self.item_type)
         if drive is None:  # the item is gone (another robot took it)
-            return self._enter(State.EXPLORE, p)
+            return self._switch(State.EXPLORE)
         if self._steps > self.params.t_load:  # out of reach: the grip failed
-            return self._enter(State.EXPLORE, p, blind=self.params.t_load)
+            return self._switch(State.EXPLORE, blind=self.params.t_load)
         return drive
 
     def _home(self, p: Perception) -> Action:
         if p.carrying == _NOTHING:  # nothing to bring (lost on the way): back to the site
-            return self._enter(State.LOCATE, p)
-        if p.beacon(p.carrying).at_sink:
-            return self._enter(State.OFFLOAD, p)
+            return self._switch(State.LOCATE)
+        beacon = p.beacon(p.carrying)
+        if beacon.at_sink:
+            return self._switch(State.OFFLOAD)
+        if self.params.home_by == "pi":
+            nest = self.nest.get(p.carrying, (0.0, 0.0))
+            if moves.distance_to(nest, p) > self.params.pi_handover:
+                return moves.towards(nest, p)
         return moves.home(p, p.carrying)
 
     def _offload(self, p: Perception) -> Action:
-        if p.carrying == _NOTHING:  # delivered
-            return self._enter(State.LOCATE, p)
+        if p.carrying == _NOTHING:  # delivered: remember where, for PI homing next time
+            self.nest[self._delivering] = p.position
+            return self._switch(State.LOCATE)
         if self._steps > 1:  # the release was refused: not at the right sink after all
-            return self._enter(State.HOME, p)
+            return self._switch(State.HOME)
+        self._delivering = p.carrying
         return moves.offload()
 
     def _locate(self, p: Perception) -> Action:
         if self.site is None:  # no site known yet
-            return self._enter(State.EXPLORE, p)
+            return self._switch(State.EXPLORE)
         arrived = moves.distance_to(self.site, p) <= self.params.arrival_radius
         if arrived or self._steps > self.params.t_forage:
             if p.nearest(self.item_type) is not None:
-                return self._enter(State.LOAD, p)
-            return self._enter(State.EXPLORE, p)
+                return self._switch(State.LOAD)
+            return self._switch(State.EXPLORE)
         return moves.towards(self.site, p)
 
 

@@ -20,13 +20,14 @@ from enum import Enum
 
 import numpy as np
 
-from epuck_swarm.contract import Action, Dance, Detection, Kind, Message, Perception, steer
-from epuck_swarm.navigation import RandomWalk, to_compass
+from epuck_swarm.contract import STOP, Action, Dance, Detection, Kind, Message, Perception, steer
+from epuck_swarm.navigation import to_compass
 from epuck_swarm.registry import ControllerSpec, register
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
 
 from . import checks, moves
+from .walking import WalkParams
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
 # per-robot, per-step path (about 0.17 us each on Python 3.11).
@@ -40,9 +41,13 @@ SECTION = "honey_bee"
 EMPTY_SCOUT_ROLES = ("unemployed", "scout")
 
 
+#: How a scout rates the site of the item it grips (``quality_model``).
+QUALITY_MODELS = ("front", "linear")
+
+
 @dataclass(frozen=True)
-class HoneyBeeParams:
-    """Parameters of the honey bee.
+class HoneyBeeParams(WalkParams):
+    """Parameters of the honey bee (and its random walk, :class:`WalkParams`).
 
     Published (SPEC 4.3): t_wait, f_max, phi, rho. The rest are unpublished (SPEC 10): each
     default says why it was chosen. The avoidance field of view f is the engine parameter
@@ -50,14 +55,15 @@ class HoneyBeeParams:
 
     Attributes:
         t_wait: steps an unemployed forager waits for a dance before it scouts. 200 (source).
-        f_max: steps a P scout explores without finding a P item before it turns NP (rule 1).
-            100 (source).
+        f_max: steps a P scout explores without finding a P item before it turns NP (rule 1),
+            counted from the start of its exploration, failed grips included (a failed grip
+            found nothing). 100 (source).
         phi: Phi, the site quality a P site must exceed to be danced. 0.8 (source).
         rho: probability that a scout becomes an employed forager of its site after dancing
             (the pseudo-code reading, SPEC 10). 0.1 (source).
-        t_explore: the longest a scout explores before it homes empty (steps). 300 = f_max +
-            t_wait: a scout that turned NP at f_max still searches for NP as long as an
-            unemployed forager waits for a dance.
+        t_explore: the longest a scout explores before it homes empty (steps), counted like
+            f_max. 300 = f_max + t_wait: a scout that turned NP at f_max still searches for
+            NP as long as an unemployed forager waits for a dance.
         t_dance: steps a dance lasts (broadcasting every step). 20: the time a forager needs
             to walk 20 cells, so robots that reach the sink during a dance still hear it.
         alpha: probability that a waiting robot accepts one dance heard in one step. 0.05:
@@ -75,18 +81,35 @@ class HoneyBeeParams:
         scout_share: X, the fraction of robots that start as scouts (the rest wait). 0.9:
             scenario B's tau falls from 0.8 to near 0 within 200 steps, and waiting robots keep
             their initial item type until t_wait = 200, so at most about a tenth can be waiting.
-        walk_max_length: M, the longest random-walk leg of a scout (steps). 10, as the naive
-            forager (calibrated on scenario B, docs/calibration.md).
         search_max_length: the longest random leg of a local search (steps). 5: one camera
             range, so each leg brings a new patch of the site into view without leaving it.
         arrival_radius: the PI vector counts as exhausted within this distance of omega
             (cells). 1.5: wider than the e-puck's turning circle at cruise speed (about 1.3
             cells), inside the 5-cell camera range.
+        quality_model: how a scout measures mu_P, "the estimated density of items of type
+            varsigma in the local vicinity of the found item" (SPEC 4.3, 10), when it grips
+            the item. ``front`` (default): mu = (1/n) sum_j k'_j over the n distance sensors
+            within ``quality_fov`` / 2 of straight ahead, where k'_j is 1 if sensor j sees an
+            item of the type with a reading of at least ``quality_reading`` and 0 otherwise:
+            the sensors that look past the gripped item into the site, with a step response.
+            ``linear``: over all 8 sensors with the linear k_j as sensed (the first model,
+            under which no scout of scenario B ever exceeded Phi: the rear sensors look back
+            down the tunnel the scout came along). docs/calibration.md has the evidence.
+        quality_reading: the step of ``front``: the reading k_j at which a sensor counts an
+            item. 0.8: an item within one cell of the body with the source's 5-cell linear
+            sensor (SPEC 2), i.e. the gripped item's neighbours and the next ring, the site
+            rather than the arena.
+        quality_fov: the width of the fan of sensors ``front`` averages over (rad). pi/2:
+            the sensors at 0 and +-45 degrees, which face the gripped item and its two
+            neighbours on either side.
         make_way_touch: a waiting or dancing robot steps away from a robot whose distance
             reading k_j is at least this, so that robots delivering through the crowd at the
             sink are not walled in. 0.9: within half a cell of its body (k falls linearly
             over the 5-cell sensor range), i.e. pressing on it; waiting robots then settle
             about half a cell apart instead of jostling.
+        make_way: SPEC 10 - whether waiting and dancing robots move aside (out of a delivery
+            zone, away from a robot pressing on them) rather than stand still at the sink,
+            where SPEC 4.3 has them (default True; docs/calibration.md).
         empty_scout_role: SPEC 10 - what an unloaded scout reaching the sink after t_explore
             becomes: ``unemployed`` (default: waits for a dance, as a bee that found nothing
             would) or ``scout`` (explores again at once).
@@ -95,6 +118,9 @@ class HoneyBeeParams:
         refresh_site: SPEC 10 - an employed forager's omega moves to the pick-up point of its
             last item (default True: site fidelity follows the items as a site is eaten away);
             False keeps the site it was recruited to or found as a scout.
+        rule2_site: SPEC 10 - an NP forager that turns P on seeing a P item (rule 2) takes
+            that item's position as its site (default True: its NP site says nothing about
+            P, and it goes for the item it saw); False keeps omega.
     """
 
     t_wait: int = 200
@@ -108,21 +134,31 @@ class HoneyBeeParams:
     t_forage: int = 1000
     t_load: int = 15
     scout_share: float = 0.9
-    walk_max_length: float = 10.0
     search_max_length: float = 5.0
     arrival_radius: float = 1.5
+    quality_model: str = "front"
+    quality_reading: float = 0.8
+    quality_fov: float = math.pi / 2
     make_way_touch: float = 0.9
+    make_way: bool = True
     empty_scout_role: str = "unemployed"
     empty_scout_p: bool = True
     refresh_site: bool = True
+    rule2_site: bool = True
 
     def __post_init__(self):
+        self.check_walk(SECTION)
         checks.steps(SECTION, self, "t_wait", "f_max", "t_explore", "t_dance", "t_ls",
                      "t_forage", "t_load")
-        checks.unit(SECTION, self, "phi", "rho", "alpha", "scout_share", "make_way_touch")
-        checks.positive(SECTION, self, "walk_max_length", "search_max_length", "arrival_radius")
+        checks.unit(SECTION, self, "phi", "rho", "alpha", "scout_share", "make_way_touch",
+                    "quality_reading")
+        checks.positive(SECTION, self, "search_max_length", "arrival_radius", "quality_fov")
+        checks.choice(SECTION, self, "quality_model", QUALITY_MODELS)
         checks.choice(SECTION, self, "empty_scout_role", EMPTY_SCOUT_ROLES)
-        checks.flag(SECTION, self, "empty_scout_p", "refresh_site")
+        checks.flag(SECTION, self, "empty_scout_p", "refresh_site", "rule2_site", "make_way")
+        if self.quality_fov > 2 * math.pi:
+            checks.fail(SECTION, "quality_fov", self.quality_fov, "a number of radians in "
+                        "(0, 2 pi]")
 
 
 class Role(Enum):
@@ -151,6 +187,9 @@ class State(Enum):
 class HoneyBee(StateMachine):
     """One honey-bee robot.
 
+    Each state runs once per step: a step that changes state does not also run the new state
+    (SPEC 4), except that exploring keeps walking on the step it sees an item.
+
     Attributes:
         item_type: varsigma, the item type it forages now.
         site: omega, the site in its own PI frame (None while it knows none).
@@ -158,6 +197,9 @@ class HoneyBee(StateMachine):
         faulty_quality: None for a sound robot; a fault injector sets it (to 1.0) on a
             faulty scout, whose every quality measurement then reads this value, so it
             dances every P site it finds and its dances advertise this mu.
+        dances: dances this robot started.
+        recruited: dances this robot accepted.
+        qualities: the P site qualities it measured as a P scout, one per P item it gripped.
     """
 
     def __init__(self, params: HoneyBeeParams, rng: np.random.Generator, item_type: Kind,
@@ -165,14 +207,18 @@ class HoneyBee(StateMachine):
         self.params = params
         self.draw = UniformDraws(rng)  # every draw of this robot, in one stream
         self.item_type = item_type
-        self.walk = RandomWalk(params.walk_max_length, self.draw)
-        self.search = RandomWalk(params.search_max_length, self.draw)
+        self.walk = params.random_walk(self.draw)
+        self.search = params.random_walk(self.draw, params.search_max_length)
         self.site: tuple[float, float] | None = None
         self.quality = 0.0
         self.faulty_quality: float | None = None
+        self.dances = 0
+        self.recruited = 0
+        self.qualities: list[float] = []
         self._role = role
         self._state = State.EXPLORE if role is Role.SCOUT else State.WAIT
         self._steps = 0  # i_state: steps in the current state, this one included
+        self._trip = 0  # steps since the scout set out to explore (f_max and t_explore)
         self._blind = 0  # first explore steps that ignore items (after a failed grip)
 
     @property
@@ -187,53 +233,71 @@ class HoneyBee(StateMachine):
             seen = p.nearest(_P)
             if seen is not None:  # rule 2: an NP forager that sees a P item turns P
                 self.item_type = _P
-                self.site = _sighted(seen, p)
+                if self.params.rule2_site:
+                    self.site = _sighted(seen, p)
         return self._handler(self, p)
 
-    def _enter(self, state: State, p: Perception, role: Role | None = None,
-               blind: int = 0) -> Action:
-        """Switch state (and role) and run the new state's first step at once.
+    def _switch(self, state: State, role: Role | None = None, blind: int = 0) -> Action:
+        """Change state (and role) from the next step (SPEC 4: one state per step).
 
         ``blind``: explore's first steps that ignore items, so that a scout walks away from
-        an item it could not reach instead of driving at it again at once.
+        an item it could not reach instead of driving at it again at once. A scout that sets
+        out to explore (from any state but a failed grip) starts its trip clock.
         """
-        self._state = state
-        self._role = role or self._role
-        self._steps = 1
-        self._blind = blind
         if state is State.EXPLORE:
             self.walk.restart()
+            if self._state is not State.LOAD or (role or self._role) is not Role.SCOUT:
+                self._trip = 0
         elif state is State.LOCAL_SEARCH:
             self.search.restart()
-        return _STATES[state](self, p)
+        self._state = state
+        self._role = role or self._role
+        self._steps = 0
+        self._blind = blind
+        return STOP
 
     # -- scout -------------------------------------------------------------------------
 
     def _explore(self, p: Perception) -> Action:
         prm = self.params
+        self._trip += 1
+        walk = steer(self.walk.bearing(p))
         if self._steps > self._blind and p.nearest(self.item_type) is not None:
-            return self._enter(State.LOAD, p)
-        if prm.f_max < self._steps <= prm.t_explore:
+            self._switch(State.LOAD)
+            return walk
+        if self._trip > prm.t_explore:
+            return self._switch(State.HOMING)
+        if self._trip > prm.f_max:
             self.item_type = _NP  # rule 1 (a no-op for an NP scout)
-        elif self._steps > prm.t_explore:
-            return self._enter(State.HOMING, p)
-        return steer(self.walk.bearing(p))
+        return walk
 
     def _dance(self, p: Perception) -> Action:
         if self._steps > self.params.t_dance:
             if self.draw() < self.params.rho:
-                return self._enter(State.LOCATE, p, Role.EMPLOYED)
-            return self._enter(State.EXPLORE, p)
+                return self._switch(State.LOCATE, Role.EMPLOYED)
+            return self._switch(State.EXPLORE)
+        if self._steps == 1:
+            self.dances += 1
         x, y = p.position
         dance = Dance(site_offset=(self.site[0] - x, self.site[1] - y), quality=self.quality,
                       kind=self.item_type)
-        return moves.make_way(p, self.params.make_way_touch)._replace(broadcast=dance)
+        return self._stand(p)._replace(broadcast=dance)
+
+    def _stand(self, p: Perception) -> Action:
+        """Where a waiting or dancing robot stands: aside (``make_way``) or still."""
+        if self.params.make_way:
+            return moves.make_way(p, self.params.make_way_touch)
+        return STOP
 
     # -- scout and employed forager ----------------------------------------------------
 
     def _load(self, p: Perception) -> Action:
+        if self._role is Role.SCOUT:
+            self._trip += 1
         if p.carrying != _NOTHING:  # last step's grip took
-            return self._enter(State.HOMING, p)
+            if self._role is Role.SCOUT and p.carrying == _P:
+                self.qualities.append(self.quality)  # one per P item found, not per attempt
+            return self._switch(State.HOMING)
         if self.item_type in p.loadable:
             return self._grip(p)
         drive = moves.approach(p, self.item_type)
@@ -241,13 +305,15 @@ class HoneyBee(StateMachine):
         if drive is not None and not timeout:
             return drive
         if self._role is Role.SCOUT:  # the grip failed: keep exploring
-            return self._enter(State.EXPLORE, p, blind=self.params.t_load if timeout else 0)
-        return self._enter(State.LOCAL_SEARCH, p)  # nothing (reachable) in the vicinity
+            return self._switch(State.EXPLORE, blind=self.params.t_load if timeout else 0)
+        return self._switch(State.LOCAL_SEARCH)  # nothing (reachable) in the vicinity
 
     def _grip(self, p: Perception) -> Action:
         """Grip, remembering the site: a scout measures it, a forager may move omega here."""
         if self._role is Role.SCOUT:
-            self.quality = (moves.site_quality(p, self.item_type)
+            prm = self.params
+            self.quality = (moves.site_quality(p, self.item_type, prm.quality_model,
+                                               prm.quality_reading, prm.quality_fov)
                             if self.faulty_quality is None else self.faulty_quality)
             self.site = p.position
         elif self.params.refresh_site:
@@ -257,46 +323,47 @@ class HoneyBee(StateMachine):
     def _homing(self, p: Perception) -> Action:
         if p.carrying != _NOTHING:
             if p.beacon(p.carrying).at_sink:
-                return self._enter(State.OFFLOAD, p)
+                return self._switch(State.OFFLOAD)
             return moves.home(p, p.carrying)
         if p.beacon(self.item_type).at_sink:
-            return self._arrive_empty(p)
+            return self._arrive_empty()
         return moves.home(p, self.item_type)
 
     def _offload(self, p: Perception) -> Action:
         if p.carrying == _NOTHING:  # delivered
-            return self._after_offload(p)
+            return self._after_offload()
         if self._steps > 1:  # the release was refused: not at the right sink after all
-            return self._enter(State.HOMING, p)
+            return self._switch(State.HOMING)
         return moves.offload()
 
-    def _after_offload(self, p: Perception) -> Action:
+    def _after_offload(self) -> Action:
         if self._role is Role.SCOUT:
             if self.item_type == _P and self.quality > self.params.phi:  # rule 3: P only
-                return self._enter(State.DANCE, p)
-            return self._enter(State.LOCATE, p, Role.EMPLOYED)
-        return self._enter(State.LOCATE, p)
+                return self._switch(State.DANCE)
+            return self._switch(State.LOCATE, Role.EMPLOYED)
+        return self._switch(State.LOCATE)
 
-    def _arrive_empty(self, p: Perception) -> Action:
+    def _arrive_empty(self) -> Action:
         if self._role is Role.SCOUT:  # explored t_explore steps in vain (SPEC 10)
             if self.params.empty_scout_p:
                 self.item_type = _P
             if self.params.empty_scout_role == Role.SCOUT.value:
-                return self._enter(State.EXPLORE, p)
+                return self._switch(State.EXPLORE)
         # an employed forager back empty: its site is likely depleted
-        return self._enter(State.WAIT, p, Role.UNEMPLOYED)
+        return self._switch(State.WAIT, Role.UNEMPLOYED)
 
     # -- unemployed forager ------------------------------------------------------------
 
     def _wait(self, p: Perception) -> Action:
         if self._steps >= self.params.t_wait:
             self.item_type = _P
-            return self._enter(State.EXPLORE, p, Role.SCOUT)
+            return self._switch(State.EXPLORE, Role.SCOUT)
         for message in p.messages:
             if self.draw() < self.params.alpha:
                 self._accept(message, p)
-                return self._enter(State.LOCATE, p, Role.EMPLOYED)
-        return moves.make_way(p, self.params.make_way_touch)
+                self.recruited += 1
+                return self._switch(State.LOCATE, Role.EMPLOYED)
+        return self._stand(p)
 
     def _accept(self, message: Message, p: Perception) -> None:
         """Take the dance's site, re-expressed in this robot's own PI frame, mu and type."""
@@ -310,19 +377,19 @@ class HoneyBee(StateMachine):
 
     def _locate(self, p: Perception) -> Action:
         if self.site is None:  # cannot happen through the algorithm; search where it stands
-            return self._enter(State.LOCAL_SEARCH, p)
+            return self._switch(State.LOCAL_SEARCH)
         arrived = moves.distance_to(self.site, p) <= self.params.arrival_radius
         seen = p.nearest(self.item_type) is not None
         if arrived or seen or self._steps > self.params.t_forage:
-            return self._enter(State.LOAD, p)
+            return self._switch(State.LOAD)
         return moves.towards(self.site, p)
 
     def _local_search(self, p: Perception) -> Action:
         if p.carrying != _NOTHING:  # last step's grip took
-            return self._enter(State.HOMING, p)
+            return self._switch(State.HOMING)
         if self._steps > self.params.t_ls:  # the site is not there any more
             self.item_type = _P  # rule 2: failing to relocate turns an NP forager P
-            return self._enter(State.HOMING, p)
+            return self._switch(State.HOMING)
         if self.item_type in p.loadable:
             return self._grip(p)
         drive = moves.approach(p, self.item_type)
@@ -366,4 +433,20 @@ def build_swarm(params: HoneyBeeParams, item_types: list[Kind],
             for kind, rng, role in zip(item_types, rngs, roles, strict=True)]
 
 
-SPEC = register(ControllerSpec(SECTION, HoneyBeeParams, build_swarm))
+def swarm_measures(swarm: list[HoneyBee]) -> dict[str, float]:
+    """A run's recruitment: dances started and accepted, and the P site qualities measured.
+
+    ``quality_P_over_phi`` is the share of P scouts' measurements above Phi (each such
+    scout dances once it has delivered the item).
+    """
+    qualities = [q for b in swarm for q in b.qualities]
+    phi = swarm[0].params.phi if swarm else 0.0
+    return {"dances": sum(b.dances for b in swarm),
+            "recruits": sum(b.recruited for b in swarm),
+            "quality_P_measurements": len(qualities),
+            "quality_P_mean": float(np.mean(qualities)) if qualities else float("nan"),
+            "quality_P_over_phi": (float(np.mean(np.array(qualities) > phi)) if qualities
+                                   else float("nan"))}
+
+
+SPEC = register(ControllerSpec(SECTION, HoneyBeeParams, build_swarm, swarm_measures))

@@ -85,10 +85,25 @@ def make_way(p: Perception, touch: float) -> Action:
     return STOP
 
 
-def site_quality(p: Perception, kind: Kind) -> float:
-    """mu_kind = (1/n) sum_j k_j^kind over the n distance sensors (SPEC 4.3).
+def site_quality(p: Perception, kind: Kind, model: str = "linear", reading: float = 0.8,
+                 fov: float = 2 * math.pi) -> float:
+    """mu_kind = (1/n) sum_j k_j^kind over n distance sensors (SPEC 4.3), by ``model``.
 
-    ``k_j^kind`` is sensor j's reading when it sees an item of ``kind``, else 0.
+    ``linear``: all 8 sensors, ``k_j^kind`` sensor j's reading when it sees an item of
+    ``kind``, else 0 (the source's formula with the sensors' linear response).
+    ``front``: the sensors within ``fov`` / 2 of straight ahead (the gripped item and the
+    site past it), each counting 1 if it sees an item of ``kind`` with a reading of at least
+    ``reading`` and 0 otherwise (a step response: near items count, far ones do not).
     """
-    seen = [k for k, what in zip(p.proximity, p.proximity_kinds, strict=True) if what == kind]
-    return sum(seen) / len(p.proximity)
+    if model == "linear":
+        seen = [k for k, what in zip(p.proximity, p.proximity_kinds, strict=True)
+                if what == kind]
+        return sum(seen) / len(p.proximity)
+    half = fov / 2.0 + 1e-9
+    n = hits = 0
+    for bearing, k, what in zip(PROXIMITY_BEARINGS, p.proximity, p.proximity_kinds,
+                                strict=True):
+        if abs(wrap(bearing)) <= half:
+            n += 1
+            hits += what == kind and k >= reading
+    return hits / n if n else 0.0

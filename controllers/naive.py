@@ -2,6 +2,7 @@
 
 explore (random walk) -> on seeing an item of its type, go to it and grip it -> home to that
 type's sink by its beacon -> offload -> explore. If the item is gone first, keep exploring.
+Each state runs once per step: a step that changes state does not also run the new state.
 """
 
 from __future__ import annotations
@@ -11,29 +12,39 @@ from enum import Enum
 
 import numpy as np
 
-from epuck_swarm.contract import Action, Kind, Perception, drive_at, steer
-from epuck_swarm.navigation import RandomWalk
+from epuck_swarm.contract import STOP, Action, Kind, Perception, steer
 from epuck_swarm.registry import ControllerSpec, register
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
+
+from . import checks, moves
+from .walking import WalkParams
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
 # per-robot, per-step path (about 0.17 us each on Python 3.11).
 _NOTHING = Kind.NOTHING
 
+SECTION = "naive"
+
 
 @dataclass(frozen=True)
-class NaiveParams:
-    """Parameters of the naive forager.
+class NaiveParams(WalkParams):
+    """Parameters of the naive forager (and its random walk, :class:`WalkParams`).
 
     Attributes:
-        walk_max_length: M, the longest random-walk leg (steps). Unpublished; 10 cells,
-            calibrated on the grid: the one value found that brings scenario B to the
-            published finals (naive 0.37, honey bee 0.94, desert ant 0.92 over 8 runs;
-            docs/calibration.md). The same M for every algorithm, as in the source.
+        t_load: the most steps spent driving at a seen item before the grip counts as failed;
+            the robot then explores, blind to items for as many steps. Unpublished (SPEC 10)
+            and the same rule and default as the desert ant's and the honey bee's (15: three
+            times the 5 steps that cross the camera range), so that the three algorithms
+            differ only in what the source says they do. Without it a naive robot that sees
+            an item it cannot reach drives at it for ever.
     """
 
-    walk_max_length: float = 10.0
+    t_load: int = 15
+
+    def __post_init__(self):
+        self.check_walk(SECTION)
+        checks.steps(SECTION, self, "t_load")
 
 
 class State(Enum):
@@ -53,42 +64,55 @@ class Naive(StateMachine):
         self.params = params
         self.item_type = item_type
         self.draw = UniformDraws(rng)  # every draw of this robot, in one stream
-        self.walk = RandomWalk(params.walk_max_length, self.draw)
-        self._enter(State.EXPLORE)
-
-    def _enter(self, state: State) -> None:
-        self._state = state
+        self.walk = params.random_walk(self.draw)
+        self._state = State.EXPLORE
+        self._steps = 0  # i_state: steps in the current state, this one included
+        self._blind = 0  # first explore steps that ignore items (after a failed grip)
 
     def act(self, p: Perception) -> Action:
         """One step of the state machine."""
-        if p.carrying != _NOTHING and self._state is not State.HOME:
-            self._enter(State.HOME)
+        self._steps += 1
         return self._handler(self, p)
 
+    def _switch(self, state: State, blind: int = 0) -> None:
+        """The new state runs from the next step (SPEC 4: one state per step)."""
+        self._state = state
+        self._steps = 0
+        self._blind = blind
+        if state is State.EXPLORE:
+            self.walk.restart()
+
     def _explore(self, p: Perception) -> Action:
-        if p.nearest(self.item_type) is not None:
-            self._enter(State.APPROACH)
-            return self._approach(p)
-        return steer(self.walk.bearing(p))
+        if p.carrying != _NOTHING:  # holding an item (it was never put down): take it home
+            self._switch(State.HOME)
+            return STOP
+        walk = steer(self.walk.bearing(p))
+        if self._steps > self._blind and p.nearest(self.item_type) is not None:
+            self._switch(State.APPROACH)
+        return walk
 
     def _approach(self, p: Perception) -> Action:
+        if p.carrying != _NOTHING:  # last step's grip took
+            self._switch(State.HOME)
+            return STOP
         if self.item_type in p.loadable:
-            return Action(None, grip=self.item_type)
-        target = p.nearest(self.item_type)
-        if target is None:  # gone: another robot took it
-            self._enter(State.EXPLORE)
-            self.walk.restart()
-            return self._explore(p)
-        return drive_at(target.bearing, target.distance)
+            return moves.grip(self.item_type)
+        drive = moves.approach(p, self.item_type)
+        if drive is None:  # gone: another robot took it
+            self._switch(State.EXPLORE)
+            return STOP
+        if self._steps > self.params.t_load:  # out of reach: the grip failed
+            self._switch(State.EXPLORE, blind=self.params.t_load)
+            return STOP
+        return drive
 
     def _home(self, p: Perception) -> Action:
         if p.carrying == _NOTHING:  # offloaded last step
-            self._enter(State.EXPLORE)
-            self.walk.restart()
-            return self._explore(p)
+            self._switch(State.EXPLORE)
+            return STOP
         beacon = p.beacon(p.carrying)
         if beacon.at_sink:
-            return Action(None, release=True)
+            return moves.offload()
         return steer(beacon.bearing)
 
 
@@ -102,4 +126,4 @@ def build_swarm(params: NaiveParams, item_types: list[Kind],
     return [Naive(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
 
 
-SPEC = register(ControllerSpec("naive", NaiveParams, build_swarm))
+SPEC = register(ControllerSpec(SECTION, NaiveParams, build_swarm))

@@ -1,8 +1,16 @@
-"""Benchmarks: robot-ticks (continuous) or robot-steps (grid) per second at stated sizes.
+"""Benchmarks that time what a real run does: robot-ticks (continuous) or robot-steps (grid).
 
-World building and warm-up are not timed. The split says where a tick's time goes:
-physics (pymunk substeps and odometry), avoidance (the flocking-attractor fan), sensing (the
-controllers' Perceptions) and controllers (their ``act``).
+A point builds its world and trial (timed apart as ``setup_seconds``), runs ``warmup``
+steps untimed so that the swarm has left the start block at the nest, then times a window
+of steps exactly as ``epuck-swarm run`` executes them: sensing, the controllers, the body
+and the Recorder, which samples every ``record_every`` steps and meters every step. The
+split says where the window's time went (physics, avoidance, sensing, controllers,
+observers, the rest).
+
+For the continuous backend the same process also times the *floor*: one raw pymunk step of
+the same static scene (items and walls) with the same number of free discs moving at cruise
+speed (no joints, no sensing, one step per tick), and ``floor_ratio`` is the cost of one of
+our ticks over that step: what the engine costs beyond Chipmunk's own minimum.
 """
 
 from __future__ import annotations
@@ -12,26 +20,52 @@ import platform
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
+from .recorder import Recorder
 from .runspec import RunSpec
 from .trial import Trial
+from .world import World
 
-#: The standard table: 50 and 500 robots at p = 0.2 and 0.9 on Lambda = 500 (issue 2).
+#: The standard table: 50 and 500 robots at p = 0.2 and 0.9 on Lambda = 500.
 STANDARD = [(500, 0.2, 50), (500, 0.9, 50), (500, 0.2, 500), (500, 0.9, 500)]
+#: The scaling table (``--scaling``): robots at Lambda = 500, p = 0.9.
+SCALING = [(500, 0.9, n) for n in (50, 200, 500, 1000, 2000)]
 
-#: Steps run before timing, so the swarm has left the packed start block.
-WARMUP_STEPS = 5
+#: Untimed steps before the window: the start block at the nest has emptied by then
+#: (500 robots at Lambda = 500 leave it in about 40 steps).
+WARMUP_STEPS = 100
+#: Steps timed by default: 100 steps (700 continuous ticks; 100 grid steps are too few to
+#: time well, so the grid window is ten times longer).
+WINDOW_STEPS = {"continuous": 100, "grid": 1000}
+#: Raw pymunk steps timed for the floor.
+FLOOR_STEPS = 200
 
 
 @dataclass(frozen=True)
 class Point:
-    """One benchmark configuration."""
+    """One benchmark configuration.
+
+    Attributes:
+        backend: continuous or grid.
+        algorithm: the controller.
+        size: Lambda.
+        density: p.
+        robots: swarm size; more than Lambda (c > 1) is allowed here, the extra robots
+            starting on the free cells nearest the nest.
+        steps: steps timed.
+        warmup: untimed steps before them.
+        distribution: of the generated world.
+    """
 
     backend: str
     algorithm: str
     size: int
     density: float
     robots: int
-    ticks: int
+    steps: int
+    warmup: int = WARMUP_STEPS
+    distribution: str = "uniform"
 
 
 def machine() -> str:
@@ -41,51 +75,80 @@ def machine() -> str:
     return f"{cpu}, {cpus} cores, Python {platform.python_version()}"
 
 
-def run_point(p: Point, seed: int = 0) -> dict:
+def bench_world(p: Point, seed: int) -> World:
+    """The point's generated world, with start cells for every robot.
+
+    The source's worlds hold at most Lambda robots (c <= 1) in the start block; a larger
+    swarm also starts on the free cells nearest the nest, so that the scaling table can go
+    beyond c = 1.
+    """
+    from worlds import generate
+
+    world = generate(p.distribution, p.size, p.density, 0.5, seed)
+    if p.robots <= len(world.start_cells):
+        return world
+    free = np.argwhere(world.items == 0)
+    block = {tuple(c) for c in world.start_cells.tolist()}
+    sink = {(x, y) for s in world.sinks for x in range(s.x0, s.x1) for y in range(s.y0, s.y1)}
+    centre = np.mean([s.centre for s in world.sinks], axis=0)
+    extra = [c for c in free[np.argsort(np.hypot(*(free + 0.5 - centre).T), kind="stable")]
+             .tolist() if tuple(c) not in block and tuple(c) not in sink]
+    need = p.robots - len(block)
+    if len(extra) < need:
+        from .errors import ConfigError
+
+        raise ConfigError("--robots", p.robots, f"at most {len(block) + len(extra)} in this "
+                          "world (its free cells)")
+    start = np.concatenate([world.start_cells, np.array(extra[:need], dtype=np.int32)])
+    return World(items=world.items, sinks=world.sinks, start_cells=start, meta=world.meta)
+
+
+def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
     """Time one point and return its row."""
-    spec = RunSpec(
-        algorithm=p.algorithm,
-        backend=p.backend,
-        size=p.size,
-        density=p.density,
-        swarm_density=p.robots / p.size,
-        steps=10**9,
-    )
-    t_build = time.perf_counter()
-    trial = Trial.build(spec, seed)
-    build = time.perf_counter() - t_build
-    for _ in range(WARMUP_STEPS):
+    t0 = time.perf_counter()
+    world = bench_world(p, seed)
+    spec = RunSpec(algorithm=p.algorithm, backend=p.backend, size=p.size, density=p.density,
+                   steps=10**9)
+    recorder = Recorder(spec.record_every)
+    trial = Trial.build(spec, seed, world=world, observers=[recorder], n_robots=p.robots)
+    setup = time.perf_counter() - t0
+    recorder.start(trial)
+    for _ in range(p.warmup):
         trial.step()
     backend = trial.backend
     per_step = backend.engine.physics.ticks_per_step if p.backend == "continuous" else 1
-    steps = max(1, -(-p.ticks // per_step))
     timing0 = dict(getattr(backend, "timing", {}))
-    ctrl0 = trial.controller_seconds
-    t0 = time.perf_counter()
-    for _ in range(steps):
+    ctrl0, obs0 = trial.controller_seconds, trial.observer_seconds
+    t1 = time.perf_counter()
+    for _ in range(p.steps):
         trial.step()
-    wall = time.perf_counter() - t0
-    ticks = steps * per_step
+    wall = time.perf_counter() - t1
+    ticks = p.steps * per_step
     timing = {k: v - timing0.get(k, 0.0) for k, v in getattr(backend, "timing", {}).items()}
     split = {f"{k}_share": v / wall for k, v in sorted(timing.items())}
     split["controllers_share"] = (trial.controller_seconds - ctrl0) / wall
+    split["observers_share"] = (trial.observer_seconds - obs0) / wall
     split["other_share"] = max(0.0, 1.0 - sum(split.values()))
     n = backend.n_robots
-    unit = "robot_ticks_per_s" if p.backend == "continuous" else "robot_steps_per_s"
     row = {
         "backend": p.backend,
         "algorithm": p.algorithm,
         "size": p.size,
         "density": p.density,
         "robots": n,
+        "window_steps": [p.warmup, p.warmup + p.steps],
         "ticks": ticks,
-        "steps": steps,
+        "steps": p.steps,
         "robot_ticks_per_s": n * ticks / wall,
         "seconds_per_tick": wall / ticks,
-        "build_seconds": build,
+        "setup_seconds": setup,
         "machine": machine(),
         **split,
     }
-    if unit != "robot_ticks_per_s":
-        row[unit] = row["robot_ticks_per_s"]
+    if p.backend == "grid":
+        row["robot_steps_per_s"] = row["robot_ticks_per_s"]
+        row["floor_seconds"] = row["floor_ratio"] = None
+    elif floor:
+        row["floor_seconds"] = backend.floor_seconds(FLOOR_STEPS)
+        row["floor_ratio"] = row["seconds_per_tick"] / row["floor_seconds"]
     return row

@@ -311,13 +311,21 @@ class GridOptions:
             nearest the goal (small enough never to override a real difference).
         beacon_cache: how many (cell, heading) beacon pairs to keep before the cache is
             cleared; bounds memory on the largest arenas.
+        swap: two blocked robots that push against each other (each wants the other's cell,
+            or a cell within 45 degrees of it) trade cells. The source is silent on how
+            robots pass; two e-pucks meeting head-on slide past each other, which one cell
+            per robot cannot show. Without it the nest gridlocks once the start block is
+            full: at Lambda = 500, c = 1 the rim robots load within steps and turn home into
+            the block, and 97 % of robot-steps are refused moves (docs/calibration.md).
     """
 
     skip_blocked: bool = True
     tie_break: float = 1e-6
     beacon_cache: int = 200_000
+    swap: bool = True
 
     def __post_init__(self):
+        _require("grid", "swap", self.swap, isinstance(self.swap, bool), "true or false")
         _require("grid", "skip_blocked", self.skip_blocked, isinstance(self.skip_blocked, bool),
                  "true or false")
         _require("grid", "tie_break", self.tie_break,

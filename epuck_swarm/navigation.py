@@ -82,13 +82,16 @@ class RandomWalk:
     Attributes:
         max_length: M, the longest leg (steps, i.e. cells at cruise speed).
         draw: the robot's own uniform draws (shared with the rest of its controller).
-        wall_clarity: a wall reading k_j at least this high on a sensor within 60 degrees of
-            the walking direction ends the leg ("or until a wall").
+        wall_clarity: a wall reading k_j at least this high on a sensor within
+            ``wall_window`` of the walking direction ends the leg ("or until a wall").
+        wall_window: half-width of the window of sensors that watch for the wall (rad).
+        (Both come from the controller's :class:`~controllers.walking.WalkParams`.)
     """
 
     max_length: float
     draw: UniformDraws
     wall_clarity: float = 0.6
+    wall_window: float = math.pi / 3
     direction: float = 0.0
     remaining: float = 0.0
 
@@ -111,6 +114,6 @@ class RandomWalk:
         ahead = wrap(self.direction - perception.heading)
         for b, k, kind in zip(PROXIMITY_BEARINGS, perception.proximity,
                               perception.proximity_kinds, strict=True):
-            if kind == _WALL and k >= self.wall_clarity and abs(wrap(b - ahead)) < math.pi / 3:
+            if kind == _WALL and k >= self.wall_clarity and abs(wrap(b - ahead)) < self.wall_window:
                 return True
         return False

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,11 +21,15 @@ class ControllerSpec:
         params_type: its frozen parameter dataclass (every field has a default).
         build_swarm: ``(params, item_types, rngs) -> list[Controller]``; ``item_types`` is each
             robot's initial item type (from tau(0)) and ``rngs`` one generator per robot.
+        measures: ``(controllers) -> {name: value}``, the run totals this algorithm adds to
+            every result (the honey bee's dances and recruits, say), read once at the end of
+            a run from every robot's controller, destroyed ones included; None adds nothing.
     """
 
     name: str
     params_type: type
     build_swarm: Callable[[Any, list[Kind], list[np.random.Generator]], list[Controller]]
+    measures: Callable[[Sequence[Controller]], dict[str, Any]] | None = None
 
 
 _REGISTRY: dict[str, ControllerSpec] = {}

@@ -5,8 +5,9 @@ backend, algorithm, final efficiencies, the time mapping, the wall time, the tim
 as list columns (``series.t``, ``series.E_P``, ...), and the run's motion totals
 (:mod:`epuck_swarm.motion`): ``stuck_share``, ``pickups_per_robot_step``, ``failed_grips``,
 ``round_trip_steps`` and the rest as columns, per-state shares as
-``stuck_share_by_state.<state>``, and the stuck map as the list columns ``stuck_cells``
-(flat cell ``x * size + y``) and ``stuck_counts``.
+``stuck_share_by_state.<state>``, the stuck map as the list columns ``stuck_cells``
+(flat cell ``x * size + y``) and ``stuck_counts``, and the totals the algorithm declares
+(``ControllerSpec.measures``: the honey bee's ``dances``, ``recruits`` and site qualities).
 """
 
 from __future__ import annotations
@@ -63,6 +64,7 @@ def to_row(result: TrialResult, **extra: Any) -> dict[str, Any]:
         row[f"series.{k}"] = list(v)
     for k, v in flatten(result.motion).items():
         row[k] = list(v) if isinstance(v, list | tuple) else v
+    row.update(result.measures)
     row.update(extra)
     return row
 

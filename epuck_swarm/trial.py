@@ -46,13 +46,17 @@ class Trial:
     actions: Sequence[Action] = ()
     observers: list[Any] = field(default_factory=list)
     controller_seconds: float = 0.0
+    observer_seconds: float = 0.0
 
     @classmethod
     def build(cls, spec: RunSpec, seed: int, world: World | None = None,
-              observers: Sequence[Any] = ()) -> Trial:
-        """Everything a run needs, derived from ``spec`` and ``seed`` alone."""
+              observers: Sequence[Any] = (), n_robots: int | None = None) -> Trial:
+        """Everything a run needs, derived from ``spec`` and ``seed`` alone.
+
+        ``n_robots`` overrides the swarm size round(c Lambda) (benchmarks beyond c = 1).
+        """
         world = world if world is not None else spec.load_world(seed)
-        n = spec.n_robots(world)
+        n = spec.n_robots(world) if n_robots is None else n_robots
         backend = make_backend(spec.backend, world, spec.engine(), n, seed)
         item_types = registry.initial_item_types(n, spec.tau, stream(seed, SWARM))
         controllers = registry.get(spec.algorithm).build_swarm(
@@ -72,8 +76,10 @@ class Trial:
         self.controller_seconds += time.perf_counter() - t0
         self.backend.step(self.actions)
         self.t += 1
+        t1 = time.perf_counter()
         for obs in self.observers:
             obs.after_step(self)
+        self.observer_seconds += time.perf_counter() - t1
 
     def run(self, progress=None) -> TrialResult:
         """Run to ``spec.steps`` and return the result (the recorder is added if missing)."""
@@ -133,6 +139,7 @@ class TrialResult:
     series: dict[str, list]
     config: dict[str, Any]
     motion: dict[str, Any] = field(default_factory=dict)
+    measures: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def of(cls, trial: Trial, recorder: Recorder, wall: float) -> TrialResult:
@@ -151,7 +158,7 @@ class TrialResult:
             delivered_P=led.delivered[Kind.P], delivered_NP=led.delivered[Kind.NP],
             step_seconds=trial.backend.step_seconds, wall_seconds=wall,
             series=recorder.series, config=trial.spec.resolved() | extra,
-            motion=recorder.motion.summary(),
+            motion=recorder.motion.summary(), measures=_measures(trial),
         )
 
     def final(self) -> dict[str, Any]:
@@ -160,7 +167,16 @@ class TrialResult:
         return {"seed": self.seed, "E_P": self.E_P, "E_NP": self.E_NP,
                 "delivered_P": self.delivered_P, "delivered_NP": self.delivered_NP,
                 "items_P": self.items_P, "items_NP": self.items_NP,
-                "n_robots": self.n_robots, "wall_seconds": self.wall_seconds, **motion}
+                "n_robots": self.n_robots, "wall_seconds": self.wall_seconds, **motion,
+                **self.measures}
+
+
+def _measures(trial: Trial) -> dict[str, Any]:
+    """The run totals the algorithm declares (``ControllerSpec.measures``)."""
+    spec = registry.get(trial.spec.algorithm)
+    if spec.measures is None:
+        return {}
+    return dict(spec.measures([getattr(c, "was", c) for c in trial.controllers]))
 
 
 def run_one(spec: RunSpec, seed: int, observers: Sequence[Any] = (), progress=None) -> TrialResult:

@@ -49,9 +49,21 @@ class Sink:
         return ((self.x0 + self.x1) / 2.0, (self.y0 + self.y1) / 2.0)
 
 
+#: Each sink's width as a share of the arena's side. The source puts the two sinks side by
+#: side on one wall without giving their size (SPEC 3); 1/20 is our choice: 5 cells at
+#: Lambda = 100, 25 at Lambda = 500, so a sink is a small part of the wall at every size
+#: and several robots deliver side by side. With grid swaps (``grid.swap``) the nest drains
+#: at this width up to c = 1 at Lambda = 500 (docs/calibration.md, "The nest at
+#: Lambda = 500"), so the measurements give no reason for another width.
+SINK_WIDTH_SHARE = 1 / 20
+
+#: The narrowest sink (cells): two robots can deliver side by side in the smallest arenas.
+MIN_SINK_WIDTH = 2
+
+
 def sink_width(size: int) -> int:
-    """Width of each sink in cells: a twentieth of the side, at least 2."""
-    return max(2, math.ceil(size / 20))
+    """Width of each sink in cells: :data:`SINK_WIDTH_SHARE` of the side, at least 2."""
+    return max(MIN_SINK_WIDTH, math.ceil(size * SINK_WIDTH_SHARE))
 
 
 def nest_layout(size: int) -> tuple[tuple[Sink, Sink], np.ndarray]:

@@ -6,7 +6,7 @@ import pytest
 from perceptions import perceive, rng, run, seen, sink
 
 from controllers.desert_ant import DesertAnt, DesertAntParams, build_swarm
-from epuck_swarm.contract import Action, Kind
+from epuck_swarm.contract import STOP, Action, Kind
 from epuck_swarm.errors import ConfigError
 
 PARAMS = DesertAntParams()
@@ -18,11 +18,19 @@ def ant(kind=Kind.P, **changes) -> DesertAnt:
     return DesertAnt(replace(PARAMS, **changes), rng(1), kind)
 
 
-def loaded_at_site(kind=Kind.P, site=(12.0, 5.0)) -> DesertAnt:
-    """An ant that gripped an item at ``site`` and now carries it (state home)."""
-    a = ant(kind)
-    a.act(perceive(camera=[seen(kind)]))
+def loaded_at_site(kind=Kind.P, site=(12.0, 5.0), **changes) -> DesertAnt:
+    """An ant that gripped an item at ``site`` on its last step (state load, grip pending)."""
+    a = ant(kind, **changes)
+    a.act(perceive(camera=[seen(kind)]))  # explore sees it: load from the next step
     a.act(perceive(camera=[seen(kind, distance=1.0)], loadable=[kind], position=site))
+    return a
+
+
+def homing(kind=Kind.P, site=(12.0, 5.0), **changes) -> DesertAnt:
+    """An ant whose grip took: it carries an item and is in state home."""
+    a = loaded_at_site(kind, site, **changes)
+    assert a.act(perceive(carrying=kind, position=site)) == STOP
+    assert a.state == "home"
     return a
 
 
@@ -44,9 +52,21 @@ def test_explore_is_a_random_walk_that_ignores_other_item_types():
 
 def test_explore_to_load_on_seeing_its_type_drives_straight_at_it():
     a = ant(Kind.NP)
-    act = a.act(perceive(camera=[seen(Kind.P, 0.1), seen(Kind.NP, 0.7, 4.0)]))
+    view = perceive(camera=[seen(Kind.P, 0.1), seen(Kind.NP, 0.7, 4.0)])
+    act = a.act(view)
     assert a.state == "load"
-    assert act == Action(heading=0.7, avoid=False, target=4.0)
+    assert act.heading is not None and act.avoid  # this step still walks (one state a step)
+    assert a.act(view) == Action(heading=0.7, avoid=False, target=4.0)
+
+
+def test_a_state_change_takes_effect_on_the_next_step_only():
+    """SPEC 4: every state runs once per step, so seeing, reaching and gripping are 3 steps."""
+    a = ant(Kind.P)
+    near = perceive(camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P])
+    assert a.act(near).grip == Kind.NOTHING  # explore: sees it
+    assert a.act(near) == Action(heading=None, grip=Kind.P)  # load: grips
+    assert a.act(perceive(carrying=Kind.P)) == STOP  # load: the grip took, home next
+    assert a.state == "home"
 
 
 def test_load_grips_and_memorises_the_pi_vector():
@@ -60,63 +80,96 @@ def test_load_grips_and_memorises_the_pi_vector():
 
 
 def test_load_to_home_when_the_grip_took():
-    a = loaded_at_site(Kind.NP)
+    a = homing(Kind.NP, site=(0.0, 0.0))
     act = a.act(perceive(carrying=Kind.NP, sink_p=sink(0.2), sink_np=sink(-0.4)))
+    assert act == Action(heading=-0.4)  # at the remembered nest: the carried type's beacon
+
+
+def test_home_by_pi_heads_for_the_start_before_the_first_delivery():
+    a = homing(Kind.P)
+    act = a.act(perceive(carrying=Kind.P, position=(10.0, 0.0), sink_p=sink(0.5)))
+    assert abs(act.heading) == pytest.approx(math.pi)  # the PI vector home, not the beacon
+    act = a.act(perceive(carrying=Kind.P, position=(PARAMS.pi_handover, 0.0),
+                         sink_p=sink(0.5)))
+    assert act == Action(heading=0.5)  # within pi_handover the beacon finishes the trip
+
+
+def test_home_by_pi_heads_for_where_it_last_delivered_that_kind():
+    a = _locating(Kind.P, nest=(-4.0, 3.0))
+    assert a.nest == {Kind.P: (-4.0, 3.0)}
+    a.act(perceive(position=(12.0, 5.0), camera=[seen(Kind.P, distance=1.0)]))  # load next
+    a.act(perceive(position=(12.0, 5.0), camera=[seen(Kind.P, distance=1.0)],
+                   loadable=[Kind.P]))
+    a.act(perceive(carrying=Kind.P, position=(12.0, 5.0)))
     assert a.state == "home"
-    assert act == Action(heading=-0.4)  # the beacon of the carried type's sink
+    act = a.act(perceive(carrying=Kind.P, position=(12.0, 3.0), sink_p=sink(0.5)))
+    assert abs(act.heading) == pytest.approx(math.pi)
+
+
+def test_home_by_beacon_ignores_the_pi_vector():
+    a = homing(Kind.P, home_by="beacon")
+    act = a.act(perceive(carrying=Kind.P, position=(10.0, 0.0), sink_p=sink(0.5)))
+    assert act == Action(heading=0.5)
 
 
 def test_load_to_explore_when_the_item_is_gone():
     a = ant(Kind.P)
     a.act(perceive(camera=[seen(Kind.P)]))
-    act = a.act(perceive())
+    assert a.act(perceive()) == STOP
     assert a.state == "explore"
+    act = a.act(perceive())
     assert act.heading is not None and act.grip == Kind.NOTHING
 
 
 def test_load_gives_up_an_unreachable_item_after_t_load():
     a = ant(Kind.P, t_load=3)
     view = perceive(camera=[seen(Kind.P, 0.3)])
+    a.act(view)  # explore sees it
     assert run(a, view, 3) == Action(heading=0.3, avoid=False, target=3.0)
     assert a.state == "load"
-    act = a.act(view)
-    assert a.state == "explore" and act.avoid  # walks away, blind to the item for t_load steps
-    run(a, view, 2)
+    assert a.act(view) == STOP  # the t_load + 1-th step in load: the grip failed
     assert a.state == "explore"
+    act = run(a, view, 3)
+    assert a.state == "explore" and act.avoid  # walks away, blind to the item for t_load steps
     a.act(view)
     assert a.state == "load"
 
 
 def test_home_to_offload_at_the_sink_then_locate():
-    a = loaded_at_site(Kind.P, site=(12.0, 5.0))
-    a.act(perceive(carrying=Kind.P))
+    a = homing(Kind.P, site=(12.0, 5.0))
+    assert a.act(perceive(carrying=Kind.P, sink_p=sink(here=True))) == STOP
+    assert a.state == "offload"
     act = a.act(perceive(carrying=Kind.P, sink_p=sink(here=True)))
-    assert (a.state, act) == ("offload", Action(heading=None, release=True))
-    act = a.act(perceive(position=(0.0, 0.0), heading=math.pi / 2))
+    assert act == Action(heading=None, release=True)
+    assert a.act(perceive(position=(0.0, 0.0), heading=math.pi / 2)) == STOP
     assert a.state == "locate"
+    act = a.act(perceive(position=(0.0, 0.0), heading=math.pi / 2))
     assert act.heading == pytest.approx(math.atan2(5.0, 12.0) - math.pi / 2)
     assert act.avoid and act.grip == Kind.NOTHING
 
 
 def test_home_ignores_the_other_sink():
-    a = loaded_at_site(Kind.P)
+    a = homing(Kind.P, site=(0.0, 0.0))
     act = a.act(perceive(carrying=Kind.P, sink_np=sink(here=True), sink_p=sink(1.0)))
     assert (a.state, act) == ("home", Action(heading=1.0))
 
 
 def test_offload_refused_goes_home_again():
-    a = loaded_at_site(Kind.P)
+    a = homing(Kind.P, site=(0.0, 0.0))
     a.act(perceive(carrying=Kind.P, sink_p=sink(here=True)))
-    act = a.act(perceive(carrying=Kind.P, sink_p=sink(0.5)))
-    assert (a.state, act) == ("home", Action(heading=0.5))
+    assert a.act(perceive(carrying=Kind.P, sink_p=sink(here=True))).release
+    assert a.act(perceive(carrying=Kind.P, sink_p=sink(0.5))) == STOP  # still carrying
+    assert a.state == "home"
+    assert a.act(perceive(carrying=Kind.P, sink_p=sink(0.5))) == Action(heading=0.5)
 
 
-def _locating(kind=Kind.P, site=(12.0, 5.0), **changes) -> DesertAnt:
-    a = ant(kind, **changes)
-    a.act(perceive(camera=[seen(kind)]))
-    a.act(perceive(camera=[seen(kind, distance=1.0)], loadable=[kind], position=site))
-    a.act(perceive(carrying=kind, sink_p=sink(here=True), sink_np=sink(here=True)))
-    a.act(perceive())
+def _locating(kind=Kind.P, site=(12.0, 5.0), nest=(0.0, 0.0), **changes) -> DesertAnt:
+    """An ant that delivered at ``nest`` an item it gripped at ``site``: state locate."""
+    a = homing(kind, site, **changes)
+    here = sink(here=True)
+    a.act(perceive(carrying=kind, sink_p=here, sink_np=here, position=nest))
+    a.act(perceive(carrying=kind, sink_p=here, sink_np=here, position=nest))  # release
+    a.act(perceive(position=nest))  # delivered
     assert a.state == "locate"
     return a
 
@@ -130,15 +183,16 @@ def test_locate_keeps_walking_until_arrived_even_past_items():
 
 def test_locate_arrived_with_an_item_there_loads_it():
     a = _locating(Kind.P)
-    act = a.act(perceive(position=(11.0, 5.0), camera=[seen(Kind.P, -0.5, 2.0)]))
-    assert (a.state, act) == ("load", Action(heading=-0.5, avoid=False, target=2.0))
+    view = perceive(position=(11.0, 5.0), camera=[seen(Kind.P, -0.5, 2.0)])
+    assert (a.act(view), a.state) == (STOP, "load")
+    assert a.act(view) == Action(heading=-0.5, avoid=False, target=2.0)
 
 
 def test_locate_arrived_with_nothing_there_explores():
     a = _locating(Kind.P)
-    act = a.act(perceive(position=(12.0, 6.4), camera=[seen(Kind.NP)]))
+    assert a.act(perceive(position=(12.0, 6.4), camera=[seen(Kind.NP)])) == STOP
     assert a.state == "explore"
-    assert act.heading is not None
+    assert a.act(perceive(position=(12.0, 6.4))).heading is not None
 
 
 def test_locate_arrival_radius_is_the_boundary():
@@ -152,7 +206,7 @@ def test_locate_arrival_radius_is_the_boundary():
 def test_locate_gives_up_after_t_forage_and_behaves_as_arrived():
     a = _locating(Kind.P, t_forage=4)
     far = perceive(position=(-30.0, 0.0))
-    run(a, far, 3)
+    run(a, far, 4)  # t_forage steps in locate
     assert a.state == "locate"
     a.act(perceive(position=(-30.0, 0.0), camera=[seen(Kind.P)]))
     assert a.state == "load"
@@ -167,7 +221,9 @@ def test_item_type_never_changes():
 
 
 @pytest.mark.parametrize("change", [{"t_load": 0}, {"arrival_radius": -1.0},
-                                    {"walk_max_length": float("nan")}, {"t_forage": 2.5}])
+                                    {"walk_max_length": float("nan")}, {"t_forage": 2.5},
+                                    {"home_by": "compass"}, {"pi_handover": 0.0},
+                                    {"walk_wall_clarity": 1.5}])
 def test_bad_parameters_are_config_errors(change):
     from dataclasses import replace
 

@@ -364,3 +364,46 @@ def test_beacon_cache_evictions_change_nothing(monkeypatch, dense):
     assert tiny.backend.ledger == never.backend.ledger
     assert np.array_equal(tiny.backend.cells(), never.backend.cells())
     assert tiny.backend.ledger.delivered[Kind.P] + tiny.backend.ledger.delivered[Kind.NP] > 0
+
+
+# ----------------------------------------------------------------------------- nest gridlock
+def test_two_robots_meeting_head_on_in_a_corridor_pass_each_other():
+    corridor = {(x, y): Kind.NP for x in range(4, 16) for y in (9, 11)}
+    for swap, passed in ((True, True), (False, False)):
+        b = scene([(9, 10, 0), (10, 10, 4)], corridor, options=GridOptions(swap=swap))
+        before = b.cells().copy()
+        for _ in range(3):
+            b.step([Action(heading=0.0, avoid=False), Action(heading=0.0, avoid=False)])
+            b.step([Action(heading=0.0, avoid=True), Action(heading=0.0, avoid=True)])
+            check_invariants(b, b.cells())
+        east, west = b.cells()[0, 0], b.cells()[1, 0]
+        assert bool(east > west) is passed, (swap, before.tolist(), b.cells().tolist())
+
+
+def test_swap_is_a_validated_grid_option(capsys):
+    assert GridOptions().swap is True
+    assert main(["run", "--backend", "grid", "--steps", "5", "--param", "grid.swap=sometimes"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "grid.swap" in err[0] and "bool" in err[0]
+
+
+def _delivered(swarm_density: float, swap: bool) -> float:
+    total = 0
+    for seed in (1, 2):
+        spec = RunSpec(backend="grid", algorithm="honey_bee", distribution="uniform", size=40,
+                       density=0.5, ratio=0.5, tau=0.5, swarm_density=swarm_density, steps=600,
+                       params={"grid": {"swap": swap}})
+        r = Trial.build(spec, seed).run()
+        total += r.delivered_P + r.delivered_NP
+    return total / 2
+
+
+def test_a_nest_packed_to_c_1_does_not_jam():
+    """Three times the robots deliver at least 90 % as much (measured: 2.2 times as much).
+
+    Lambda = 40, c = 1 fills the start block; without swaps the loaded rim robots turned
+    home into it and the nest locked (18 items in 600 steps against 159 at c = 0.3).
+    """
+    few, packed = _delivered(0.3, True), _delivered(1.0, True)
+    assert packed >= 0.9 * few, (few, packed)
+    assert _delivered(1.0, False) < 0.5 * few  # the test sees a jam when there is one

@@ -54,6 +54,53 @@ _LOADABLE = {
 }
 
 
+def static_space(items: np.ndarray, cell: float, half: float, phys) -> tuple[
+        pymunk.Space, dict[int, pymunk.Shape]]:
+    """A space with the arena's walls and an item square on every occupied lattice cell.
+
+    Returns:
+        The space and its item shapes by flat cell index ``x * size + y``.
+    """
+    space = pymunk.Space()
+    space.iterations = phys.solver_iterations
+    space.collision_slop = phys.collision_slop
+    space.damping = 1.0
+    size = items.shape[0]
+    side = size * cell
+    wall_filter = pymunk.ShapeFilter(categories=_WALL_CAT)
+    thick = cell  # walls are one cell thick, outside the arena
+    for a, b in (
+        ((-thick, -thick), (side + thick, 0)),
+        ((-thick, side), (side + thick, side + thick)),
+        ((-thick, 0), (0, side)),
+        ((side, 0), (side + thick, side)),
+    ):
+        wall = pymunk.Poly(
+            space.static_body, [(a[0], a[1]), (b[0], a[1]), (b[0], b[1]), (a[0], b[1])]
+        )
+        wall.filter = wall_filter
+        wall.friction = 0.0
+        space.add(wall)
+    h = half * cell
+    item_filter = pymunk.ShapeFilter(categories=_ITEM_CAT)
+    item_shapes: dict[int, pymunk.Shape] = {}
+    xs, ys = np.nonzero(items)
+    shapes = []
+    for x, y in zip(xs.tolist(), ys.tolist(), strict=True):
+        cx, cy = (x + 0.5) * cell, (y + 0.5) * cell
+        s = pymunk.Poly(
+            space.static_body,
+            [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)],
+        )
+        s.filter = item_filter
+        s.friction = 0.0
+        item_shapes[x * size + y] = s
+        shapes.append(s)
+    if shapes:
+        space.add(*shapes)
+    return space, item_shapes
+
+
 class ContinuousBackend:
     """A swarm of e-pucks in a pymunk world built from a World and a seed."""
 
@@ -101,45 +148,8 @@ class ContinuousBackend:
     # --- construction -------------------------------------------------------------------
 
     def _build_space(self) -> None:
-        phys = self.engine.physics
-        space = pymunk.Space()
-        space.iterations = phys.solver_iterations
-        space.collision_slop = phys.collision_slop
-        space.damping = 1.0
-        c = self.cell
-        side = self.size * c
-        wall_filter = pymunk.ShapeFilter(categories=_WALL_CAT)
-        thick = c  # walls are one cell thick, outside the arena
-        for a, b in (
-            ((-thick, -thick), (side + thick, 0)),
-            ((-thick, side), (side + thick, side + thick)),
-            ((-thick, 0), (0, side)),
-            ((side, 0), (side + thick, side)),
-        ):
-            wall = pymunk.Poly(
-                space.static_body, [(a[0], a[1]), (b[0], a[1]), (b[0], b[1]), (a[0], b[1])]
-            )
-            wall.filter = wall_filter
-            wall.friction = 0.0
-            space.add(wall)
-        h = self.half * c
-        item_filter = pymunk.ShapeFilter(categories=_ITEM_CAT)
-        self._item_shapes: dict[int, pymunk.Shape] = {}
-        xs, ys = np.nonzero(self.grid_items)
-        shapes = []
-        for x, y in zip(xs.tolist(), ys.tolist(), strict=True):
-            cx, cy = (x + 0.5) * c, (y + 0.5) * c
-            s = pymunk.Poly(
-                space.static_body,
-                [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)],
-            )
-            s.filter = item_filter
-            s.friction = 0.0
-            self._item_shapes[x * self.size + y] = s
-            shapes.append(s)
-        if shapes:
-            space.add(*shapes)
-        self.space = space
+        self.space, self._item_shapes = static_space(self.grid_items, self.cell, self.half,
+                                                     self.engine.physics)
 
     def _place_robots(self) -> None:
         body_cfg, phys = self.engine.body, self.engine.physics
@@ -489,7 +499,33 @@ class ContinuousBackend:
         self.travelled += np.hypot(dx, dy) / self.cell
         self._odo_prev = pose
 
-    # --- checks for tests and the stress benchmark ---------------------------------------
+    # --- checks for tests and the benchmarks ---------------------------------------------
+
+    def floor_seconds(self, steps: int = 200) -> float:
+        """Seconds of one raw pymunk step of this scene: Chipmunk's own minimum per tick.
+
+        A new space with the same walls and items, and one free disc per robot where the
+        robot is now, moving at cruise speed along its heading: no joints, no sensing, no
+        substeps, one ``space.step`` of a tick. ``epuck-swarm bench`` divides a tick's
+        cost by it (``floor_ratio``).
+        """
+        space, _ = static_space(self.grid_items, self.cell, self.half, self.engine.physics)
+        body_cfg, phys = self.engine.body, self.engine.physics
+        robot_filter = pymunk.ShapeFilter(categories=_ROBOT_CAT)
+        for x, y, th in self.poses().tolist():
+            b = pymunk.Body(body_cfg.mass, pymunk.moment_for_circle(body_cfg.mass, 0,
+                                                                    body_cfg.radius))
+            b.position = (x * self.cell, y * self.cell)
+            b.velocity = (phys.cruise_speed * math.cos(th), phys.cruise_speed * math.sin(th))
+            shape = pymunk.Circle(b, body_cfg.radius)
+            shape.filter = robot_filter
+            shape.friction = 0.0
+            space.add(b, shape)
+        space.step(self.tick_seconds)  # warm the broad phase
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            space.step(self.tick_seconds)
+        return (time.perf_counter() - t0) / steps
 
     def penetration(self) -> float:
         """The deepest overlap of a robot body with an item, a wall or a robot (radius fraction)."""

@@ -303,6 +303,8 @@ class GridBackend:
         while idx.size:
             free = flat[target] == 0
             if not free.any():
+                if self.options.swap:
+                    self._swap(idx, target, q, priority)
                 return
             cand, ctgt, cq = idx[free], target[free], q[free]
             order = np.lexsort((priority[cand], ctgt))
@@ -317,6 +319,47 @@ class GridBackend:
             self._h[win] = cq[order][first]
             keep = ~free
             idx, target, q = idx[keep], target[keep], q[keep]
+
+    def _swap(self, idx: np.ndarray, target: np.ndarray, q: np.ndarray,
+              priority: np.ndarray) -> None:
+        """Blocked robots pass the blocked robot they push against if it pushes back.
+
+        Robot i wants the cell of robot j, and j, blocked too, wants to move towards i (its
+        direction within 45 degrees of the one from j to i): they trade cells. Pairs are
+        taken in this step's seeded priority order, each robot in one pair at most.
+        """
+        loc = self._loc
+        want_q = np.full(self.n_robots, -1, dtype=np.int64)
+        want_q[idx] = q
+        owner = np.full(self._flat.size, -1, dtype=np.int64)
+        owner[loc] = np.arange(self.n_robots)
+        other = owner[target]
+        ok = (other >= 0) & (want_q[np.maximum(other, 0)] >= 0)
+        i, j, qi = idx[ok], other[ok], q[ok]
+        back = (qi + N_DIR // 2) % N_DIR  # the direction from j to i
+        turn = (want_q[j] - back) % N_DIR
+        pushes = (turn <= 1) | (turn == N_DIR - 1)
+        i, j, qi = i[pushes], j[pushes], qi[pushes]
+        if not i.size:
+            return
+        order = np.argsort(priority[i], kind="stable")
+        used = np.zeros(self.n_robots, dtype=bool)
+        si, sj, sq = [], [], []
+        for a, b_, qa in zip(i[order].tolist(), j[order].tolist(), qi[order].tolist(),
+                             strict=True):
+            if used[a] or used[b_]:
+                continue
+            used[a] = used[b_] = True
+            si.append(a)
+            sj.append(b_)
+            sq.append(qa)
+        si, sj, sq = np.array(si), np.array(sj), np.array(sq)
+        li, lj = loc[si].copy(), loc[sj].copy()
+        self._measure_moves(si, lj - li)
+        self._measure_moves(sj, li - lj)
+        loc[si], loc[sj] = lj, li
+        self._h[si], self._h[sj] = sq, (sq + N_DIR // 2) % N_DIR
+        self._scanned = None  # the same cells hold robots, but not the same robots
 
     def _measure_moves(self, robots: np.ndarray, delta: np.ndarray) -> None:
         """Odometry noise: each move is measured as the true one times (1 + N(0, sigma)).

@@ -1,10 +1,9 @@
-"""``epuck-swarm bench``: simulation rates at stated sizes, with the split per part."""
+"""``epuck-swarm bench``: simulation rates at stated sizes, timed as a real run runs."""
 
 from __future__ import annotations
 
-import sys
-
-from ..bench import STANDARD, Point, machine, run_point
+from ..backends import BACKENDS
+from ..bench import SCALING, STANDARD, WARMUP_STEPS, WINDOW_STEPS, Point, machine, run_point
 from ..errors import ConfigError
 from .common import print_json
 
@@ -13,67 +12,95 @@ def add_parser(sub) -> None:
     """Register the ``bench`` subcommand."""
     p = sub.add_parser(
         "bench",
-        help="measure robot-ticks per second",
-        description="Robot-ticks per second (continuous; a tick is one control tick of "
-        "physics substeps) or robot-steps per second (grid), world building not timed. With no "
-        "size flags: the standard table (50 and 500 robots, p = 0.2 and 0.9, Lambda = 500).",
+        help="measure robot-ticks per second (continuous) or robot-steps per second (grid)",
+        description="Time a window of a real run (Recorder included) after the swarm has "
+        "left the nest, split into physics, avoidance, sensing, controllers and observers; "
+        "for the continuous backend also the floor, one raw pymunk step of the same scene, "
+        "and floor_ratio = tick / floor. World building and set-up are timed apart "
+        "(setup_seconds). With no size flags: the standard table (50 and 500 robots, "
+        "p = 0.2 and 0.9, Lambda = 500).",
     )
-    p.add_argument(
-        "--backend", default="continuous", help="continuous or grid (default continuous)"
-    )
+    p.add_argument("--backend", default="continuous", help="continuous or grid (default "
+                   "continuous)")
     p.add_argument("--algorithm", default="naive", help="controller (default naive)")
     p.add_argument("--size", type=int, metavar="LAMBDA", help="arena side in cells")
     p.add_argument("--density", type=float, metavar="P", help="item density")
-    p.add_argument("--robots", type=int, metavar="N", help="swarm size")
-    p.add_argument(
-        "--ticks",
-        type=int,
-        default=140,
-        metavar="K",
-        help="ticks to time per point (default 140 = 20 steps continuous)",
-    )
-    p.add_argument("--json", action="store_true", help="print one JSON list, one object per point")
+    p.add_argument("--robots", type=int, metavar="N", help="swarm size (may exceed LAMBDA: "
+                   "the extra robots start on the free cells nearest the nest)")
+    p.add_argument("--ticks", type=int, metavar="K", help="ticks to time (continuous; rounded "
+                   "up to whole steps) or steps (grid); default "
+                   f"{WINDOW_STEPS['continuous']} steps continuous, {WINDOW_STEPS['grid']} "
+                   "grid")
+    p.add_argument("--warmup", type=int, default=WARMUP_STEPS, metavar="STEPS",
+                   help=f"untimed steps first, so the swarm has left the nest (default "
+                   f"{WARMUP_STEPS})")
+    p.add_argument("--scaling", action="store_true", help="the scaling table: 50, 200, 500, "
+                   "1000 and 2000 robots at Lambda = 500, p = 0.9")
+    p.add_argument("--seed", type=int, default=0, help="the world's and the run's seed "
+                   "(default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON list, one object per "
+                   "point")
     p.add_argument("--time-mapping", action="store_true",
                    help="instead: cells covered per source step on both backends, in the open, "
                    "in a corridor and in the crowd at the nest (epuck_swarm.timemap)")
     p.set_defaults(func=cmd_bench)
 
 
+def _points(args) -> list[Point]:
+    if args.backend not in BACKENDS:
+        raise ConfigError("--backend", args.backend, ", ".join(BACKENDS))
+    if args.warmup is None or args.warmup < 0:
+        raise ConfigError("--warmup", args.warmup, "an integer >= 0")
+    if args.ticks is not None and args.ticks < 1:
+        raise ConfigError("--ticks", args.ticks, "an integer >= 1")
+    if args.scaling:
+        table = SCALING
+    elif args.size is None and args.density is None and args.robots is None:
+        table = STANDARD
+    else:
+        size = args.size if args.size is not None else 500
+        density = args.density if args.density is not None else 0.2
+        table = [(size, density, args.robots if args.robots is not None else size)]
+    per_step = 7 if args.backend == "continuous" else 1
+    steps = WINDOW_STEPS[args.backend] if args.ticks is None else -(-args.ticks // per_step)
+    points = []
+    for size, density, robots in table:
+        if robots < 1:
+            raise ConfigError("--robots", robots, "an integer >= 1")
+        points.append(Point(args.backend, args.algorithm, size, density, robots, steps,
+                            args.warmup))
+    return points
+
+
 def cmd_bench(args) -> int:
     """Run the benchmark points and print them."""
     if args.time_mapping:
         return _time_mapping(args)
-    if args.ticks is None or args.ticks < 1:
-        raise ConfigError("--ticks", args.ticks, "an integer >= 1")
-    if args.size is None and args.density is None and args.robots is None:
-        grid = STANDARD
-    else:
-        size = args.size if args.size is not None else 500
-        density = args.density if args.density is not None else 0.2
-        robots = args.robots if args.robots is not None else size
-        grid = [(size, density, robots)]
-    for size, _, robots in grid:
-        if robots < 1 or robots > size:
-            raise ConfigError(
-                "--robots", robots, f"an integer in [1, {size}] (c = N / LAMBDA <= 1)"
-            )
+    points = _points(args)
     rows = []
     if not args.json:
-        print(f"machine: {machine()}", file=sys.stderr)
-    for size, density, robots in grid:
-        row = run_point(Point(args.backend, args.algorithm, size, density, robots, args.ticks))
+        print(f"machine: {machine()}")
+    for p in points:
+        row = run_point(p, args.seed)
         rows.append(row)
         if not args.json:
-            unit = "tick" if row["backend"] == "continuous" else "step"
-            parts = ", ".join(f"{k[:-6]} {v:.0%}" for k, v in row.items() if k.endswith("_share"))
-            print(
-                f"{row['backend']:>10} {row['algorithm']:>10} size {size:4d} p {density:4.2f} "
-                f"robots {row['robots']:4d}: {row['robot_ticks_per_s']:10,.0f} robot-{unit}s/s "
-                f"({row['seconds_per_tick'] * 1e3:.2f} ms/{unit}; {parts})"
-            )
+            print(_line(row))
     if args.json:
         print_json(rows)
     return 0
+
+
+def _line(row: dict) -> str:
+    unit = "tick" if row["backend"] == "continuous" else "step"
+    parts = ", ".join(f"{k[:-6]} {v:.0%}" for k, v in row.items() if k.endswith("_share"))
+    floor = "" if row["floor_ratio"] is None else (
+        f", floor {row['floor_seconds'] * 1e3:.2f} ms, floor_ratio {row['floor_ratio']:.1f}")
+    lo, hi = row["window_steps"]
+    return (f"{row['backend']:>10} {row['algorithm']:>10} size {row['size']:4d} "
+            f"p {row['density']:4.2f} robots {row['robots']:4d}: "
+            f"{row['robot_ticks_per_s']:10,.0f} robot-{unit}s/s "
+            f"({row['seconds_per_tick'] * 1e3:.2f} ms/{unit}{floor}; steps {lo}-{hi}; "
+            f"{parts}; setup {row['setup_seconds']:.1f} s)")
 
 
 def _time_mapping(args) -> int:

@@ -98,8 +98,15 @@ MOTION_MEANS = ("stuck_share", "pickups_per_robot_step", "failed_grips", "round_
 
 
 def motion_means(results: list[TrialResult]) -> dict[str, float]:
-    """The means over runs of the motion totals in :data:`MOTION_MEANS`."""
-    return {k: _mean([float(r.motion[k]) for r in results]) for k in MOTION_MEANS}
+    """Means over runs of the motion totals in :data:`MOTION_MEANS` and the algorithm's own.
+
+    The algorithm's are the totals its ``ControllerSpec.measures`` declares (the honey bee's
+    dances and recruits).
+    """
+    out = {k: _mean([float(r.motion[k]) for r in results]) for k in MOTION_MEANS}
+    for k in results[0].measures:
+        out[k] = _mean([float(r.measures[k]) for r in results])
+    return out
 
 
 def mean_series(results: list[TrialResult]) -> dict[str, list]:
