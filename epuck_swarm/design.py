@@ -119,6 +119,31 @@ class Configuration:
         return " ".join(f"{k}={v}" for k, v in self.values)
 
 
+def configuration_of(spec: RunSpec) -> Configuration:
+    """The Configuration whose :meth:`~Configuration.spec` is ``spec`` (its canonical form).
+
+    The core factors are always present; ``world`` when set; every parameter the run uses
+    as ``param.<section>.<name>``, with the value its dataclass resolved (so ``10`` and
+    ``10.0`` for a float field name the same configuration, and the same run ids). Parameters
+    of another algorithm's section, which the run ignores, are dropped, as a design drops
+    them.
+    """
+    values: dict[str, Any] = {}
+    for key in CORE_FACTORS:
+        value = getattr(spec, key)
+        values[key] = float(value) if _HINTS.get(key) is float else value
+    if spec.world is not None:
+        values["world"] = spec.world
+    resolved = spec.resolved()
+    for section, names in spec.params.items():
+        if section not in resolved:
+            continue
+        for name in names:
+            values[f"param.{section}.{name}"] = resolved[section][name]
+    items = tuple(sorted(values.items(), key=lambda kv: _order(kv[0])))
+    return Configuration(items, spec.steps, spec.record_every)
+
+
 @dataclass(frozen=True)
 class Run:
     """One planned run: a configuration, its index and the seed derived from both.

@@ -128,12 +128,13 @@ def _pool(runs: Iterable[Run], fn: Callable[[Run], dict], workers: int
 
 
 def _dask(runs: Iterable[Run], fn: Callable[[Run], dict], address: str, workers: int,
-          ) -> Iterator[tuple[Run, dict]]:
+          per_thread: int = 4, least: int = 64) -> Iterator[tuple[Run, dict]]:
     """Runs on a Dask cluster (or a LocalCluster for ``local``).
 
-    A few runs per worker thread are in flight (at least 64), re-read every few seconds so
-    that a cluster that scales up is used, and the 3.6-million-run design is never
-    submitted at once.
+    ``per_thread`` runs per worker thread are in flight (at least ``least``), re-read every
+    few seconds so that a cluster that scales up is used, and the 3.6-million-run design is
+    never submitted at once. A tuner, whose next runs depend on the results, keeps one per
+    thread.
     """
     try:
         from distributed import Client, LocalCluster, as_completed
@@ -153,12 +154,12 @@ def _dask(runs: Iterable[Run], fn: Callable[[Run], dict], address: str, workers:
         pending = iter(runs)
         owner: dict[str, Run] = {}
         ac = as_completed()
-        checked, window = 0.0, 64
+        checked, window = 0.0, least
 
         def top_up() -> None:
             nonlocal checked, window
             if time.monotonic() - checked > 5.0:
-                window = max(64, 4 * sum(client.nthreads().values()))
+                window = max(least, per_thread * sum(client.nthreads().values()))
                 checked = time.monotonic()
             while len(owner) < window:
                 run = next(pending, None)
@@ -243,6 +244,44 @@ def prepare(design: Design, out: Path, source: Path | None = None) -> list[str]:
     return notes
 
 
+def executor(runs: Iterable[Run], *, workers: int, scheduler: str | None = None,
+             n_todo: int | None = None, fn: Callable[[Run], dict] = execute,
+             tuning: bool = False) -> tuple[str, Iterator[tuple[Run, dict]]]:
+    """Where the runs go: this process, a local process pool, or a Dask cluster.
+
+    Args:
+        runs: the runs, pulled lazily (a tuner's generator asks for new trials as it is
+            pulled, so nothing here may read ahead more than the runs in flight).
+        workers: local processes; 1 runs in this process.
+        scheduler: a Dask scheduler address, or ``local`` for a LocalCluster of ``workers``.
+        n_todo: an upper bound on the number of runs (no more processes than runs).
+        fn: the per-run function (picklable, top-level).
+        tuning: keep only one run per Dask worker thread in flight (see :func:`_dask`).
+
+    Returns:
+        The mode (serial, processes or dask) and the ``(run, row)`` pairs as they finish.
+    """
+    if scheduler:
+        window = {"per_thread": 1, "least": 1} if tuning else {}
+        return "dask", _dask(runs, fn, scheduler, workers, **window)
+    if workers == 1 or (n_todo is not None and n_todo <= 1):
+        return "serial", _serial(runs, fn)
+    return "processes", _pool(runs, fn, workers if n_todo is None else min(workers, n_todo))
+
+
+def store(out: Path, run: Run, row: dict[str, Any]) -> bool:
+    """Write a finished run's row as its part (or error part), atomically; True if ok.
+
+    A run that succeeds after an earlier failure loses its error part.
+    """
+    if row.get("status") == "ok":
+        write_parquet([row], part_path(out, run.run_id))
+        part_path(out, run.run_id, "errors").unlink(missing_ok=True)
+        return True
+    write_parquet([row], part_path(out, run.run_id, "errors"))
+    return False
+
+
 def run_sweep(design: Design, out: str | os.PathLike, *, workers: int | None = None,
               scheduler: str | None = None, source: Path | None = None,
               on_result: Callable[[Run, dict], None] | None = None,
@@ -268,20 +307,12 @@ def run_sweep(design: Design, out: str | os.PathLike, *, workers: int | None = N
         on_start(planned, skipped)
     workers = workers or default_workers()
     t0 = time.perf_counter()
-    if scheduler:
-        mode, stream = "dask", _dask(runs, fn, scheduler, workers)
-    elif workers == 1 or n_todo <= 1:
-        mode, stream = "serial", _serial(runs, fn)
-    else:
-        mode, stream = "processes", _pool(runs, fn, min(workers, n_todo))
+    mode, stream = executor(runs, workers=workers, scheduler=scheduler, n_todo=n_todo, fn=fn)
     ok = failed = 0
     for run, row in stream:
-        if row.get("status") == "ok":
-            write_parquet([row], part_path(out, run.run_id))
-            part_path(out, run.run_id, "errors").unlink(missing_ok=True)
+        if store(out, run, row):
             ok += 1
         else:
-            write_parquet([row], part_path(out, run.run_id, "errors"))
             failed += 1
         if on_result:
             on_result(run, row)

@@ -1,0 +1,134 @@
+"""``epuck-swarm tune``: the best parameters of one configuration, resumable, on Optuna."""
+
+from __future__ import annotations
+
+import platform
+import socket
+import sys
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..sweep import LOCAL_DASK, default_workers
+from .common import print_json
+
+
+def add_parser(sub) -> None:
+    """Register the ``tune`` subcommand."""
+    p = sub.add_parser(
+        "tune", help="tune parameters of one configuration with Optuna (resumable)",
+        description="Tune a study (TOML: the configuration, seeds, objective and a [search] "
+        "table of ranges). Every trial is scored on the same seeds; each run is written as it "
+        "lands and each trial as it finishes, so running the same command again continues "
+        "the study. Writes DIR/best.toml (a scenario for 'epuck-swarm run'), "
+        "DIR/trials.parquet and PNG plots. See docs/tuning.md.",
+    )
+    p.add_argument("study", type=Path, metavar="STUDY", help="a study file (.toml)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="study directory (study.db, parts/, best.toml, trials.parquet)")
+    p.add_argument("--trials", type=int, metavar="N",
+                   help="finished trials the study should have (default: the file's 'trials'); "
+                   "a rerun with a larger N adds trials")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes (default: the usable CPUs; 1 runs in this "
+                   "process and makes the trial sequence reproducible); with --scheduler "
+                   "local, the LocalCluster's workers")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="send the runs to a Dask cluster, e.g. tcp://host:8786; 'local' starts "
+                   "a Dask LocalCluster here")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=cmd_tune)
+
+
+def _check_args(args, study) -> int:
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "an integer >= 1")
+    if args.scheduler and args.scheduler != LOCAL_DASK and args.workers is not None:
+        raise ConfigError("--workers", args.workers, "nothing with a remote --scheduler (the "
+                          "cluster's workers decide)")
+    if args.out.exists() and not args.out.is_dir():
+        raise ConfigError("--out", str(args.out), "a directory")
+    n = args.trials if args.trials is not None else study.trials
+    if n is None:
+        raise ConfigError("--trials", "missing", "an integer >= 1 (or 'trials' in the study)")
+    if isinstance(n, bool) or n < 1:
+        raise ConfigError("--trials", n, "an integer >= 1")
+    return n
+
+
+def cmd_tune(args) -> int:
+    """Run the study; exit 1 if a trial failed in this invocation or none finished."""
+    from ..tuning.study import load_study
+
+    study = load_study(args.study)
+    n_trials = _check_args(args, study)
+    from ..tuning.runner import Tuner  # imports optuna (about a second)
+
+    chatty = not (args.quiet or args.json)
+    bar = None
+    state = {"default": None}
+
+    def on_start(total: int, done: int) -> None:
+        nonlocal bar
+        if chatty:
+            from tqdm import tqdm
+
+            print(f"{args.study}: {total} trials planned, {done} already done; each on seeds "
+                  f"{list(study.seeds)}", file=sys.stderr)
+            bar = tqdm(total=total, initial=min(done, total), desc="tune", unit="trial",
+                       file=sys.stderr, dynamic_ncols=True, mininterval=0.5, smoothing=0.1)
+
+    def on_default(value) -> None:
+        state["default"] = value
+        if bar:
+            bar.set_postfix_str(f"defaults={_fmt(value)}")
+
+    def on_trial(trial: dict, best: dict | None) -> None:
+        if bar:
+            if trial["state"] != "COMPLETE":
+                bar.write(f"trial {trial['number']} failed", file=sys.stderr)
+            bar.update(1)
+            text = f"best={_fmt(best['value'])} (trial {best['number']})" if best else "best=-"
+            bar.set_postfix_str(f"{text} defaults={_fmt(state['default'])}")
+
+    tuner = Tuner(study, args.out, n_trials, workers=args.workers or default_workers(),
+                  scheduler=args.scheduler, source=args.study, on_start=on_start,
+                  on_trial=on_trial, on_default=on_default)
+    try:
+        s = tuner.run()
+    finally:
+        if bar:
+            bar.close()
+    best = s.best
+    if args.json:
+        print_json({
+            "study": str(args.study), "out": str(args.out), "objective": study.objective.text(),
+            "direction": "maximize", "sampler": study.sampler, "seed": study.seed,
+            "seeds": list(study.seeds),
+            "best_value": best["value"] if best else None,
+            "best_params": best["params"] if best else None,
+            "best_trial": best["number"] if best else None,
+            "default_value": s.default_value, "default_params": s.defaults,
+            "trials": s.trials, "n_trials": n_trials, "complete": s.complete,
+            "failed": s.failed_now, "executed_runs": s.executed, "cached_runs": s.cached,
+            "wall_seconds": s.wall_seconds, "mode": s.mode, "workers": s.workers,
+            "machine": {"host": socket.gethostname(), "cpus": default_workers(),
+                        "python": platform.python_version()},
+            "files": s.files, "notes": list(s.notes)})
+    elif not args.quiet:
+        for note in s.notes:
+            print(f"note: {note}", file=sys.stderr)
+        print(f"{s.complete} trials done ({s.executed} runs executed now, {s.cached} reused) "
+              f"in {s.wall_seconds:.1f} s ({s.mode})")
+        print(f"defaults: {study.objective.text()} = {_fmt(s.default_value)} on seeds "
+              f"{list(study.seeds)}")
+        if best:
+            params = ", ".join(f"{k} = {v}" for k, v in best["params"].items())
+            print(f"best: {_fmt(best['value'])} (trial {best['number']}): {params}")
+            print(f"best scenario: {s.files['best']}; score it on fresh seeds with "
+                  f"epuck-swarm run {s.files['best']} --seed 1000 --runs 30")
+    return 1 if s.failed_now or not best else 0
+
+
+def _fmt(x) -> str:
+    return "n/a" if x is None else f"{x:.4f}"

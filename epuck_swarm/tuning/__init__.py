@@ -1,0 +1,1 @@
+"""Parameter tuning on Optuna: study files, the search space, the ask-and-tell loop, outputs."""

@@ -1,0 +1,183 @@
+"""What a study directory shows: ``best.toml``, ``trials.parquet`` and the two plots.
+
+Each file is rewritten whole and atomically (a temporary file, then a rename) from the Optuna
+storage, which stays the one record of the study: a killed tuner leaves either the old file
+or the new one, never half of one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ..results import write_parquet
+from .study import Study
+
+BEST = "best.toml"
+DEFAULTS = "defaults.toml"
+TRIALS = "trials.parquet"
+HISTORY_PNG = "history.png"
+IMPORTANCES_PNG = "importances.png"
+
+#: Trial user attributes a tuner sets (see :mod:`epuck_swarm.tuning.runner`).
+ATTRS = ("values", "E_P", "E_NP", "config_id", "start", "retry_of", "error")
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def toml_value(v: Any) -> str:
+    """A scalar as TOML (strings quoted, floats in full precision)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    return json.dumps(str(v))
+
+
+def best_toml(study: Study, values: dict[str, Any], *, number: int, value: float,
+              default_value: float | None, source: str) -> str:
+    """A scenario file (``epuck-swarm run`` accepts it) with a trial's parameters.
+
+    Its ``seed`` and ``runs`` reproduce the tuning runs when the study's seeds are
+    consecutive; the header says how to score it on fresh seeds instead, which is the
+    estimate to report (the tuning seeds favour the trial that was picked on them).
+    """
+    default = "n/a" if default_value is None else f"{default_value:.6g}"
+    header = [
+        f"# Written by epuck-swarm tune from {source}: its best trial, number {number}.",
+        f"# objective {study.objective.text()} = {value:.6g} on seeds {list(study.seeds)} "
+        f"(the defaults: {default} on the same seeds).",
+        "# Tuned: " + ", ".join(f"{k} = {toml_value(v)}" for k, v in values.items()) + ".",
+        "# Score it on fresh seeds, not the tuning ones, beside defaults.toml, e.g.:",
+        f"#   epuck-swarm run {BEST} --seed 1000 --runs 30 --json",
+    ]
+    return scenario_toml(study, values, header, "Tuned")
+
+
+def defaults_toml(study: Study, default_value: float | None, source: str) -> str:
+    """The same scenario at the study's defaults: what ``best.toml`` is compared with."""
+    default = "n/a" if default_value is None else f"{default_value:.6g}"
+    header = [
+        f"# Written by epuck-swarm tune from {source}: its defaults, untuned.",
+        f"# objective {study.objective.text()} = {default} on seeds {list(study.seeds)}.",
+        f"# Score it on the same fresh seeds as {BEST}, e.g.:",
+        f"#   epuck-swarm run {DEFAULTS} --seed 1000 --runs 30 --json",
+    ]
+    return scenario_toml(study, study.defaults(), header, "Defaults")
+
+
+def scenario_toml(study: Study, values: dict[str, Any], header: list[str], what: str) -> str:
+    """A scenario file of the study's configuration with the tuned keys at ``values``."""
+    spec = study.configuration(values).spec()
+    seeds = list(study.seeds)
+    consecutive = seeds == list(range(seeds[0], seeds[0] + len(seeds)))
+    text = f"{what} ({study.description})" if study.description else what
+    lines = [*header, f"description = {json.dumps(text)}"]
+    for key in ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
+                "swarm_density", "steps", "record_every"):
+        lines.append(f"{key} = {toml_value(getattr(spec, key))}")
+    if spec.world is not None:
+        lines.append(f"world = {toml_value(str(Path(spec.world).resolve()))}")
+    lines.append(f"seed = {seeds[0]}")
+    if not consecutive:
+        lines.append(f"# the tuning seeds {seeds} are not consecutive: one run of the first")
+    lines.append(f"runs = {len(seeds) if consecutive else 1}")
+    for section, names in sorted(spec.params.items()):
+        lines += ["", f"[params.{section}]"]
+        lines += [f"{name} = {toml_value(v)}" for name, v in sorted(names.items())]
+    return "\n".join(lines) + "\n"
+
+
+def write_scenario(out: Path, name: str, text: str) -> Path:
+    """Write ``best.toml`` or ``defaults.toml`` atomically."""
+    path = Path(out) / name
+    _write_text(path, text)
+    return path
+
+
+def trials_frame(study: Study, trials: list, superseded: set[int]) -> pd.DataFrame:
+    """One row per Optuna trial: number, state, value, per-seed values, parameters.
+
+    ``superseded`` trials (unfinished, retried under a new number) are kept and flagged.
+    """
+    rows = []
+    for t in trials:
+        row: dict[str, Any] = {"number": t.number, "state": t.state.name, "value": t.value,
+                               "superseded": t.number in superseded}
+        for d in study.space:
+            row[d.key] = t.params.get(d.key)
+        for a in ATTRS:
+            row[a] = t.user_attrs.get(a)
+        row["seeds"] = list(study.seeds)
+        row["datetime_start"] = t.datetime_start
+        row["datetime_complete"] = t.datetime_complete
+        row["duration_seconds"] = (t.duration.total_seconds() if t.duration is not None
+                                   else None)
+        rows.append(row)
+    frame = pd.DataFrame(rows)
+    for key in [d.key for d in study.space]:  # one dtype per column (Parquet needs it)
+        if key in frame and frame[key].map(type).nunique() > 1:
+            frame[key] = frame[key].astype(str)
+    return frame
+
+
+def write_trials(out: Path, study: Study, trials: list, superseded: set[int]) -> Path:
+    """Write ``trials.parquet`` atomically."""
+    frame = trials_frame(study, trials, superseded)
+    return write_parquet(frame.to_dict("records"), Path(out) / TRIALS)
+
+
+def write_plots(out: Path, ostudy, default_value: float | None) -> tuple[list[Path], list[str]]:
+    """Optuna's optimisation history and parameter importances as PNGs (matplotlib).
+
+    The history also shows the defaults' value as a dashed line. Importances need at least
+    two finished trials whose values differ; otherwise the plot is skipped with a note.
+
+    Returns:
+        The files written and notes about the ones skipped.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import optuna
+    from optuna.visualization import matplotlib as ovm
+
+    written, notes = [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        ax = ovm.plot_optimization_history(ostudy)
+        if default_value is not None:
+            ax.axhline(default_value, color="grey", linestyle="--", label="defaults")
+            ax.legend(loc="best")
+        path = Path(out) / HISTORY_PNG
+        ax.figure.savefig(path, dpi=120, bbox_inches="tight")
+        plt.close(ax.figure)
+        written.append(path)
+        values = {t.value for t in ostudy.get_trials(deepcopy=False,
+                                                      states=(optuna.trial.TrialState.COMPLETE,))}
+        if len(values) < 2:
+            notes.append(f"{IMPORTANCES_PNG} not written: it needs two finished trials with "
+                         "different values")
+            return written, notes
+        try:
+            ax = ovm.plot_param_importances(ostudy)
+        except (ValueError, RuntimeError, ZeroDivisionError) as e:
+            notes.append(f"{IMPORTANCES_PNG} not written: {str(e).splitlines()[0]}")
+            return written, notes
+        path = Path(out) / IMPORTANCES_PNG
+        ax.figure.savefig(path, dpi=120, bbox_inches="tight")
+        plt.close(ax.figure)
+        written.append(path)
+    return written, notes
