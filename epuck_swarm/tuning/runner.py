@@ -198,7 +198,7 @@ class Tuner:
         self.optuna = import_optuna()
         self.ostudy: Any = None
         self.owners: dict[str, list[Job]] = {}
-        self.executed = self.cached = self.failed_now = self.asked = self.k = 0
+        self.executed = self.cached = self.failed_now = self.asked = self.k = self.told = 0
         self.todo = 0
         self.default_value: float | None = None
         self.best_value = -math.inf
@@ -323,6 +323,7 @@ class Tuner:
                 self.on_default(self.default_value)
             return
         t = job.trial
+        self.told += 1
         t.set_user_attr("values", per_seed)
         if per_seed:
             for m in ("E_P", "E_NP"):
@@ -422,11 +423,15 @@ class Tuner:
         files["trials"] = str(outputs.write_trials(
             self.out, self.study, self.ostudy.get_trials(deepcopy=False), self.superseded()))
         best = self._write_best()
-        if best is not None:
-            files["best"] = str(best)
+        if best is None:
+            return files
+        files["best"] = str(best)
+        history = self.out / outputs.HISTORY_PNG
+        if self.told or not history.is_file():  # else no trial changed since they were drawn
             plots, notes = outputs.write_plots(self.out, self.ostudy,
                                                self.ostudy.user_attrs.get("default_value"))
             self.notes.extend(notes)
-            for p in plots:
-                files[p.stem] = str(p)
+        for name in (outputs.HISTORY_PNG, outputs.IMPORTANCES_PNG):
+            if (self.out / name).is_file():
+                files[Path(name).stem] = str(self.out / name)
         return files
