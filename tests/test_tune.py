@@ -263,3 +263,38 @@ def test_defaults_outside_the_space_are_scored_but_not_a_trial(tmp_path, capsys)
     assert result["default_value"] is not None
     assert any("outside the search space" in n for n in result["notes"])
     assert result["executed_runs"] == 3 * 2  # the defaults and two trials, two seeds each
+
+
+def test_cmaes_is_selectable_and_differs_from_random_search(tmp_path, capsys):
+    sequences = {}
+    for sampler in ("cmaes", "random"):
+        study = write_study(tmp_path, name=f"{sampler}.toml", steps=40, **{
+            "trials = 6": f'trials = 4\nsampler = "{sampler}"', "startup_trials = 3":
+            "startup_trials = 2"})
+        result = tune_json(capsys, str(study), "--out", str(tmp_path / sampler), "--workers", "1")
+        assert result["sampler"] == sampler and result["complete"] == 4
+        sequences[sampler] = [t["params"] for t in result["trials"]]
+    assert sequences["cmaes"][:2] == sequences["random"][:2]  # defaults, one random start
+    assert sequences["cmaes"][2:] != sequences["random"][2:]  # then CMA-ES proposes
+
+
+def test_fresh_seed_comparison_of_a_study_directory(tiny, capsys):
+    from analysis.tuned import load_study_dir, rank_test
+    from analysis.tuned import main as tuned_main
+
+    _, out, result = tiny
+    for arm in ("best", "defaults"):
+        assert main(["run", str(out / f"{arm}.toml"), "--seed", "1000", "--runs", "4", "--out",
+                     str(out / f"fresh_{arm}.parquet"), "--quiet"]) == 0
+    record = load_study_dir(out)
+    assert record["fresh_seeds"] == [1000, 1001, 1002, 1003]
+    assert record["tuning_best"] == result["best_value"]
+    assert record["tuning_default"] == result["default_value"]
+    assert (record["default"] == 0).all()  # tau(0) = 0.05: no P forager on any seed
+    assert (record["tuned"] > 0).all()
+    test = rank_test(record["tuned"], record["default"])
+    assert test["A12"] == 1.0 and test["p"] < 0.05  # 4 vs 4, all above: p = 2/70
+    assert tuned_main([str(out.parent)]) == 0
+    table = capsys.readouterr().out
+    assert "| uniform Λ=12" in table and "naive" in table
+    assert rank_test([0.1, 0.2], [0.2, 0.1]) == {"U": 2.0, "p": 1.0, "A12": 0.5}

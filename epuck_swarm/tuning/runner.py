@@ -91,11 +91,8 @@ def make_sampler(study: Study, k: int):
     seed = sampler_seed(study.seed, k)
     if study.sampler == "random":
         return optuna.samplers.RandomSampler(seed=seed)
-    if study.sampler == "cmaes":
-        start = study.start() or {}
-        x0 = {d.key: start[d.key] for d in study.space if d.kind != "categorical" and start}
-        return optuna.samplers.CmaEsSampler(seed=seed, x0=x0 or None,
-                                            n_startup_trials=study.startup_trials,
+    if study.sampler == "cmaes":  # categorical keys are drawn at random (CMA-ES is numeric)
+        return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=study.startup_trials,
                                             warn_independent_sampling=False)
     return optuna.samplers.TPESampler(seed=seed, n_startup_trials=study.startup_trials,
                                       multivariate=True, constant_liar=True)
