@@ -59,6 +59,8 @@ def load_study_dir(path: Path) -> dict[str, Any] | None:
     return {"dir": path.name, "algorithm": first["algorithm"], "environment": environment(first),
             "trials": len(done), "best_trial": int(best["number"]),
             "tuning_best": float(best["value"]),
+            "best_params": {k: best[k] for k in trials.columns
+                            if k == "tau" or k.startswith("param.")},
             "tuning_default": float(start["value"].iloc[0]) if len(start) else float("nan"),
             "tuned": fresh["tuned"]["E_P"].to_numpy(float),
             "default": fresh["default"]["E_P"].to_numpy(float),
@@ -77,6 +79,19 @@ def comparisons(records: list[dict[str, Any]]) -> pd.DataFrame:
                      "tuned E_P": r["tuned"].mean(), "tuned sd": r["tuned"].std(ddof=1),
                      **test})
     return pd.DataFrame(rows)
+
+
+def best_parameters(records: list[dict[str, Any]]) -> pd.DataFrame:
+    """The best trial's tuned values, one row per study (``param.`` prefixes dropped)."""
+    def fmt(v: Any) -> str:
+        return f"{v:.3g}" if isinstance(v, float | np.floating) else str(v)
+
+    return pd.DataFrame([{
+        "environment": r["environment"], "algorithm": r["algorithm"],
+        "best trial": r["best_trial"],
+        "best parameters": ", ".join(f"{k.removeprefix('param.')} = {fmt(v)}"
+                                     for k, v in r["best_params"].items())}
+        for r in records])
 
 
 def rankings(records: list[dict[str, Any]]) -> pd.DataFrame:
@@ -128,6 +143,8 @@ def main(argv: list[str] | None = None) -> int:
     print(markdown(comparisons(records)))
     print()
     print(markdown(rankings(records)))
+    print()
+    print(markdown(best_parameters(records)))
     return 0
 
 

@@ -184,6 +184,9 @@ BAD = [
       'swarm_density = { type = "float", low = 0.1, high = 1.0 }'}, "search.swarm_density"),
     ({'objective = "E_P"': 'objective = "E_P@30"'}, "objective"),
     ({'objective = "E_P"': 'objective = "E_X"'}, "objective"),
+    ({'tau = { type = "float", low = 0.0, high = 1.0 }':  # 4 is even: inside the range
+      '"param.navigation.candidates" = { type = "int", low = 3, high = 9 }'},
+     "search.param.navigation.candidates.value: 4"),
     ({"seeds = [1, 2]": "seeds = []"}, "seeds"),
     ({"seeds = [1, 2]": "seeds = [1, 1]"}, "seeds"),
     ({"trials = 6": 'trials = 6\nsampler = "grid"'}, "sampler"),

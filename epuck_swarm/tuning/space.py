@@ -22,6 +22,8 @@ from typing import Any
 from ..errors import ConfigError
 
 KINDS = ("int", "float", "log", "categorical")
+#: Integer ranges of at most this many inner values are checked at every value.
+CHECK_ALL = 256
 
 #: The keys a range of each type may have besides ``type``.
 _KEYS = {"int": ("low", "high", "step", "log"), "float": ("low", "high", "step", "log"),
@@ -55,10 +57,22 @@ class Dimension:
     choices: tuple[Any, ...] = ()
 
     def ends(self) -> tuple[tuple[str, Any], ...]:
-        """The values to check, by what they are called in the study file."""
+        """The values to check, by what they are called in the study file.
+
+        Both ends of a range and every choice; for an integer range of at most
+        :data:`CHECK_ALL` values every value too, so a parameter that refuses some values
+        inside its range (an odd count, say) fails here rather than in a run.
+        """
         if self.kind == "categorical":
             return tuple((f"choices[{i}]", c) for i, c in enumerate(self.choices))
-        return (("low", self.low), ("high", self.high))
+        out = [("low", self.low), ("high", self.high)]
+        if self.kind == "int" and not self.log:
+            inner = range(self.low + (self.step or 1), self.high, self.step or 1)
+            if len(inner) <= CHECK_ALL:
+                out += [("value", v) for v in inner]
+        elif self.kind == "int" and self.high - self.low <= CHECK_ALL:
+            out += [("value", v) for v in range(self.low + 1, self.high)]
+        return tuple(out)
 
     def distribution(self) -> Any:
         """The Optuna distribution (optuna imported only here)."""
