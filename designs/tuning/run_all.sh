@@ -9,7 +9,7 @@ mkdir -p "$OUT"
 for env in uniform clustered b; do
   for alg in naive desert_ant honey_bee; do
     name=${env}_${alg}
-    fresh=8; [ "$env" = b ] && fresh=5   # scenario B runs cost about 4 times as much
+    fresh=8
     nice -n 15 epuck-swarm tune "designs/tuning/$name.toml" --out "$OUT/$name" --workers 1 \
       --json > "$OUT/$name.json"
     for arm in best defaults; do
