@@ -119,10 +119,14 @@ def rankings(records: list[dict[str, Any]]) -> pd.DataFrame:
 
 
 def markdown(frame: pd.DataFrame, digits: int = 3) -> str:
-    """A DataFrame as a Markdown table (no extra dependency)."""
+    """A DataFrame as a Markdown table (no extra dependency).
+
+    Numbers below 0.01 keep ``digits`` significant digits, not decimals, so that a p-value
+    of 0.0027 is not printed as 0.003.
+    """
     def cell(v: Any) -> str:
         if isinstance(v, float | np.floating):
-            return f"{v:.{digits}g}" if abs(v) < 1e-3 and v else f"{v:.{digits}f}"
+            return f"{v:.{digits}g}" if abs(v) < 1e-2 and v else f"{v:.{digits}f}"
         return str(v)
 
     head = "| " + " | ".join(frame.columns) + " |"

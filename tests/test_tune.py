@@ -169,7 +169,13 @@ def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path
 
 BAD = [
     ({'"param.naive.walk_max_length" = { type = "int", low = 1, high = 20 }':
-      '"param.naive.nope" = { type = "int", low = 1, high = 20 }'}, "naive.nope"),
+      '"param.naive.nope" = { type = "int", low = 1, high = 20 }'}, "search: 'param.naive.nope'"),
+    ({'tau = { type = "float", low = 0.0, high = 1.0 }':
+      '"param.navigation.fov" = { type = "float", low = 1.0, high = 2.0 }'},
+     "search: 'param.navigation.fov'"),
+    ({'tau = { type = "float", low = 0.0, high = 1.0 }':  # WalkParams: every algorithm's
+      '"param.naive.walk_wall_clarity" = { type = "float", low = 0.2, high = 1.5 }'},
+     "search.param.naive.walk_wall_clarity.high"),
     ({'"param.naive.walk_max_length" = { type = "int", low = 1, high = 20 }':
       '"param.honey_bee.t_wait" = { type = "int", low = 1, high = 20 }'}, "search.param.honey_bee"),
     ({"low = 1, high = 20": "low = 20, high = 1"}, "search.param.naive.walk_max_length"),

@@ -262,6 +262,10 @@ def _dimension(key: str, table: object, where: str, spec: RunSpec) -> Dimension:
     if pk is not None and pk[0] not in SHARED_SECTIONS and pk[0] != spec.algorithm:
         raise ConfigError(field, table, f"a parameter of {spec.algorithm} (the study's "
                           f"algorithm) or of a shared section: " + ", ".join(SHARED_SECTIONS))
+    if pk is not None and pk[1] not in (names := spec.resolved()[pk[0]]):
+        # Named here, not by the range check, which would blame the range's low end.
+        raise ConfigError(f"{where}: search", key,
+                          f"a field of {pk[0]}: " + ", ".join(sorted(names)))
     return parse_dimension(key, table, field)
 
 
