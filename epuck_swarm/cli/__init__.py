@@ -15,7 +15,7 @@ from ..errors import ConfigError
 
 #: Subcommand modules, in the order ``--help`` lists them. Each has ``add_parser(subparsers)``
 #: which sets ``func`` (``args -> exit code``) as the parser default.
-COMMANDS = ("run", "bench", "world", "sweep", "tune", "report", "compare")
+COMMANDS = ("run", "bench", "world", "sweep", "tune", "report", "compare", "show")
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..crash import TrialCrashed, describe, write_report
 from ..errors import ConfigError
+from ..frames import FrameObserver, FrameOptions
 from ..results import to_row, write_parquet
 from ..trial import TrialResult, run_one
 from ..world import load_world
@@ -65,6 +66,49 @@ def add_parser(sub) -> None:
         default=1,
         metavar="K",
         help="log the robots every K steps (default 1; items and time series are exact)",
+    )
+    f = p.add_argument_group("pictures of a run (matplotlib; an MP4 needs the movie extra: pip "
+                             "install \"epuck-swarm[movie]\")")
+    f.add_argument(
+        "--frames",
+        type=Path,
+        metavar="DIR",
+        help="write the arena as DIR/step_<t>.png at step 0, every --frame-every steps and at "
+        "the last step (with --runs N > 1, DIR/seed<seed>/; older step_*.png there are replaced)",
+    )
+    f.add_argument(
+        "--frame-every",
+        type=int,
+        default=10,
+        metavar="K",
+        help="a frame every K steps, for --frames and --movie (default 10)",
+    )
+    f.add_argument(
+        "--movie",
+        type=Path,
+        metavar="FILE.gif|FILE.mp4",
+        help="write the frames as a movie: a GIF needs nothing more, an MP4 imageio and "
+        "imageio-ffmpeg (with --runs N > 1, one file per run: FILE-seed<seed>.gif)",
+    )
+    f.add_argument(
+        "--movie-fps",
+        type=float,
+        default=10.0,
+        metavar="FPS",
+        help="movie frames per second (default 10)",
+    )
+    f.add_argument(
+        "--frame-width",
+        type=int,
+        default=640,
+        metavar="PIXELS",
+        help="frame width in pixels, rounded to a multiple of 16; the height is 1.2 times it "
+        "(default 640)",
+    )
+    f.add_argument(
+        "--frame-detail",
+        action="store_true",
+        help="also draw the proximity rays (full range) and the camera fields",
     )
     p.add_argument("--demo", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_run)
@@ -130,6 +174,7 @@ def cmd_run(args) -> int:
     if spec.world is not None:
         spec.n_robots(load_world(spec.world))  # a bad file fails here, before any output
     chatty = not (args.quiet or args.json)
+    pictures = _pictures(args, spec)
     viewer = _viewer(args, len(seeds))
     if chatty and description:
         print(description, file=sys.stderr)
@@ -137,9 +182,13 @@ def cmd_run(args) -> int:
     t0 = time.perf_counter()
     results: list[TrialResult] = []
     rows = []
+    painters: list[FrameObserver] = []
     try:
         for s in seeds:
             observers = [viewer.observer()] if viewer else []
+            if pictures:
+                painters.append(FrameObserver(pictures, len(seeds)))
+                observers.append(painters[-1])
             r = _run_reported(spec, s, observers, bar)
             results.append(r)
             if args.out:
@@ -163,6 +212,7 @@ def cmd_run(args) -> int:
         "time_mapping": _mapping(results[0]),
         "wall_seconds": wall,
         "out": str(args.out) if args.out else None,
+        **picture_summary(painters),
     }
     if args.json:
         print_json(summary)
@@ -182,6 +232,29 @@ def _run_reported(spec, seed: int, observers: list, bar) -> TrialResult:
     except Exception as e:  # noqa: BLE001  (a bug in a trial: report it, do not dump it)
         context = {"command": "run", "seed": seed, "config": spec.resolved()}
         raise TrialCrashed(seed, describe(spec), write_report(e, context), e) from e
+
+
+def _pictures(args, spec):
+    """The checked ``--frames`` / ``--movie`` options, or None when no picture is asked for."""
+    options = FrameOptions(frames=args.frames, every=args.frame_every, movie=args.movie,
+                           fps=args.movie_fps, width=args.frame_width, detail=args.frame_detail)
+    if not options.active:
+        return None
+    options.check(spec)
+    return options
+
+
+def picture_summary(painters: list[FrameObserver]) -> dict:
+    """Where the frames and movies went, and what painting them cost (empty without any)."""
+    if not painters:
+        return {}
+    return {
+        "frames": [str(p.directory) for p in painters if p.directory is not None],
+        "frame_count": sum(len(p.written) for p in painters),
+        "frames_painted": sum(p.painted for p in painters),
+        "movies": [str(p.movie.path) for p in painters if p.movie is not None],
+        "render_seconds": sum(p.render_seconds for p in painters),
+    }
 
 
 def _viewer(args, runs: int):
@@ -227,6 +300,10 @@ def _print_summary(s: dict, results: list[TrialResult]) -> None:
     )
     if s["out"]:
         print(f"results: {s['out']}")
+    if s.get("frames"):
+        print(f"frames: {', '.join(s['frames'])} ({s['frame_count']} PNG files)")
+    if s.get("movies"):
+        print(f"movie: {', '.join(s['movies'])}")
 
 
 def _fmt(x: float) -> str:

@@ -187,11 +187,21 @@ class RerunSession:
         except Exception as e:  # rerun raises a plain error on timeout
             print(f"rerun: the viewer did not take the whole recording ({e})", file=sys.stderr)
 
+    def web_url(self) -> str:
+        """The page that shows this session's recordings in a browser.
+
+        The served page alone opens the viewer's welcome screen: the data stream must be
+        named in its ``url`` query (checked in a real browser by ``tests/test_browser.py``).
+        """
+        from urllib.parse import quote
+
+        return f"http://localhost:{WEB_PORT}/?url={quote(self.url or '', safe='')}"
+
     def wait(self) -> None:
         """With ``serve``, keep serving until Ctrl-C; otherwise return at once."""
         if self.target.mode != "serve" or self.url is None:
             return
-        print(f"rerun: web viewer at http://localhost:{WEB_PORT} (native: rerun {self.url}); "
+        print(f"rerun: web viewer at {self.web_url()} (native: rerun {self.url}); "
               "Ctrl-C to stop", file=sys.stderr)
         try:
             while True:
