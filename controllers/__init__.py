@@ -1,3 +1,5 @@
-"""The foraging controllers, one module each, registered by name on import."""
+"""The foraging controllers, one module each, listed by name in ``epuck_swarm.catalogue``.
 
-from . import desert_ant, honey_bee, naive  # noqa: F401
+Importing this package imports none of them: the registry imports a controller's module
+the first time its name is asked for (``epuck_swarm.registry.get``).
+"""

@@ -14,7 +14,7 @@ from enum import Enum
 import numpy as np
 
 from epuck_swarm.contract import STOP, Action, Kind, Perception, steer
-from epuck_swarm.registry import ControllerSpec, register
+from epuck_swarm.registry import ControllerSpec
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
 
@@ -203,4 +203,5 @@ def build_swarm(params: DesertAntParams, item_types: list[Kind],
     return [DesertAnt(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
 
 
-SPEC = register(ControllerSpec(SECTION, DesertAntParams, build_swarm))
+SPEC = ControllerSpec(SECTION, DesertAntParams, build_swarm, states=tuple(s.value for s in State),
+                      roles=(DesertAnt.role,))

@@ -9,7 +9,8 @@ loads or searches locally, homes and returns, until the site runs dry; then it w
 
 Item-type division of labour (SPEC 4.3 rules 1-3): a P scout turns NP after f_max fruitless
 steps; an NP employed forager turns P when it fails to relocate its site or sees a P item; only
-P sites are danced. The robots communicate only through :class:`Dance` broadcasts.
+P sites are danced. The robots communicate only through :class:`Dance` broadcasts (its
+``message_type``).
 """
 
 from __future__ import annotations
@@ -17,12 +18,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
+from typing import NamedTuple
 
 import numpy as np
 
-from epuck_swarm.contract import STOP, Action, Dance, Detection, Kind, Message, Perception, steer
+from epuck_swarm.contract import STOP, Action, Detection, Kind, Message, Perception, steer
 from epuck_swarm.navigation import to_compass
-from epuck_swarm.registry import ControllerSpec, register
+from epuck_swarm.registry import ControllerSpec, FaultHooks, Recruitment
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
 
@@ -36,6 +38,23 @@ _NP = Kind.NP
 _P = Kind.P
 
 SECTION = "honey_bee"
+
+class Dance(NamedTuple):
+    """What a dancing scout advertises: a site, its quality and the item type found there.
+
+    The honey bee's broadcast payload (``ControllerSpec.message_type``); a listener hears it
+    as ``Message.payload``.
+
+    Attributes:
+        site_offset: vector from the dancer to the site in the shared compass frame (cells).
+        quality: the site quality mu in [0, 1].
+        kind: the item type of the site.
+    """
+
+    site_offset: tuple[float, float]
+    quality: float
+    kind: Kind
+
 
 #: What an unloaded scout back at the sink after t_explore becomes (SPEC 10).
 EMPTY_SCOUT_ROLES = ("unemployed", "scout")
@@ -368,10 +387,11 @@ class HoneyBee(StateMachine):
     def _accept(self, message: Message, p: Perception) -> None:
         """Take the dance's site, re-expressed in this robot's own PI frame, mu and type."""
         dx, dy = to_compass(message.bearing, message.distance, p.heading)
-        ox, oy = message.dance.site_offset
+        dance = message.payload
+        ox, oy = dance.site_offset
         self.site = (p.position[0] + dx + ox, p.position[1] + dy + oy)
-        self.quality = message.dance.quality
-        self.item_type = message.dance.kind
+        self.quality = dance.quality
+        self.item_type = dance.kind
 
     # -- employed forager --------------------------------------------------------------
 
@@ -449,4 +469,21 @@ def swarm_measures(swarm: list[HoneyBee]) -> dict[str, float]:
                                    else float("nan"))}
 
 
-SPEC = register(ControllerSpec(SECTION, HoneyBeeParams, build_swarm, swarm_measures))
+def make_faulty(bee: HoneyBee) -> None:
+    """A faulty scout: every site it measures reads mu = 1, so it dances every P site."""
+    bee.faulty_quality = 1.0
+
+
+SPEC = ControllerSpec(
+    SECTION, HoneyBeeParams, build_swarm, swarm_measures,
+    states=tuple(s.value for s in State),
+    roles=tuple(r.value for r in Role),
+    # an unemployed forager waits at the sink: its item type is not being acted on
+    waiting=(State.WAIT.value,),
+    # the dancer recruits; so does a recruit walking to the danced site (SPEC 7)
+    recruitment=Recruitment(recruiting=(State.DANCE.value,), walk=State.LOCATE.value,
+                            recruited_from=Role.UNEMPLOYED.value,
+                            recruited_to=Role.EMPLOYED.value),
+    faults=FaultHooks(targets=tuple(r.value for r in Role), make_faulty=make_faulty),
+    message_type=Dance,
+)

@@ -8,8 +8,9 @@ radians, counter-clockwise positive; a *bearing* is measured from the robot's he
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 
 class Kind(IntEnum):
@@ -34,7 +35,7 @@ ITEM_KINDS = (Kind.P, Kind.NP)
 #: e-puck's ring is not regular (ARGoS lists 17, 50, 90, 150, 210, 270, 310 and 343 degrees,
 #: facts/epuck.md), but the source's site quality mu averages over sensors equally spaced
 #: around the body, and on the grid they are exactly the 8 neighbour directions.
-PROXIMITY_BEARINGS = tuple(j * 3.141592653589793 / 4.0 for j in range(8))
+PROXIMITY_BEARINGS = tuple(j * math.pi / 4.0 for j in range(8))
 
 
 class Detection(NamedTuple):
@@ -68,30 +69,25 @@ class Beacon(NamedTuple):
     at_sink: bool
 
 
-class Dance(NamedTuple):
-    """What a dancing scout advertises: a site, its quality and the item type found there.
-
-    Attributes:
-        site_offset: vector from the dancer to the site in the shared compass frame (cells).
-        quality: the site quality mu in [0, 1].
-        kind: the item type of the site.
-    """
-
-    site_offset: tuple[float, float]
-    quality: float
-    kind: Kind
-
-
 class Message(NamedTuple):
     """A broadcast heard this step, with where its sender is (a range-and-bearing reading).
 
+    Delivery is the same on both backends: a broadcast made in step t (``Action.broadcast``)
+    is heard once, in the Perceptions of step t + 1, by every other robot not destroyed whose
+    centre is within ``sensors.comm_radius`` of the sender's centre; never by the sender. The
+    backends differ only in where the centres are: on the grid they are cell centres (so
+    distances are lattice distances such as 3 or sqrt 2) and the bearing is measured from
+    the receiver's 45-degree heading; in the continuous world they are the bodies' true
+    positions, the sender's taken when it broadcast and the receiver's when it senses.
+
     Attributes:
-        dance: the payload.
+        payload: what the sender broadcast, of its controller's declared ``message_type``
+            (``ControllerSpec``); the backends carry it unread.
         bearing: direction to the sender from the receiver's heading (rad).
         distance: distance to the sender (cells).
     """
 
-    dance: Dance
+    payload: Any
     bearing: float
     distance: float
 
@@ -155,7 +151,10 @@ class Action(NamedTuple):
             at an item to grip it.
         grip: grip an item of this kind if one is in reach (``NOTHING``: no grip).
         release: offload the carried item; it counts only at the sink of its own kind.
-        broadcast: a dance to broadcast to robots within the communication radius.
+        broadcast: a payload to broadcast to robots within the communication radius (see
+            :class:`Message`); its type is the controller's own (``ControllerSpec.
+            message_type``). None broadcasts nothing; any other value, even a falsy one, is
+            sent.
         target: with ``avoid`` off, the distance (cells) to the object driven at, if known.
             The continuous body then still steers around whatever lies nearer than that
             object: its camera sees through gaps between items that its body cannot pass.
@@ -168,7 +167,7 @@ class Action(NamedTuple):
     avoid: bool = True
     grip: Kind = Kind.NOTHING
     release: bool = False
-    broadcast: Dance | None = None
+    broadcast: Any = None
     target: float | None = None
 
 

@@ -1,4 +1,8 @@
-"""Fault injection (SPEC 9 robustness): robots destroyed mid-run and scouts that misreport.
+"""Fault injection (SPEC 9 robustness): robots destroyed mid-run and robots made faulty.
+
+What a faulty robot is, and which roles can be singled out for destruction, each algorithm
+declares in its ``ControllerSpec.faults`` (:class:`~epuck_swarm.registry.FaultHooks`); this
+module names no algorithm.
 
 The ``faults`` parameter section (``--param faults.destroy_fraction=0.3``, design factor
 ``"param.faults.destroy_fraction"``) applies to every algorithm. Sensor and odometry noise are
@@ -15,6 +19,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from . import registry
 from .contract import STOP, Action, Kind, Perception
 from .errors import ConfigError
 from .seeding import FAULTS, stream
@@ -24,8 +29,19 @@ if TYPE_CHECKING:
 
 SECTION = "faults"
 
-#: Which robots ``destroy_fraction`` picks from: all, a honey-bee role, or an item type.
-DESTROY_TARGETS = ("any", "scout", "unemployed", "employed", "P", "NP")
+#: The ``destroy_target`` values every algorithm has: all robots, or an item type.
+ANY, ITEM_TYPES = "any", ("P", "NP")
+
+
+def destroy_targets() -> tuple[str, ...]:
+    """Every ``destroy_target``: ``any``, each controller's declared roles, ``P``, ``NP``.
+
+    A role is allowed with any algorithm (it matches no robot of an algorithm without that
+    role), so one design can cross ``destroy_target`` with every algorithm.
+    """
+    roles = [r for spec in registry.specs() for r in spec.faults.targets]
+    return (ANY, *dict.fromkeys(roles), *ITEM_TYPES)
+
 
 #: The state and role a destroyed robot reports to observers (recorder shares).
 DESTROYED = "destroyed"
@@ -41,13 +57,15 @@ class Faults:
             ``destroy_target`` at that step (all of them if fewer match). 0 destroys none.
         destroy_step: the step after which the robots are destroyed (0: before the first
             step). 5000 (the middle of the source's 10,000-step trial).
-        destroy_target: which robots may be destroyed: ``any``; ``scout``, ``unemployed`` or
-            ``employed`` (honey-bee roles; other algorithms have none, so nothing is
-            destroyed); ``P`` or ``NP`` (robots whose item type is that kind at that step).
+        destroy_target: which robots may be destroyed: ``any``; a role some controller
+            declares as a target (``FaultHooks.targets``; an algorithm without that role
+            has no robot to destroy); ``P`` or ``NP`` (robots whose item type is that kind at
+            that step).
         faulty_scout_fraction: the fraction of the swarm, round(f x n) robots drawn at the
-            start, whose site-quality measurement always reads mu = 1, so as scouts they
-            dance every P site they find and their dances advertise mu = 1. Only the honey bee
-            measures quality; for other algorithms it changes nothing. 0 is none.
+            start, made faulty by the algorithm's ``FaultHooks.make_faulty`` (a scout whose
+            site-quality measurement always reads mu = 1, say, so that it advertises every
+            site it finds; the name is that first use's). For an algorithm without the hook
+            it changes nothing. 0 is none.
     """
 
     destroy_fraction: float = 0.0
@@ -64,9 +82,10 @@ class Faults:
         s = self.destroy_step
         if isinstance(s, bool) or not isinstance(s, int) or s < 0:
             raise ConfigError(f"{SECTION}.destroy_step", s, "an integer >= 0")
-        if self.destroy_target not in DESTROY_TARGETS:
+        targets = destroy_targets()
+        if self.destroy_target not in targets:
             raise ConfigError(f"{SECTION}.destroy_target", self.destroy_target,
-                              ", ".join(DESTROY_TARGETS))
+                              ", ".join(targets))
 
     @property
     def active(self) -> bool:
@@ -97,9 +116,9 @@ class Destroyed:
 
 
 def _matches(controller: Any, target: str) -> bool:
-    if target == "any":
+    if target == ANY:
         return True
-    if target in ("P", "NP"):
+    if target in ITEM_TYPES:
         return controller.item_type == Kind[target]
     return controller.role == target
 
@@ -113,7 +132,7 @@ class FaultInjector:
 
     Attributes:
         destroyed: ids of the robots destroyed (in the order drawn).
-        faulty: ids of the robots whose quality measurement is faulty (honey bee only).
+        faulty: ids of the robots made faulty (none for an algorithm without the hook).
     """
 
     def __init__(self, faults: Faults, seed: int):
@@ -124,16 +143,15 @@ class FaultInjector:
         self._done = False
 
     def start(self, trial: Trial) -> None:
-        """Choose the faulty scouts; destroy at once if ``destroy_step`` is 0."""
+        """Make the faulty robots faulty; destroy at once if ``destroy_step`` is 0."""
         n = len(trial.controllers)
         k = int(round(self.faults.faulty_scout_fraction * n))
-        if k:
+        make_faulty = registry.get(trial.spec.algorithm).faults.make_faulty
+        if k and make_faulty is not None:
             chosen = sorted(self._faulty_rng.choice(n, size=k, replace=False).tolist())
             for i in chosen:
-                c = trial.controllers[i]
-                if hasattr(c, "faulty_quality"):
-                    c.faulty_quality = 1.0
-                    self.faulty.append(i)
+                make_faulty(trial.controllers[i])
+                self.faulty.append(i)
         if self.faults.destroy_step == 0:
             self._destroy(trial)
 

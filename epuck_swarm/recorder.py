@@ -9,26 +9,15 @@ import numpy as np
 
 from worlds.accessible import accessible
 
+from . import registry
 from .contract import ITEM_KINDS, Kind
 from .motion import MotionMeter
 
 if TYPE_CHECKING:
     from .trial import Trial
 
-#: The state of a robot that is idle at the sink (the honey bee's unemployed forager). A
-#: robot is *active* when it is in any other state: it is exploring, carrying, travelling,
-#: searching or dancing, i.e. its item type is being acted on.
-WAITING = "wait"
 #: The state of a robot destroyed by fault injection (``epuck_swarm.faults.DESTROYED``).
 DESTROYED = "destroyed"
-#: The honey bee's dance state (the recruiter's side of recruitment).
-DANCING = "dance"
-#: The state a recruit walks to its advertised site in (the recruit's side).
-LOCATING = "locate"
-#: The roles of a robot before and after it accepts a dance.
-UNEMPLOYED, EMPLOYED = "unemployed", "employed"
-#: Algorithms whose robots wait and recruit, for which the time budgets are recorded.
-RECRUITING_ALGORITHMS = ("honey_bee",)
 
 #: The pick-up columns, parallel lists with one entry per pick-up (not per sample).
 PICKUP_KEYS = ("pickup_t", "pickup_robot", "pickup_kind", "pickup_x", "pickup_y")
@@ -45,18 +34,21 @@ class Recorder:
 
     - ``t``, ``E_P``, ``E_NP``;
     - ``tau``: tau(t) over all robots not destroyed (the SPEC 10 default);
-    - ``tau_active``: tau(t) over the active robots only, those not in the ``wait`` state
-      nor destroyed (NaN when none is active); equal to ``tau`` for algorithms without
-      waiting and runs without faults;
+    - ``tau_active``: tau(t) over the active robots only, those neither in one of the
+      algorithm's ``waiting`` states (``ControllerSpec.waiting``: idle at the sink, the item
+      type not acted on) nor destroyed (NaN when none is active); equal to ``tau`` for
+      algorithms without waiting and runs without faults;
     - ``state:<name>`` and ``role:<name>``: the share of robots in each state and role seen
       so far (0 where empty);
-    - for the honey bee only (SPEC 7 behavioural measures), over the steps so far:
+    - for algorithms that declare a ``ControllerSpec.recruitment`` (SPEC 7 behavioural
+      measures), over the steps so far:
 
       - ``t_wait``: the mean over robots of the share of steps spent waiting;
       - ``t_recruitment``: the mean share of steps spent recruiting, where a robot is
-        recruiting while it dances (the recruiter) and while, having accepted a dance, it
-        walks to the advertised site (the recruit: its steps in ``locate`` from the step
-        its role turns from unemployed to employed until it first leaves ``locate``);
+        recruiting while it is in one of the declared recruiting states (the recruiter)
+        and while, having been recruited, it walks to the advertised site (the recruit: its
+        steps in the walk state from the step its role turns from the declared role before
+        recruitment to the one after, until it first leaves that state);
       - ``t_wait_per_item`` and ``t_recruitment_per_item``: the robot-steps spent waiting
         and recruiting per item delivered (P and NP; NaN before the first delivery).
 
@@ -71,7 +63,7 @@ class Recorder:
     (the Kind value) and ``pickup_x``, ``pickup_y``, the robot's true position (cells).
 
     Pick-ups and time budgets are updated after every step; they cost one ``carried()``
-    array per step (numpy) and, for the honey bee, one read of each robot's state.
+    array per step (numpy) and, with time budgets, one read of each robot's role.
     """
 
     def __init__(self, every: int = 200):
@@ -83,7 +75,9 @@ class Recorder:
         self.series.update({k: [] for k in PICKUP_KEYS})
         self._last = -1
         self._carried: np.ndarray | None = None
-        self._budgets = False
+        self._budgets = None  # the algorithm's Recruitment, when it has one
+        self._waiting: frozenset[str] = frozenset()
+        self._inactive: frozenset[str] = frozenset({DESTROYED})
         self._waited = 0  # robot-steps spent waiting so far
         self._recruiting = 0  # robot-steps spent recruiting so far
         self._recruits: set[int] = set()  # robots walking to a site they were danced
@@ -93,8 +87,11 @@ class Recorder:
         """Take the t = 0 sample and the initial carried items and states."""
         self._carried = np.asarray(trial.backend.carried()).copy()
         self.motion.start(trial)
-        self._budgets = trial.spec.algorithm in RECRUITING_ALGORITHMS
-        if self._budgets:
+        spec = registry.get(trial.spec.algorithm)
+        self._budgets = spec.recruitment
+        self._waiting = frozenset(spec.waiting)
+        self._inactive = self._waiting | {DESTROYED}
+        if self._budgets is not None:
             for key in ("t_wait", "t_recruitment", "t_wait_per_item", "t_recruitment_per_item"):
                 self.series[key] = []
             self._roles = [c.role for c in trial.controllers]
@@ -105,7 +102,7 @@ class Recorder:
         self._pickups(trial)
         states = [c.state for c in trial.controllers]
         self.motion.after_step(trial, states)
-        if self._budgets:
+        if self._budgets is not None:
             self._count_budgets(trial, states)
         if trial.t % self.every == 0:
             self._sample(trial)
@@ -131,14 +128,17 @@ class Recorder:
         self._carried = now.copy()
 
     def _count_budgets(self, trial: Trial, states: list[str]) -> None:
+        r = self._budgets
         roles = [c.role for c in trial.controllers]
-        self._waited += states.count(WAITING)
-        self._recruiting += states.count(DANCING)
+        waiting = self._waiting
+        self._waited += sum(s in waiting for s in states)
+        self._recruiting += sum(states.count(s) for s in r.recruiting)
         recruits = self._recruits
+        walk, before, after = r.walk, r.recruited_from, r.recruited_to
         for i, (was, role, state) in enumerate(zip(self._roles, roles, states, strict=False)):
-            if state != LOCATING:
+            if state != walk:
                 recruits.discard(i)
-            elif was == UNEMPLOYED and role == EMPLOYED:
+            elif was == before and role == after:
                 recruits.add(i)
         self._recruiting += len(recruits)
         self._roles = roles
@@ -154,7 +154,8 @@ class Recorder:
         s["E_NP"].append(led.efficiency(Kind.NP))
         s["tau"].append(trial.tau)
         s["stuck_share"].append(self.motion.period_stuck_share() if trial.t else float("nan"))
-        active = [c for c in controllers if c.state not in (WAITING, DESTROYED)]
+        inactive = self._inactive
+        active = [c for c in controllers if c.state not in inactive]
         s["tau_active"].append(_share(sum(c.item_type == Kind.P for c in active), len(active)))
         # The accessible environment (SPEC 5): what robots can reach without removing an
         # item, as it changes while items are taken (6 ms at Lambda = 500, once per sample).
@@ -169,7 +170,7 @@ class Recorder:
             for key in s:
                 if key.startswith(prefix):
                     s[key].append(counts.get(key[len(prefix):], 0) / n if n else 0.0)
-        if self._budgets:
+        if self._budgets is not None:
             robot_steps = n * trial.t
             delivered = sum(led.delivered[k] for k in ITEM_KINDS)
             s["t_wait"].append(_share(self._waited, robot_steps))

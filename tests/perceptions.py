@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from epuck_swarm.contract import Beacon, Dance, Detection, Kind, Message, Perception
+from controllers.honey_bee import Dance
+from epuck_swarm.contract import Beacon, Detection, Kind, Message, Perception
 
 #: Where the sinks are when a test does not say: straight behind the robot, far away.
 FAR_SINK = Beacon(bearing=math.pi, distance=20.0, at_sink=False)

@@ -12,11 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers.honey_bee import Dance
 from epuck_swarm.backends.grid import TIME_MAPPING, GridBackend, GridOptions
 from epuck_swarm.backends.grid_tables import first_hit_table, linear_reading, reading_table
 from epuck_swarm.cli import main
 from epuck_swarm.config import Engine, engine_with
-from epuck_swarm.contract import STOP, Action, Beacon, Dance, Kind, Perception
+from epuck_swarm.contract import STOP, Action, Beacon, Kind, Perception
 from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
 from epuck_swarm.world import World, nest_layout
@@ -267,7 +268,7 @@ def test_broadcast_heard_within_radius_with_sender_bearing():
     ps = b.sense()
     assert ps[0].messages == () and ps[2].messages == ()
     (m,) = ps[1].messages
-    assert m.dance == dance and m.distance == pytest.approx(3.0)
+    assert m.payload == dance and m.distance == pytest.approx(3.0)
     assert m.bearing == pytest.approx(-math.pi / 2)
     assert b.sense()[1].messages == ()  # heard once
 

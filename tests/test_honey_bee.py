@@ -14,6 +14,7 @@ from perceptions import dance_heard, perceive, rng, run, seen, sink
 from controllers import moves
 from controllers.honey_bee import (
     SPEC,
+    Dance,
     HoneyBee,
     HoneyBeeParams,
     Role,
@@ -22,7 +23,7 @@ from controllers.honey_bee import (
     swarm_measures,
 )
 from epuck_swarm import registry
-from epuck_swarm.contract import STOP, Action, Dance, Kind, Message
+from epuck_swarm.contract import STOP, Action, Kind, Message
 from epuck_swarm.errors import ConfigError
 from epuck_swarm.seeding import UniformDraws
 

@@ -399,11 +399,12 @@ class ContinuousBackend:
         self._carried[i] = 0
 
     def _broadcast(self, actions: Sequence[Action], pose: np.ndarray) -> None:
-        """Remember this step's dances with where each dancer stood when it sent them.
+        """Remember this step's broadcasts with where each sender stood when it sent them.
 
         They are heard at the next ``sense``, where the range and bearing are measured from
         each receiver's pose at that moment, so a receiver that moved in between still gets
-        the sender's position right (the dance's site offset is from that position).
+        the sender's position right (a payload that gives a place relative to its sender
+        gives it from there).
         """
         self._pending = [(pose[i, 0], pose[i, 1], i, a.broadcast)
                          for i, a in enumerate(actions) if a.broadcast is not None]
@@ -411,14 +412,14 @@ class ContinuousBackend:
     def _deliver(self, pose: np.ndarray) -> list[list[Message]]:
         inbox: list[list[Message]] = [[] for _ in range(self.n_robots)]
         radius = self.engine.sensors.comm_radius
-        for sx, sy, s, dance in self._pending:
+        for sx, sy, s, payload in self._pending:
             dx = sx - pose[:, 0]
             dy = sy - pose[:, 1]
             dist = np.hypot(dx, dy)
             bearing = (np.arctan2(dy, dx) - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
             for r in np.flatnonzero(dist <= radius).tolist():
                 if r != s:
-                    inbox[r].append(Message(dance, float(bearing[r]), float(dist[r])))
+                    inbox[r].append(Message(payload, float(bearing[r]), float(dist[r])))
         self._pending = []
         return inbox
 

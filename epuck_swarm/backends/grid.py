@@ -47,7 +47,7 @@ from itertools import compress
 import numpy as np
 
 from ..config import Engine, GridOptions
-from ..contract import STOP, Action, Dance, Kind, Perception
+from ..contract import STOP, Action, Kind, Perception
 from ..errors import ConfigError
 from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
@@ -123,7 +123,7 @@ class GridBackend:
         self._carry = np.zeros(self.n_robots, dtype=np.int8)
         self.ledger = ItemLedger({Kind.P: world.count(Kind.P), Kind.NP: world.count(Kind.NP)})
         self._sinks = {s.kind: s for s in world.sinks}
-        self._outbox: list[tuple[int, Dance]] = []
+        self._outbox: list[tuple[int, object]] = []
         self._builder = PerceptionBuilder(self)
         #: Robots destroyed by :meth:`disable`.
         self.disabled = np.zeros(self.n_robots, dtype=bool)
@@ -206,8 +206,8 @@ class GridBackend:
             out = [None if d else p for p, d in zip(out, self.disabled.tolist(), strict=True)]
         return out
 
-    def take_outbox(self) -> list[tuple[int, Dance]]:
-        """The broadcasts of the last step (sender, dance), emptied (used by sense)."""
+    def take_outbox(self) -> list[tuple[int, object]]:
+        """The broadcasts of the last step (sender, payload), emptied (used by sense)."""
         out, self._outbox = self._outbox, []
         return out
 
@@ -220,11 +220,14 @@ class GridBackend:
                                                        strict=True)]
         columns = list(zip(*actions, strict=True))  # one tuple per Action field, at C speed
         headings, speeds, avoids, grips, releases, broadcasts = columns[:6]
-        # NOTHING, False and None are falsy; counting NOTHING skips Enum truthiness (slow)
-        if grips.count(_NO_GRIP) != len(grips) or any(releases) or any(broadcasts):
+        # NOTHING and False are falsy; counting NOTHING skips Enum truthiness (slow). A
+        # broadcast is anything but None, a falsy payload (0, "") included.
+        silent = broadcasts.count(None) == len(broadcasts)
+        if grips.count(_NO_GRIP) != len(grips) or any(releases) or not silent:
             robots = range(len(actions))
+            sent = () if silent else [b is not None for b in broadcasts]
             special = sorted({*compress(robots, grips), *compress(robots, releases),
-                              *compress(robots, broadcasts)})
+                              *compress(robots, sent)})
             self._special(actions, special)
         self._move(headings, speeds, avoids)
 

@@ -236,7 +236,7 @@ class PerceptionBuilder:
         heading = b._h * (math.pi / 4)
         radius = b.engine.sensors.comm_radius
         inbox: dict[int, list[Message]] = {}
-        for sender, dance in out:
+        for sender, payload in out:
             vec = c[sender] - c
             dist = np.hypot(vec[:, 0], vec[:, 1])
             near = dist <= radius + EDGE_EPS
@@ -246,5 +246,5 @@ class PerceptionBuilder:
                 continue
             bearing = wrap_array(np.arctan2(vec[rec, 1], vec[rec, 0]) - heading[rec]).tolist()
             for r, be, d in zip(rec.tolist(), bearing, dist[rec].tolist(), strict=True):
-                inbox.setdefault(r, []).append(Message(dance, be, d))
+                inbox.setdefault(r, []).append(Message(payload, be, d))
         return {r: tuple(v) for r, v in inbox.items()}

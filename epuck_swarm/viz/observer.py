@@ -268,17 +268,24 @@ class RerunObserver:
             arc = xy[:, None, :] + sensors.camera_range * np.stack([np.cos(a), np.sin(a)], -1)
             fields = np.concatenate([xy[:, None, :], arc, xy[:, None, :]], axis=1)
         rec.log(CAMERA, rr.LineStrips2D(fields, radii=DETAIL_WIDTH, colors=[CAMERA_COLOR]))
-        dancers = [(i, a.broadcast) for i, a in enumerate(trial.actions)
+        # Any broadcast draws its communication disc; a payload that advertises a place
+        # relative to its sender (a ``site_offset``, as the honey bee's dance) its arrow too.
+        senders = [(i, a.broadcast) for i, a in enumerate(trial.actions)
                    if a.broadcast is not None and i < len(xy)]
-        idx = np.array([i for i, _ in dancers], dtype=np.int64)
-        offsets = np.array([d.site_offset for _, d in dancers], dtype=float).reshape(-1, 2)
+        idx = np.array([i for i, _ in senders], dtype=np.int64)
+        sited = [(i, off) for i, m in senders
+                 if (off := getattr(m, "site_offset", None)) is not None]
         if idx.size:
             discs = xy[idx][:, None, :] + _circle(sensors.comm_radius)[None]
             rec.log(DANCES, rr.LineStrips2D(discs, radii=DETAIL_WIDTH, colors=[DANCE_COLOR]))
-            rec.log(DANCE_SITES, rr.Arrows2D(origins=xy[idx], vectors=offsets,
-                                             colors=[DANCE_COLOR]))
         else:  # an empty batch is not written at all: clear, or the last dance stays drawn
             rec.log(DANCES, rr.Clear(recursive=False))
+        if sited:
+            at = np.array([i for i, _ in sited], dtype=np.int64)
+            offsets = np.array([o for _, o in sited], dtype=float).reshape(-1, 2)
+            rec.log(DANCE_SITES, rr.Arrows2D(origins=xy[at], vectors=offsets,
+                                             colors=[DANCE_COLOR]))
+        else:
             rec.log(DANCE_SITES, rr.Clear(recursive=False))
         known = [(i, s) for i, c in enumerate(trial.controllers)
                  if (s := getattr(c, "site", None)) is not None and i < len(xy)]
