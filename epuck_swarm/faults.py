@@ -82,10 +82,10 @@ class Faults:
         s = self.destroy_step
         if isinstance(s, bool) or not isinstance(s, int) or s < 0:
             raise ConfigError(f"{SECTION}.destroy_step", s, "an integer >= 0")
-        targets = destroy_targets()
-        if self.destroy_target not in targets:
-            raise ConfigError(f"{SECTION}.destroy_target", self.destroy_target,
-                              ", ".join(targets))
+        target = self.destroy_target
+        # a role is looked up only when named: that imports every controller's module
+        if target not in (ANY, *ITEM_TYPES) and target not in destroy_targets():
+            raise ConfigError(f"{SECTION}.destroy_target", target, ", ".join(destroy_targets()))
 
     @property
     def active(self) -> bool:

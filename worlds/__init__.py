@@ -1,15 +1,18 @@
 """World generators (the source's four item distributions) and scenario files.
 
 ``generate(distribution, size, density, ratio, seed)`` is the one entry point; each generator
-lives in its own module and registers itself in :data:`GENERATORS`.
+lives in its own module, listed in :data:`epuck_swarm.catalogue.GENERATORS`, and registers
+itself in :data:`GENERATORS` when :func:`load_generators` imports it.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 
 import numpy as np
 
+from epuck_swarm import catalogue
 from epuck_swarm.errors import ConfigError
 from epuck_swarm.seeding import WORLD, check_seed, stream
 from epuck_swarm.world import World, nest_layout, reserved_mask
@@ -27,6 +30,13 @@ def register(name: str):
         return fn
 
     return deco
+
+
+def load_generators() -> dict[str, Callable[..., np.ndarray | tuple[np.ndarray, dict]]]:
+    """Import every generator module of the catalogue (each registers itself once)."""
+    for module in catalogue.GENERATORS.values():
+        importlib.import_module(module)
+    return GENERATORS
 
 
 def check_density(density: object, field: str = "--density") -> float:
@@ -54,8 +64,7 @@ def generate(distribution: str, size: int, density: float, ratio: float, seed: i
     Raises:
         ConfigError: for an unknown distribution or a value out of range.
     """
-    from . import clustered, gaussian, uniform, vein  # noqa: F401  (register the generators)
-
+    load_generators()
     if distribution not in GENERATORS:
         raise ConfigError("--distribution", distribution, ", ".join(sorted(GENERATORS)))
     sinks, start = nest_layout(size)

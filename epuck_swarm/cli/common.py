@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .. import catalogue
 from ..config import split_params
 from ..errors import ConfigError
 from ..runspec import RunSpec
@@ -21,13 +22,14 @@ def add_spec_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("trial configuration (flags override a scenario file)")
     g.add_argument(
         "--algorithm",
-        help=f"controller: naive, desert_ant, honey_bee (default {d['algorithm'].default})",
+        help=f"controller: {', '.join(catalogue.CONTROLLERS)} "
+        f"(default {d['algorithm'].default})",
     )
     g.add_argument("--backend", help=f"continuous or grid (default {d['backend'].default})")
     g.add_argument(
         "--distribution",
-        help="item distribution epsilon: uniform, gaussian, vein, "
-        f"clustered (default {d['distribution'].default})",
+        help=f"item distribution epsilon: {', '.join(catalogue.GENERATORS)} "
+        f"(default {d['distribution'].default})",
     )
     g.add_argument(
         "--size",

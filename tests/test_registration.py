@@ -1,0 +1,61 @@
+"""Registration without a cycle: every module of controllers/ and worlds/ is in the catalogue."""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import subprocess
+import sys
+from pathlib import Path
+
+import controllers
+import worlds
+from epuck_swarm import catalogue, registry
+from epuck_swarm.registry import ControllerSpec
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _modules(package) -> list[str]:
+    return [f"{package.__name__}.{m.name}" for m in pkgutil.iter_modules(package.__path__)]
+
+
+def test_every_controller_module_is_registered():
+    """VMAS's test_all_scenarios_included: a module with a SPEC must be in the catalogue."""
+    defining = {}
+    for name in _modules(controllers):
+        spec = getattr(importlib.import_module(name), "SPEC", None)
+        if isinstance(spec, ControllerSpec):
+            defining[spec.name] = name
+    assert defining == catalogue.CONTROLLERS
+    for name, module in catalogue.CONTROLLERS.items():
+        assert registry.get(name) is importlib.import_module(module).SPEC
+
+
+def test_every_world_generator_module_is_registered():
+    for name in _modules(worlds):
+        importlib.import_module(name)  # a generator module not listed would register here
+    found = {name: fn.__module__ for name, fn in worlds.GENERATORS.items()}
+    assert found == catalogue.GENERATORS
+
+
+def _fresh(code: str) -> str:
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT)
+    return out.stdout.strip()
+
+
+def test_the_registry_imports_no_controller_and_a_controller_imports_alone():
+    code = ("import sys; from epuck_swarm import registry, trial, recorder, faults; "
+            "names = registry.names(); "
+            "print(names, any(m.startswith('controllers.') for m in sys.modules))")
+    assert _fresh(code) == "['desert_ant', 'honey_bee', 'naive'] False"
+    # each controller module imports first, on its own (no cycle through the registry)
+    for module in catalogue.CONTROLLERS.values():
+        assert _fresh(f"import {module} as m; print(m.SPEC.name)") in catalogue.CONTROLLERS
+
+
+def test_get_imports_only_the_asked_module():
+    code = ("import sys; from epuck_swarm import registry; registry.get('naive'); "
+            "print(sorted(m for m in sys.modules if m.startswith('controllers.')))")
+    assert "controllers.honey_bee" not in _fresh(code)
