@@ -4,6 +4,11 @@ These are the only types that cross between a controller and a backend. Lengths 
 (one cell is one robot diameter) and time in steps (the time to cross one cell at cruise
 speed), so a controller runs unchanged on the continuous and the grid backend. Angles are
 radians, counter-clockwise positive; a *bearing* is measured from the robot's heading.
+
+Both backends give a controller the same senses and the same body; ``tests/test_conformance.py``
+runs the same hand-built scenes on both. Where a discretised body cannot behave as the
+continuous one, the attribute's docstring below says how each backend behaves, under
+"Backends:", and the conformance suite asserts exactly that.
 """
 
 from __future__ import annotations
@@ -61,7 +66,11 @@ class Beacon(NamedTuple):
     Attributes:
         bearing: direction to the sink's centre from the heading (rad).
         distance: distance to the sink's centre (cells).
-        at_sink: whether the robot is close enough to offload into this sink.
+        at_sink: whether the robot is close enough to offload into this sink. Both
+            backends: true on the row of cells next to the sink, false two rows away.
+            Backends: on the grid, the robot's cell is on or 8-adjacent to a cell of the
+            sink; in the continuous world, the robot's centre is within
+            ``physics.sink_reach`` (1 cell) of the sink's rectangle.
     """
 
     bearing: float
@@ -101,16 +110,35 @@ class Perception(NamedTuple):
 
     Attributes:
         proximity: the 8 distance-sensor readings k_j in [0, 1] (0 nothing in range, 1 touching),
-            in the order of :data:`PROXIMITY_BEARINGS`.
+            in the order of :data:`PROXIMITY_BEARINGS`: k = 1 - g / ``sensors.proximity_range``
+            for the gap g to the nearest object along sensor j's direction, 0 beyond range.
+            Backends: in the continuous world g is the free distance along the sensor's ray
+            from the body's surface to the object's (an item is a square of
+            ``physics.item_size``), so an item in the next cell reads 1 - (1 - 0.25 - 0.5) / 5
+            = 0.95; on the grid the sensor looks along neighbour direction j and g is the
+            free cells between the robot's cell and the object's, times the step (1, or
+            sqrt 2 diagonally), so an object in the next cell reads 1.
         proximity_kinds: what each distance sensor sees.
-        camera: unoccluded objects within camera range, nearest first.
-        loadable: item kinds the gripper could take right now.
+        camera: unoccluded objects within camera range, nearest first, with the bearing and
+            the distance of the object's centre; an object is occluded when the line of
+            sight between the centres crosses another occupied cell. The same on both
+            backends (on the grid, robots stand on cell centres).
+        loadable: item kinds the gripper could take right now. Backends: on the grid, the
+            kinds of the items in the 8 neighbouring cells, behind and diagonal ones included
+            (a grid robot turns on the spot within its step); in the continuous world, the
+            items in front: centre within ``physics.gripper_reach`` beyond the body's surface
+            and within ``physics.gripper_half_angle`` of the heading, so only the next cell
+            straight ahead.
         sink_p: the beacon of the P sink.
         sink_np: the beacon of the NP sink.
         carrying: the kind of the carried item, or ``NOTHING``.
         position: the path-integration estimate of the robot's position (cells) in its own
-            compass frame, whose origin is where the robot started.
-        heading: the path-integration estimate of the heading in the same frame (rad).
+            compass frame, whose origin is where the robot started. Backends: without
+            ``physics.odometry_noise`` it is exact on the grid (the cell offset from the start
+            cell); in the continuous world it comes from wheel odometry, within 1 % of the
+            distance travelled.
+        heading: the path-integration estimate of the heading in the same frame (rad); exact
+            on the grid, from odometry in the continuous world.
         messages: broadcasts heard this step.
     """
 
@@ -146,6 +174,11 @@ class Action(NamedTuple):
 
     Attributes:
         heading: the global attractor as a bearing from the current heading (rad); None stops.
+            A body never enters an obstacle (an item, a robot, a wall). Backends: on the grid
+            a move into an occupied cell is refused and the robot stays on its cell; in the
+            continuous world the robot drives up to contact and stops there. After ``STOP``
+            the grid robot stands at once; the continuous one brakes within that step (it
+            coasts about a hundredth of a cell) and stands from the next.
         speed: fraction of cruise speed in [0, 1].
         avoid: steer around obstacles with the flocking attractors; off when driving straight
             at an item to grip it.

@@ -13,6 +13,7 @@ from epuck_swarm.errors import ConfigError
 from epuck_swarm.faults import FaultInjector
 from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
+from tests.test_conformance import check_acts, check_deterministic, check_parameters
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "controllers.md"
 SMALL = dict(size=14, density=0.3, swarm_density=0.6, steps=120, record_every=40)
@@ -106,3 +107,12 @@ def test_a_file_without_a_spec_is_refused(tmp_path):
         registry.load_file(empty)
     sys.modules.pop("nothing", None)
     assert "nothing" not in registry.names()
+
+
+@pytest.mark.parametrize("backend", ["grid", "continuous"])
+def test_it_passes_the_controller_suite(caller, backend):
+    """The checks test_conformance.py runs over registry.names(), on the new algorithm."""
+    check_acts("caller", backend)
+    check_deterministic("caller", backend)
+    if backend == "grid":
+        check_parameters("caller")

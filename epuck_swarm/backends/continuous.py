@@ -44,6 +44,9 @@ _ROBOT_CAT = 0b001
 _ITEM_CAT = 0b010
 _WALL_CAT = 0b100
 
+#: Slack for a distance exactly on a range limit (cells), as the grid's ``EDGE_EPS``.
+_EDGE_EPS = 1e-9
+
 _KIND_OF = tuple(Kind)  # Kind by value without the Enum call (hot loop)
 
 _LOADABLE = {
@@ -411,7 +414,9 @@ class ContinuousBackend:
 
     def _deliver(self, pose: np.ndarray) -> list[list[Message]]:
         inbox: list[list[Message]] = [[] for _ in range(self.n_robots)]
-        radius = self.engine.sensors.comm_radius
+        # inclusive, as on the grid: a receiver exactly at the radius hears (the distance
+        # of two bodies placed 5 cells apart comes out of metres a rounding error above 5)
+        radius = self.engine.sensors.comm_radius + _EDGE_EPS
         for sx, sy, s, payload in self._pending:
             dx = sx - pose[:, 0]
             dy = sy - pose[:, 1]
