@@ -17,6 +17,8 @@ import time
 
 import numpy as np
 
+from .cli import os_error
+from .errors import ConfigError
 from .runspec import RunSpec
 from .trial import Trial
 
@@ -102,8 +104,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--algorithm", default="naive", help="controller (default naive)")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     a = p.parse_args(argv)
-    result = stress(a.robots, a.density, a.size, a.ticks, a.check_every, a.algorithm, a.seed)
-    print(json.dumps(result))
+    try:
+        result = stress(a.robots, a.density, a.size, a.ticks, a.check_every, a.algorithm,
+                        a.seed)
+        print(json.dumps(result))
+    except ConfigError as e:  # a bad flag: one line and exit 2, as the epuck-swarm command
+        print(f"{p.prog}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"{p.prog}: error: {os_error(e)}", file=sys.stderr)
+        return 2
     return 1 if result["escaped"] or result["tunnelled"] else 0
 
 

@@ -7,9 +7,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+import numpy as np
+
 from . import registry
 from .backends import Backend, make_backend
-from .contract import STOP, Action, Controller, Kind
+from .contract import ITEM_KINDS, STOP, Action, Controller, Kind
 from .faults import Destroyed, FaultInjector
 from .recorder import Recorder
 from .runspec import RunSpec
@@ -88,15 +90,39 @@ class Trial:
             recorder = Recorder(self.spec.record_every)
             self.observers.insert(0, recorder)
         t0 = time.perf_counter()
+        every = self.spec.record_every
+        self.check_items()
         for obs in self.observers:
             obs.start(self)
         while self.t < self.spec.steps:
             self.step()
+            if self.t % every == 0:
+                self.check_items()
             if progress is not None:
                 progress(1)
+        self.check_items()
         for obs in self.observers:
             obs.finish(self)
         return TrialResult.of(self, recorder, time.perf_counter() - t0)
+
+    def check_items(self) -> None:
+        """Assert that no item was lost or duplicated (``ItemLedger.check``), now.
+
+        :meth:`run` calls it at the start, at every record sample and at the end, so a
+        broken task rule fails the run that broke it instead of skewing its results. It
+        counts the lattice once (``world_counts``) and the carried items once: about 1.4 ms
+        at Lambda = 500 on the grid (whose step takes 7 ms with 100 robots), 0.1 % of a run
+        sampled every 200 steps, 0.005 % on the continuous backend
+        (``tests/test_reliability.py`` holds it under 1 %).
+        """
+        b = self.backend
+        b.ledger.check(b.world_counts())
+        carried = np.asarray(b.carried())
+        for k in ITEM_KINDS:
+            held = int(np.count_nonzero(carried == k))
+            if held != b.ledger.carried[k]:
+                raise AssertionError(f"item accounting broken for {k.name}: robots carry "
+                                     f"{held}, the ledger says {b.ledger.carried[k]}")
 
     def disable(self, ids: Sequence[int]) -> None:
         """Destroy robots (fault injection): the backend stops sensing and moving them.

@@ -9,9 +9,12 @@ import time
 import pandas as pd
 import pytest
 
+from epuck_swarm.contract import Kind
 from epuck_swarm.design import load_design
 from epuck_swarm.results import read_results
+from epuck_swarm.runspec import RunSpec
 from epuck_swarm.sweep import finished_ids, run_sweep
+from epuck_swarm.trial import Trial
 
 BOTH = """\
 description = "determinism on both backends, faults and noise included"
@@ -123,3 +126,83 @@ def test_same_seed_identical_in_another_process(backend):
     outs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True).stdout for _ in range(2)]
     assert outs[0] == outs[1] and outs[0].strip()
+
+
+# --------------------------------------------------------------------- item accounting
+class _Thief:
+    """An observer that breaks conservation at one step, as a buggy task rule would."""
+
+    def __init__(self, at: int):
+        self.at = at
+
+    def start(self, trial):
+        pass
+
+    def after_step(self, trial):
+        if trial.t == self.at:
+            trial.backend.ledger.delivered[Kind.P] += 1
+
+    def finish(self, trial):
+        pass
+
+
+@pytest.mark.parametrize("backend", ["grid", "continuous"])
+def test_every_trial_checks_the_items_at_each_record_sample(backend):
+    spec = RunSpec(backend=backend, size=12, steps=30, record_every=10)
+    trial = Trial.build(spec, 0, observers=[_Thief(at=12)])
+    with pytest.raises(AssertionError, match="item accounting broken for P"):
+        trial.run()
+    assert trial.t == 20  # caught at the first sample after the theft
+
+
+def test_the_item_check_costs_under_one_percent():
+    spec = RunSpec(backend="grid", size=200, density=0.5, swarm_density=0.25, steps=200)
+    trial = Trial.build(spec, 0)
+    t0 = time.perf_counter()
+    for _ in range(50):
+        trial.step()
+    step = (time.perf_counter() - t0) / 50
+    t0 = time.perf_counter()
+    for _ in range(20):
+        trial.check_items()
+    check = (time.perf_counter() - t0) / 20
+    assert check < 0.01 * spec.record_every * step, (check, step)
+
+
+# --------------------------------------------------------------------- outputs
+def _cli(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "epuck_swarm", *argv], capture_output=True,
+                          text=True, timeout=120)
+
+
+@pytest.mark.parametrize("where", ["directory", "under_a_file"])
+def test_run_out_checked_before_the_trial(tmp_path, where):
+    target = tmp_path
+    if where == "under_a_file":
+        (tmp_path / "file").write_text("")
+        target = tmp_path / "file" / "x.parquet"
+    t0 = time.perf_counter()
+    # a million steps would take minutes: the error comes before the trial
+    out = _cli("run", "--size", "12", "--steps", "1000000", "--quiet", "--out", str(target))
+    assert time.perf_counter() - t0 < 60
+    assert out.returncode == 2 and out.stdout == ""
+    err = out.stderr.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert err.startswith("epuck-swarm: error: --out:") and str(target) in err
+
+
+def test_an_os_error_while_writing_is_one_line_and_exit_2(tmp_path):
+    target = tmp_path / ("x" * 250 + ".parquet")  # a name the file system refuses
+    out = _cli("run", "--size", "12", "--steps", "3", "--quiet", "--out", str(target))
+    assert out.returncode == 2
+    err = out.stderr.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert err.startswith("epuck-swarm: error: ") and "name too long" in err.lower()
+
+
+def test_the_stress_script_reports_a_bad_flag_on_one_line():
+    out = subprocess.run([sys.executable, "-m", "epuck_swarm.stress", "--algorithm", "king",
+                          "--size", "12", "--robots", "2", "--ticks", "7"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert out.stderr.strip().endswith("allowed: desert_ant, honey_bee, naive")

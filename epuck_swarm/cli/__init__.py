@@ -1,6 +1,7 @@
 """The ``epuck-swarm`` command line. Each subcommand lives in its own module here.
 
-Every user error becomes one line on stderr and exit code 2; no traceback. An unexpected
+Every user error, a file that cannot be read or written (``OSError``) included, becomes one
+line on stderr and exit code 2; no traceback. An unexpected
 error (a bug) becomes one line naming the file its traceback was written to, and exit code 1.
 """
 
@@ -38,6 +39,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def os_error(e: OSError) -> str:
+    """One line for a failed file operation: what failed, on which path."""
+    where = ": ".join(str(f) for f in (e.filename, e.filename2) if f is not None)
+    what = e.strerror or one_line(e)
+    return f"{where}: {what}" if where else what
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -52,6 +60,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except ConfigError as e:
         print(f"epuck-swarm: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a file the user named cannot be read or written: their error
+        print(f"epuck-swarm: error: {os_error(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("epuck-swarm: interrupted", file=sys.stderr)

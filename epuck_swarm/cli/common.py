@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -154,6 +155,29 @@ def clean_json(value: Any) -> Any:
     if hasattr(value, "item"):  # numpy scalars
         return clean_json(value.item())
     return value
+
+
+def check_output_file(path: Path, field: str = "--out") -> Path:
+    """Refuse, before any run, an output file that could not be written at the end.
+
+    ``path`` must not be a directory, and its nearest existing ancestor must be a directory
+    this process may write to (the missing ones are created when the file is written).
+    Anything else would cost the whole trial and then fail.
+
+    Raises:
+        ConfigError: naming ``field``.
+    """
+    allowed = "a file path in a writable directory"
+    if path.is_dir():
+        raise ConfigError(field, str(path), f"{allowed} (this is a directory)")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ConfigError(field, str(path), f"{allowed} (this file is read-only)")
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(field, str(path), f"{allowed} ({parent} is not one)")
+    return path
 
 
 def print_json(obj: Any) -> None:

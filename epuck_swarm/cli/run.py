@@ -15,7 +15,14 @@ from ..errors import ConfigError
 from ..results import to_row, write_parquet
 from ..trial import TrialResult, run_one
 from ..world import load_world
-from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_from_args
+from .common import (
+    add_spec_flags,
+    check_output_file,
+    print_json,
+    progress_bar,
+    seeds_for,
+    spec_from_args,
+)
 
 
 def add_parser(sub) -> None:
@@ -129,6 +136,8 @@ def cmd_run(args) -> int:
     seeds = seeds_for(seed, runs)
     if spec.world is not None:
         spec.n_robots(load_world(spec.world))  # a bad file fails here, before any output
+    if args.out:
+        check_output_file(args.out)  # a directory or an unwritable place: before any run
     chatty = not (args.quiet or args.json)
     viewer = _viewer(args, len(seeds))
     if chatty and description:
