@@ -16,8 +16,6 @@ from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
 from epuck_swarm.world import World
 
-pytest.importorskip("pymunk")
-
 #: Two pick-ups of one robot this close (cells) count as the same site.
 SAME_SITE = 3.0
 

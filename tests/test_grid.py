@@ -313,7 +313,6 @@ def test_scenario_b_honey_bee_beats_naive():
 
 
 def test_compare_runs_both_backends(tmp_path, capsys):
-    pytest.importorskip("pymunk")
     from worlds.scenario import SCENARIO_DIR
 
     png = tmp_path / "cmp.png"

@@ -79,12 +79,7 @@ def make_backend(name: str, world: World, engine: Engine, n_robots: int, seed: i
 
         return ContinuousBackend(world, engine, n_robots, seed)
     if name == "grid":
-        try:
-            from .grid import GridBackend
-        except ModuleNotFoundError as e:
-            if e.name != f"{__name__}.grid":
-                raise
-            raise ConfigError("--backend", name, "continuous (the grid backend is not built "
-                              "yet)") from None
+        from .grid import GridBackend
+
         return GridBackend(world, engine, n_robots, seed)
     raise ConfigError("--backend", name, ", ".join(BACKENDS))

@@ -2,8 +2,12 @@
 
 Robots are dynamic discs driven like a differential-drive robot: each tick the flocking
 attractors pick a direction, a heading controller turns it into wheel speeds within the
-wheel limit, and each body's ``velocity_func`` applies them before Chipmunk's contact solver
-(setting velocities before ``step`` lets robots sink into obstacles; facts/pymunk.md).
+wheel limit, and one ``pymunk.batch`` write sets them as the velocities of the robots'
+kinematic control bodies, each tied to its robot by a pivot and a gear joint of bounded
+force (pymunk's tank example), so that contacts win over the motors and a robot pushing an
+obstacle stalls instead of sinking into it (setting the robots' own velocities before
+``step`` lets them sink in; a ``velocity_func`` per body would cost about 9 us each;
+facts/pymunk.md).
 Items are static squares on the lattice; a gripped item leaves the static index and rides
 in front of its robot as part of its body. Sensing is numpy over all robots at once
 (``sensing.py``), so a tick's cost does not grow with the number of items.
@@ -191,6 +195,7 @@ class ContinuousBackend:
         self._carried_shape: list[pymunk.Shape | None] = [None] * self.n_robots
         self._buf = pymunk.batch.Buffer()
         self._set_buf = pymunk.batch.Buffer()
+        self._vel: np.ndarray | None = None  # the velocities _set_buf exports
         pose = self.poses()
         self._odo_prev = pose.copy()
         # The PI frame: origin at the start position, oriented by the compass.
@@ -472,9 +477,14 @@ class ContinuousBackend:
         vals[rows, 3] = v * np.cos(th)
         vals[rows, 4] = v * np.sin(th)
         vals[rows, 5] = w
-        out = np.ascontiguousarray(vals[:, 3:6])
-        self._set_buf = pymunk.batch.Buffer()
-        self._set_buf.set_float_buf(out)
+        vel = self._vel
+        if vel is None or vel.shape[0] != vals.shape[0]:
+            # One buffer for the run, written in place each tick, instead of a new Buffer
+            # (two C arrays allocated) per tick; the body count never changes in a run.
+            vel = self._vel = np.ascontiguousarray(vals[:, 3:6])
+            self._set_buf.set_float_buf(vel)
+        else:
+            vel[...] = vals[:, 3:6]
         pymunk.batch.set_space_bodies(
             self.space,
             pymunk.batch.BodyFields.VELOCITY | pymunk.batch.BodyFields.ANGULAR_VELOCITY,
