@@ -97,12 +97,55 @@ def _serial(runs: Iterable[Run], fn: Callable[[Run], dict]) -> Iterator[tuple[Ru
         yield run, fn(run)
 
 
+#: Seconds between a worker's checks that the sweep process that started it is alive.
+PARENT_POLL_SECONDS = 0.5
+
+
+def _watch_parent(parent: int) -> None:
+    """A worker's initializer: exit as soon as the sweep process that started it is gone.
+
+    A SIGKILLed sweep cannot stop its pool, and its workers would run on (orphans adopted
+    by init) until their queue ran dry. A daemon thread polls the parent's pid: when the
+    worker has been re-parented, it ends the process at once, run or no run.
+    """
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
+def _executor(workers: int, ctx) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_watch_parent,
+                               initargs=(os.getpid(),))
+
+
+def _isolated(run: Run, fn: Callable[[Run], dict], ctx) -> tuple[Run, dict]:
+    """Run one task alone in a fresh one-worker pool: if that worker dies, this run did it."""
+    with _executor(1, ctx) as pool:
+        try:
+            return run, pool.submit(fn, run).result()
+        except BrokenProcessPool as e:
+            return run, error_row(run, e, traceback.format_exc())
+        except Exception as e:  # noqa: BLE001
+            return run, error_row(run, e, traceback.format_exc())
+
+
 def _pool(runs: Iterable[Run], fn: Callable[[Run], dict], workers: int
           ) -> Iterator[tuple[Run, dict]]:
-    """A spawn-context process pool with a bounded number of runs in flight."""
+    """A spawn-context process pool with a bounded number of runs in flight.
+
+    A worker that dies mid-run (a crash in C code, ``os._exit``, the OOM killer) breaks
+    the whole pool and every run in flight with it, and which run killed it is unknown. So
+    those runs are run again one by one, each in a pool of its own: the one whose worker
+    dies is recorded as failed, the others finish, and the sweep goes on in a new pool.
+    """
     pending = iter(runs)
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with _executor(workers, ctx) as pool:
         inflight = {}
         for run in pending:
             inflight[pool.submit(fn, run)] = run
@@ -114,9 +157,17 @@ def _pool(runs: Iterable[Run], fn: Callable[[Run], dict], workers: int
                 run = inflight.pop(fut)
                 try:
                     row = fut.result()
-                except BrokenProcessPool as e:
-                    yield run, error_row(run, e, traceback.format_exc())
-                    yield from _pool((inflight.pop(f) for f in list(inflight)), fn, workers)
+                except BrokenProcessPool:
+                    suspects = [run]
+                    for f in list(inflight):
+                        other = inflight.pop(f)
+                        if f.done() and not isinstance(f.exception(), BrokenProcessPool):
+                            yield other, (f.result() if f.exception() is None else
+                                          error_row(other, f.exception()))
+                        else:
+                            suspects.append(other)
+                    for suspect in suspects:
+                        yield _isolated(suspect, fn, ctx)
                     yield from _pool(pending, fn, workers)
                     return
                 except Exception as e:  # noqa: BLE001

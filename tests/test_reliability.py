@@ -206,3 +206,88 @@ def test_the_stress_script_reports_a_bad_flag_on_one_line():
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert out.stderr.strip().endswith("allowed: desert_ant, honey_bee, naive")
+
+
+# --------------------------------------------------------------------- worker processes
+DYING = """\
+description = "one run of four kills its worker"
+runs = 4
+steps = 20
+record_every = 10
+seed = 3
+
+[factors]
+algorithm = ["naive"]
+backend = ["grid"]
+size = [10]
+"""
+
+
+def test_a_worker_that_dies_mid_run_fails_that_run_only(tmp_path):
+    from tests.workers import die_on_second_run
+
+    path = tmp_path / "dying.toml"
+    path.write_text(DYING)
+    design = load_design(path)
+    summary = run_sweep(design, tmp_path / "out", workers=2, fn=die_on_second_run)
+    assert (summary.ok, summary.failed) == (3, 1)
+    runs = {r.run_id: r for r in design.runs_of()}
+    (failed,) = finished_ids(tmp_path / "out", "errors")
+    assert runs[failed].index == 1  # the run that killed its worker, not a bystander
+    assert {runs[i].index for i in finished_ids(tmp_path / "out")} == {0, 2, 3}
+
+
+LONG = CRASH.replace("steps = 150", "steps = 100000")
+
+
+def _children(pid: int) -> set[int]:
+    out = set()
+    for stat in os.listdir("/proc"):
+        if stat.isdigit():
+            try:
+                with open(f"/proc/{stat}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.add(int(stat))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc (Linux)")
+def test_workers_exit_soon_after_the_sweep_is_sigkilled(tmp_path):
+    design_path = tmp_path / "long.toml"
+    design_path.write_text(LONG)
+    proc = subprocess.Popen(_sweep_cmd(design_path, tmp_path / "out"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        workers: set[int] = set()
+        while len(workers) < 2:
+            assert proc.poll() is None and time.monotonic() < deadline, "no workers started"
+            time.sleep(0.2)
+            workers = {c for c in _children(proc.pid)
+                       if b"spawn_main" in open(f"/proc/{c}/cmdline", "rb").read()}
+        time.sleep(1.0)  # the workers are running trials now
+        proc.kill()  # the sweep alone, not its process group
+        proc.wait()
+        t0 = time.monotonic()
+        while any(_alive(w) for w in workers) and time.monotonic() - t0 < 10:
+            time.sleep(0.1)
+        gone_after = time.monotonic() - t0
+        assert not any(_alive(w) for w in workers), "workers outlived the sweep"
+        assert gone_after < 5.0
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # whatever is left, so no test leaks it
+        except ProcessLookupError:
+            pass
