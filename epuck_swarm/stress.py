@@ -1,10 +1,13 @@
-"""Stress benchmark: a large continuous swarm for many ticks; escapes, tunnelling, memory.
+"""Stress benchmark: a large continuous swarm for a whole trial; escapes, tunnelling, memory.
 
 Run with ``python -m epuck_swarm.stress`` (defaults: 500 robots, p = 0.9, Lambda = 500,
-10,000 ticks). Every ``--check-every`` ticks it records the worst penetration (a fraction
-of the robot radius), whether any robot is outside the arena or inside an item's square
-(tunnelled: its centre within an item), the items ledger, and the resident memory (RSS). It
-prints one JSON object; the exit code is 1 if a robot escaped or tunnelled.
+70,000 ticks: the source's 10,000-step trial at 7 ticks per step). After every tick it
+checks, cheaply, the deepest overlap of a robot with an item, a wall or another robot (a
+fraction of the robot radius), whether a robot is outside the arena and whether a robot's
+centre is inside an item's square (tunnelled). Every ``--check-every`` ticks it also checks
+the items ledger and records the resident memory (RSS) and the full penetration measure.
+It prints one JSON object; the exit code is 1 if a robot escaped or tunnelled, and 2 (one
+line on stderr) for a bad flag.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import time
 
 import numpy as np
 
+from .backends.raycast import neighbour_pairs
 from .cli import os_error
 from .errors import ConfigError
 from .runspec import RunSpec
@@ -45,7 +49,63 @@ def _violations(backend) -> tuple[int, int]:
     return outside, int(inside_item.sum())
 
 
-def stress(robots: int = 500, density: float = 0.9, size: int = 500, ticks: int = 10_000,
+class TickCheck:
+    """The per-tick check: overlaps, escapes and tunnelling from one pose read, in numpy.
+
+    The same measure as ``ContinuousBackend.penetration`` at half its cost (2.4 against
+    5.2 ms for 500 robots on Lambda = 500, 4 % of a 60 ms tick): an item that overlaps a
+    robot has its centre within r + h sqrt 2 < 1 cell of the robot's, so the robot's own
+    cell and its 8 neighbours hold it (penetration looks at 5 x 5); robot pairs come from a
+    k-d tree.
+
+    Attributes:
+        worst: the deepest overlap seen (fraction of the robot radius).
+        escaped: robot-ticks with a robot outside the arena.
+        tunnelled: robot-ticks with a robot's centre inside an item's square.
+        ticks: ticks checked.
+        seconds: time spent checking.
+    """
+
+    def __init__(self, backend):
+        self.b = backend
+        self.worst = 0.0
+        self.escaped = self.tunnelled = self.ticks = 0
+        self.seconds = 0.0
+        d = np.array([-1, 0, 1])
+        self._dx, self._dy = (a.ravel() for a in np.meshgrid(d, d, indexing="ij"))
+
+    def __call__(self) -> None:
+        """Check the swarm after one tick."""
+        t0 = time.perf_counter()
+        b = self.b
+        pose = b.poses()
+        x, y, r, size = pose[:, 0], pose[:, 1], b.radius, b.size
+        worst = np.maximum.reduce([r - x, r - y, x + r - size, y + r - size,
+                                   np.zeros_like(x)])
+        cx, cy = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+        nx, ny = cx[:, None] + self._dx[None, :], cy[:, None] + self._dy[None, :]
+        inside = (nx >= 0) & (ny >= 0) & (nx < size) & (ny < size)
+        lattice = b.lattice()
+        item = np.zeros_like(inside)
+        item[inside] = lattice[nx[inside], ny[inside]] != 0
+        gx = np.maximum(np.abs(x[:, None] - nx - 0.5) - b.half, 0.0)
+        gy = np.maximum(np.abs(y[:, None] - ny - 0.5) - b.half, 0.0)
+        worst = np.maximum(worst, np.where(item, r - np.hypot(gx, gy), 0.0).max(axis=1))
+        if b.n_robots > 1:
+            i, j = neighbour_pairs(pose[:, :2], 2 * r)
+            if i.size:
+                np.maximum.at(worst, i, 2 * r - np.hypot(x[i] - x[j], y[i] - y[j]))
+        self.worst = max(self.worst, float(worst.max() / r) if b.n_robots else 0.0)
+        outside = (x < 0) | (y < 0) | (x > size) | (y > size)
+        self.escaped += int(outside.sum())
+        centre = item & (np.abs(x[:, None] - nx - 0.5) < b.half) \
+            & (np.abs(y[:, None] - ny - 0.5) < b.half)
+        self.tunnelled += int(centre.any(axis=1).sum())
+        self.ticks += 1
+        self.seconds += time.perf_counter() - t0
+
+
+def stress(robots: int = 500, density: float = 0.9, size: int = 500, ticks: int = 70_000,
            check_every: int = 700, algorithm: str = "naive", seed: int = 0) -> dict:
     """Run the stress trial and return its measurements.
 
@@ -54,7 +114,8 @@ def stress(robots: int = 500, density: float = 0.9, size: int = 500, ticks: int 
         density: item density p.
         size: arena side Lambda (cells).
         ticks: physics control ticks to run (rounded up to whole steps).
-        check_every: ticks between checks (rounded up to whole steps).
+        check_every: ticks between the full checks (rounded up to whole steps); the overlap,
+            escapes and tunnelling are checked after every tick.
         algorithm: the controller.
         seed: the run's seed.
     """
@@ -62,6 +123,7 @@ def stress(robots: int = 500, density: float = 0.9, size: int = 500, ticks: int 
                    swarm_density=robots / size, steps=10**9)
     trial = Trial.build(spec, seed)
     backend = trial.backend
+    tick_check = backend.after_tick = TickCheck(backend)
     per_step = backend.engine.physics.ticks_per_step
     steps = -(-ticks // per_step)
     every = max(1, -(-check_every // per_step))
@@ -81,10 +143,15 @@ def stress(robots: int = 500, density: float = 0.9, size: int = 500, ticks: int 
                             "seconds": round(time.perf_counter() - t0, 1)})
     rss = [p["rss_mb"] for p in samples]
     half = len(rss) // 2
+    wall = time.perf_counter() - t0
+    # every tick, the sampled ones included: robot-ticks outside the arena or in an item
+    escaped, tunnelled = max(escaped, tick_check.escaped), max(tunnelled, tick_check.tunnelled)
     return {
         "robots": backend.n_robots, "size": size, "density": density, "ticks": steps * per_step,
-        "algorithm": algorithm, "seed": seed, "wall_seconds": time.perf_counter() - t0,
+        "algorithm": algorithm, "seed": seed, "wall_seconds": wall,
         "worst_penetration": worst, "escaped": escaped, "tunnelled": tunnelled,
+        "worst_overlap_every_tick": tick_check.worst, "ticks_checked": tick_check.ticks,
+        "tick_check_share": tick_check.seconds / wall if wall else 0.0,
         "rss_first_mb": rss[0], "rss_last_mb": rss[-1], "rss_max_mb": max(rss),
         "rss_growth_second_half_mb": rss[-1] - rss[half] if half else 0.0,
         "delivered": {k.name: v for k, v in backend.ledger.delivered.items()},
@@ -98,7 +165,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--robots", type=int, default=500, help="swarm size (default 500)")
     p.add_argument("--density", type=float, default=0.9, help="item density p (default 0.9)")
     p.add_argument("--size", type=int, default=500, help="arena side Lambda (default 500)")
-    p.add_argument("--ticks", type=int, default=10_000, help="ticks to run (default 10000)")
+    p.add_argument("--ticks", type=int, default=70_000, help="ticks to run (default 70000: "
+                   "a whole 10,000-step trial)")
     p.add_argument("--check-every", type=int, default=700, help="ticks between checks "
                    "(default 700 = 100 steps)")
     p.add_argument("--algorithm", default="naive", help="controller (default naive)")

@@ -291,3 +291,34 @@ def test_workers_exit_soon_after_the_sweep_is_sigkilled(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)  # whatever is left, so no test leaks it
         except ProcessLookupError:
             pass
+
+
+# --------------------------------------------------------------------- the stress check
+def test_the_stress_check_watches_every_tick():
+    from epuck_swarm.stress import stress
+
+    r = stress(robots=6, density=0.3, size=12, ticks=140, check_every=70)
+    assert r["ticks"] == r["ticks_checked"] == 140
+    assert r["escaped"] == r["tunnelled"] == 0
+    # the sampled ticks are among the ticks checked: the per-tick worst is at least theirs
+    assert r["worst_overlap_every_tick"] >= r["worst_penetration"] - 1e-12
+    assert r["worst_overlap_every_tick"] < 0.05
+
+
+def test_the_tick_check_measures_what_penetration_does():
+    from epuck_swarm.backends.continuous import ContinuousBackend
+    from epuck_swarm.stress import TickCheck
+    from tests.helpers import engine, hand_world, place
+
+    b = ContinuousBackend(hand_world(12, {(6, 6): Kind.P}), engine(), 3, seed=0)
+    place(b, 0, 3.5, 6.5, 0.0)
+    place(b, 1, 4.3, 6.5, 0.0)  # 0.8 cells from robot 0: overlap 0.2 cells = 0.4 r
+    place(b, 2, 6.5, 5.4, 0.0)  # 0.35 below the item's square: overlap 0.15 = 0.3 r
+    check = TickCheck(b)
+    check()
+    assert check.worst == pytest.approx(b.penetration(), abs=1e-9)
+    assert check.worst == pytest.approx(0.4, abs=1e-6)
+    assert (check.escaped, check.tunnelled, check.ticks) == (0, 0, 1)
+    place(b, 2, 6.5, 6.4, 0.0)  # its centre inside the item's square
+    check()
+    assert check.tunnelled == 1

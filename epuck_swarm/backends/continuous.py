@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pymunk
@@ -151,6 +151,8 @@ class ContinuousBackend:
         self.ticks = 0
         #: Robots destroyed by :meth:`disable` (they stay in the arena as braked wrecks).
         self.disabled = np.zeros(n_robots, dtype=bool)
+        #: Called after every physics tick when set (the stress check watches each tick).
+        self.after_tick: Callable[[], None] | None = None
 
     # --- construction -------------------------------------------------------------------
 
@@ -463,6 +465,8 @@ class ContinuousBackend:
         self._odometry(self.poses())
         self.timing["physics"] += time.perf_counter() - t1
         self.ticks += 1
+        if self.after_tick is not None:
+            self.after_tick()
 
     def _replan(self, pose: np.ndarray) -> None:
         """This step's direction, room and drive sense of every robot (``steering.py``)."""
