@@ -2,8 +2,12 @@
 
 Robots are dynamic discs driven like a differential-drive robot: each tick the flocking
 attractors pick a direction, a heading controller turns it into wheel speeds within the
-wheel limit, and each body's ``velocity_func`` applies them before Chipmunk's contact solver
-(setting velocities before ``step`` lets robots sink into obstacles; facts/pymunk.md).
+wheel limit, and one ``pymunk.batch`` write sets them as the velocities of the robots'
+kinematic control bodies, each tied to its robot by a pivot and a gear joint of bounded
+force (pymunk's tank example), so that contacts win over the motors and a robot pushing an
+obstacle stalls instead of sinking into it (setting the robots' own velocities before
+``step`` lets them sink in; a ``velocity_func`` per body would cost about 9 us each;
+facts/pymunk.md).
 Items are static squares on the lattice; a gripped item leaves the static index and rides
 in front of its robot as part of its body. Sensing is numpy over all robots at once
 (``sensing.py``), so a tick's cost does not grow with the number of items.
@@ -14,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pymunk
@@ -43,6 +47,9 @@ from .steering import Steering
 _ROBOT_CAT = 0b001
 _ITEM_CAT = 0b010
 _WALL_CAT = 0b100
+
+#: Slack for a distance exactly on a range limit (cells), as the grid's ``EDGE_EPS``.
+_EDGE_EPS = 1e-9
 
 _KIND_OF = tuple(Kind)  # Kind by value without the Enum call (hot loop)
 
@@ -144,6 +151,8 @@ class ContinuousBackend:
         self.ticks = 0
         #: Robots destroyed by :meth:`disable` (they stay in the arena as braked wrecks).
         self.disabled = np.zeros(n_robots, dtype=bool)
+        #: Called after every physics tick when set (the stress check watches each tick).
+        self.after_tick: Callable[[], None] | None = None
 
     # --- construction -------------------------------------------------------------------
 
@@ -188,6 +197,7 @@ class ContinuousBackend:
         self._carried_shape: list[pymunk.Shape | None] = [None] * self.n_robots
         self._buf = pymunk.batch.Buffer()
         self._set_buf = pymunk.batch.Buffer()
+        self._vel: np.ndarray | None = None  # the velocities _set_buf exports
         pose = self.poses()
         self._odo_prev = pose.copy()
         # The PI frame: origin at the start position, oriented by the compass.
@@ -399,26 +409,29 @@ class ContinuousBackend:
         self._carried[i] = 0
 
     def _broadcast(self, actions: Sequence[Action], pose: np.ndarray) -> None:
-        """Remember this step's dances with where each dancer stood when it sent them.
+        """Remember this step's broadcasts with where each sender stood when it sent them.
 
         They are heard at the next ``sense``, where the range and bearing are measured from
         each receiver's pose at that moment, so a receiver that moved in between still gets
-        the sender's position right (the dance's site offset is from that position).
+        the sender's position right (a payload that gives a place relative to its sender
+        gives it from there).
         """
         self._pending = [(pose[i, 0], pose[i, 1], i, a.broadcast)
                          for i, a in enumerate(actions) if a.broadcast is not None]
 
     def _deliver(self, pose: np.ndarray) -> list[list[Message]]:
         inbox: list[list[Message]] = [[] for _ in range(self.n_robots)]
-        radius = self.engine.sensors.comm_radius
-        for sx, sy, s, dance in self._pending:
+        # inclusive, as on the grid: a receiver exactly at the radius hears (the distance
+        # of two bodies placed 5 cells apart comes out of metres a rounding error above 5)
+        radius = self.engine.sensors.comm_radius + _EDGE_EPS
+        for sx, sy, s, payload in self._pending:
             dx = sx - pose[:, 0]
             dy = sy - pose[:, 1]
             dist = np.hypot(dx, dy)
             bearing = (np.arctan2(dy, dx) - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
             for r in np.flatnonzero(dist <= radius).tolist():
                 if r != s:
-                    inbox[r].append(Message(dance, float(bearing[r]), float(dist[r])))
+                    inbox[r].append(Message(payload, float(bearing[r]), float(dist[r])))
         self._pending = []
         return inbox
 
@@ -452,6 +465,8 @@ class ContinuousBackend:
         self._odometry(self.poses())
         self.timing["physics"] += time.perf_counter() - t1
         self.ticks += 1
+        if self.after_tick is not None:
+            self.after_tick()
 
     def _replan(self, pose: np.ndarray) -> None:
         """This step's direction, room and drive sense of every robot (``steering.py``)."""
@@ -466,9 +481,14 @@ class ContinuousBackend:
         vals[rows, 3] = v * np.cos(th)
         vals[rows, 4] = v * np.sin(th)
         vals[rows, 5] = w
-        out = np.ascontiguousarray(vals[:, 3:6])
-        self._set_buf = pymunk.batch.Buffer()
-        self._set_buf.set_float_buf(out)
+        vel = self._vel
+        if vel is None or vel.shape[0] != vals.shape[0]:
+            # One buffer for the run, written in place each tick, instead of a new Buffer
+            # (two C arrays allocated) per tick; the body count never changes in a run.
+            vel = self._vel = np.ascontiguousarray(vals[:, 3:6])
+            self._set_buf.set_float_buf(vel)
+        else:
+            vel[...] = vals[:, 3:6]
         pymunk.batch.set_space_bodies(
             self.space,
             pymunk.batch.BodyFields.VELOCITY | pymunk.batch.BodyFields.ANGULAR_VELOCITY,
