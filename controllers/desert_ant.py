@@ -14,6 +14,7 @@ from enum import Enum
 import numpy as np
 
 from epuck_swarm.contract import STOP, Action, Kind, Perception, steer
+from epuck_swarm.navigation import to_compass
 from epuck_swarm.registry import ControllerSpec
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
@@ -24,6 +25,8 @@ from .walking import WalkParams
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
 # per-robot, per-step path (about 0.17 us each on Python 3.11).
 _NOTHING = Kind.NOTHING
+_P = Kind.P
+_NP = Kind.NP
 
 SECTION = "desert_ant"
 
@@ -55,17 +58,17 @@ class DesertAntParams(WalkParams):
             longer than the straight walk to the farthest cell of the largest arena
             (500 x sqrt 2 = 707 cells), so it only ends walks that are blocked.
         home_by: ``pi`` (default): "in the homing state, the robot uses the PI vector to
-            move to the sink" (SPEC 4.2 step 3): it heads for where it last delivered an
-            item of that kind (its start cell, next to the sinks, before the first delivery)
-            by path integration, and the sink's beacon guides it over the last
-            ``pi_handover`` cells. ``beacon``: by the beacon all the way, as the naive forager
-            does (the first model).
+            move to the sink" (SPEC 4.2 step 3): it heads by path integration for the sink
+            of the carried kind, where its PI frame puts it (read from the beacons on its
+            first step, beside the sinks, and moved to where it last delivered that kind),
+            and the sink's beacon guides it over the last ``pi_handover`` cells.
+            ``beacon``: by the beacon all the way, as the naive forager does (the first
+            model). A first PI model that homed to the start cell before the first delivery
+            jammed the nest at Lambda = 500, c = 1 (docs/calibration.md).
         pi_handover: within this distance of the remembered sink position (cells) the beacon
-            takes over. 2: path integration ends where the robot delivered last time, but
-            another robot may stand there now and the delivery zone reaches round the sink;
-            the beacon's at_sink says when it is there. Before the first delivery the
-            remembered position is the start cell, up to 10 cells from the sink, and the
-            beacon covers that.
+            takes over. 2: another robot may stand where this one delivered last time, and
+            the delivery zone reaches round the sink; the beacon's at_sink says when it is
+            there.
     """
 
     arrival_radius: float = 1.5
@@ -100,8 +103,8 @@ class DesertAnt(StateMachine):
     Attributes:
         item_type: varsigma, the item type it forages.
         site: omega, its PI position when it last gripped an item (None before the first).
-        nest: its PI position when it last delivered an item of each kind (its start, next
-            to the sinks, before the first delivery): where PI homing heads.
+        nest: where each kind's sink lies in its PI frame: from the beacons on its first
+            step, then its position when it last delivered that kind. PI homing heads there.
     """
 
     role = "forager"
@@ -120,6 +123,11 @@ class DesertAnt(StateMachine):
 
     def act(self, p: Perception) -> Action:
         """One step of the state machine."""
+        if not self.nest:  # the first step, beside the sinks: where they lie in the PI frame
+            for kind in (_P, _NP):
+                beacon = p.beacon(kind)
+                dx, dy = to_compass(beacon.bearing, beacon.distance, p.heading)
+                self.nest[kind] = (p.position[0] + dx, p.position[1] + dy)
         self._steps += 1
         return self._handler(self, p)
 
@@ -162,7 +170,7 @@ class DesertAnt(StateMachine):
         if beacon.at_sink:
             return self._switch(State.OFFLOAD)
         if self.params.home_by == "pi":
-            nest = self.nest.get(p.carrying, (0.0, 0.0))
+            nest = self.nest[p.carrying]
             if moves.distance_to(nest, p) > self.params.pi_handover:
                 return moves.towards(nest, p)
         return moves.home(p, p.carrying)

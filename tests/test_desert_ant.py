@@ -11,6 +11,10 @@ from epuck_swarm.errors import ConfigError
 
 PARAMS = DesertAntParams()
 
+#: Where an ant's PI frame puts both sinks when its first step reads the default beacons
+#: (straight behind it, 20 cells) from the origin, heading 0.
+NEST = (-20.0, 0.0)
+
 
 def ant(kind=Kind.P, **changes) -> DesertAnt:
     from dataclasses import replace
@@ -81,22 +85,26 @@ def test_load_grips_and_memorises_the_pi_vector():
 
 def test_load_to_home_when_the_grip_took():
     a = homing(Kind.NP, site=(0.0, 0.0))
-    act = a.act(perceive(carrying=Kind.NP, sink_p=sink(0.2), sink_np=sink(-0.4)))
+    act = a.act(perceive(carrying=Kind.NP, sink_p=sink(0.2), sink_np=sink(-0.4), position=NEST))
     assert act == Action(heading=-0.4)  # at the remembered nest: the carried type's beacon
 
 
-def test_home_by_pi_heads_for_the_start_before_the_first_delivery():
-    a = homing(Kind.P)
-    act = a.act(perceive(carrying=Kind.P, position=(10.0, 0.0), sink_p=sink(0.5)))
-    assert abs(act.heading) == pytest.approx(math.pi)  # the PI vector home, not the beacon
-    act = a.act(perceive(carrying=Kind.P, position=(PARAMS.pi_handover, 0.0),
-                         sink_p=sink(0.5)))
+def test_home_by_pi_heads_for_the_sink_where_its_first_step_saw_it():
+    a = ant(Kind.P)
+    a.act(perceive(camera=[seen(Kind.P)], sink_p=sink(math.pi / 2, 10.0)))
+    assert a.nest[Kind.P] == pytest.approx((0.0, 10.0))
+    a.act(perceive(camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P], position=(12.0, 5.0)))
+    a.act(perceive(carrying=Kind.P, position=(12.0, 5.0)))
+    assert a.state == "home"
+    act = a.act(perceive(carrying=Kind.P, position=(10.0, 10.0), sink_p=sink(0.5)))
+    assert abs(act.heading) == pytest.approx(math.pi)  # the PI vector west to (0, 10)
+    act = a.act(perceive(carrying=Kind.P, position=(PARAMS.pi_handover, 10.0), sink_p=sink(0.5)))
     assert act == Action(heading=0.5)  # within pi_handover the beacon finishes the trip
 
 
 def test_home_by_pi_heads_for_where_it_last_delivered_that_kind():
     a = _locating(Kind.P, nest=(-4.0, 3.0))
-    assert a.nest == {Kind.P: (-4.0, 3.0)}
+    assert a.nest[Kind.P] == (-4.0, 3.0) and a.nest[Kind.NP] == pytest.approx(NEST)
     a.act(perceive(position=(12.0, 5.0), camera=[seen(Kind.P, distance=1.0)]))  # load next
     a.act(perceive(position=(12.0, 5.0), camera=[seen(Kind.P, distance=1.0)],
                    loadable=[Kind.P]))
@@ -150,7 +158,8 @@ def test_home_to_offload_at_the_sink_then_locate():
 
 def test_home_ignores_the_other_sink():
     a = homing(Kind.P, site=(0.0, 0.0))
-    act = a.act(perceive(carrying=Kind.P, sink_np=sink(here=True), sink_p=sink(1.0)))
+    act = a.act(perceive(carrying=Kind.P, sink_np=sink(here=True), sink_p=sink(1.0),
+                         position=NEST))
     assert (a.state, act) == ("home", Action(heading=1.0))
 
 
@@ -160,7 +169,8 @@ def test_offload_refused_goes_home_again():
     assert a.act(perceive(carrying=Kind.P, sink_p=sink(here=True))).release
     assert a.act(perceive(carrying=Kind.P, sink_p=sink(0.5))) == STOP  # still carrying
     assert a.state == "home"
-    assert a.act(perceive(carrying=Kind.P, sink_p=sink(0.5))) == Action(heading=0.5)
+    assert a.act(perceive(carrying=Kind.P, sink_p=sink(0.5), position=NEST)) == Action(
+        heading=0.5)
 
 
 def _locating(kind=Kind.P, site=(12.0, 5.0), nest=(0.0, 0.0), **changes) -> DesertAnt:
