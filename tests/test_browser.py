@@ -225,6 +225,9 @@ def test_web_viewer_loads_and_streams_the_run(tmp_path):
         # The browser starts while the run runs: both take seconds.
         driver = _browser(tempfile.mkdtemp(prefix="chromium-", dir=tmp_path))
         driver.set_page_load_timeout(LOAD_TIMEOUT)
+        # Selenium's default of 30 s for a script: the WebGL probe on a software renderer
+        # (SwiftShader) took longer than that on a loaded 2-core machine.
+        driver.set_script_timeout(DRAW_TIMEOUT)
         net = Network(driver)
         lap("browser")
         url = served.url(SERVE_TIMEOUT)
