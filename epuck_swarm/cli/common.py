@@ -183,3 +183,32 @@ def check_output_file(path: Path, field: str = "--out") -> Path:
 def print_json(obj: Any) -> None:
     """Exactly one strict JSON object on stdout."""
     sys.stdout.write(json.dumps(clean_json(obj), allow_nan=False) + "\n")
+
+
+def add_executor_flags(p: argparse.ArgumentParser, workers_note: str = "") -> None:
+    """``--workers``, ``--scheduler``, ``--quiet`` and ``--json`` of the executor commands.
+
+    ``sweep`` and ``tune`` run on the same executors; :func:`check_executor_args` checks them.
+    """
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes (default: the usable CPUs; 1 runs in this "
+                   f"process{workers_note}); with --scheduler local, the LocalCluster's workers")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="send the runs to a Dask cluster, e.g. tcp://host:8786; 'local' starts "
+                   "a Dask LocalCluster here")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def check_executor_args(args: argparse.Namespace) -> None:
+    """One-line errors for the flags of :func:`add_executor_flags` and an ``--out`` directory."""
+    from ..errors import ConfigError
+    from ..sweep import LOCAL_DASK
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "an integer >= 1")
+    if args.scheduler and args.scheduler != LOCAL_DASK and args.workers is not None:
+        raise ConfigError("--workers", args.workers, "nothing with a remote --scheduler (the "
+                          "cluster's workers decide)")
+    if args.out.exists() and not args.out.is_dir():
+        raise ConfigError("--out", str(args.out), "a directory")

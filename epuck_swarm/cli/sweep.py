@@ -6,9 +6,8 @@ import sys
 from pathlib import Path
 
 from ..design import load_design
-from ..errors import ConfigError
-from ..sweep import LOCAL_DASK, run_sweep
-from .common import print_json
+from ..sweep import run_sweep
+from .common import add_executor_flags, check_executor_args, print_json
 
 
 def add_parser(sub) -> None:
@@ -22,28 +21,15 @@ def add_parser(sub) -> None:
     p.add_argument("design", type=Path, metavar="DESIGN", help="a design file (.toml)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
                    help="sweep directory (parts/, errors/, design.toml)")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="local worker processes (default: the usable CPUs; 1 runs in this "
-                   "process); with --scheduler local, the LocalCluster's workers")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="send the runs to a Dask cluster, e.g. tcp://host:8786; 'local' starts "
-                   "a Dask LocalCluster here")
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_executor_flags(p)
     p.set_defaults(func=cmd_sweep)
 
 
 def cmd_sweep(args) -> int:
     """Run the sweep; exit 1 if a run failed in this invocation (it is recorded)."""
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError("--workers", args.workers, "an integer >= 1")
-    if args.scheduler and args.scheduler != LOCAL_DASK and args.workers is not None:
-        raise ConfigError("--workers", args.workers, "nothing with a remote --scheduler (the "
-                          "cluster's workers decide)")
+    check_executor_args(args)
     design = load_design(args.design)
     design.check()
-    if args.out.exists() and not args.out.is_dir():
-        raise ConfigError("--out", str(args.out), "a directory")
     chatty = not (args.quiet or args.json)
     bar = None
     failures: list[str] = []

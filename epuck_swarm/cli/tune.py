@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..sweep import LOCAL_DASK, default_workers
-from .common import print_json
+from ..sweep import default_workers
+from .common import add_executor_flags, check_executor_args, print_json
 
 
 def add_parser(sub) -> None:
@@ -28,26 +28,12 @@ def add_parser(sub) -> None:
     p.add_argument("--trials", type=int, metavar="N",
                    help="finished trials the study should have (default: the file's 'trials'); "
                    "a rerun with a larger N adds trials")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="local worker processes (default: the usable CPUs; 1 runs in this "
-                   "process and makes the trial sequence reproducible); with --scheduler "
-                   "local, the LocalCluster's workers")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="send the runs to a Dask cluster, e.g. tcp://host:8786; 'local' starts "
-                   "a Dask LocalCluster here")
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_executor_flags(p, " and makes the trial sequence reproducible")
     p.set_defaults(func=cmd_tune)
 
 
 def _check_args(args, study) -> int:
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError("--workers", args.workers, "an integer >= 1")
-    if args.scheduler and args.scheduler != LOCAL_DASK and args.workers is not None:
-        raise ConfigError("--workers", args.workers, "nothing with a remote --scheduler (the "
-                          "cluster's workers decide)")
-    if args.out.exists() and not args.out.is_dir():
-        raise ConfigError("--out", str(args.out), "a directory")
+    check_executor_args(args)
     n = args.trials if args.trials is not None else study.trials
     if n is None:
         raise ConfigError("--trials", "missing", "an integer >= 1 (or 'trials' in the study)")
