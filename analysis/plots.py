@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import numpy.typing as npt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .scalability import Scalability  # noqa: E402
@@ -81,7 +82,7 @@ def plot_recruitment(table: pd.DataFrame, path: Path, title: str,
     return _save(fig, path)
 
 
-def plot_stuck_map(cells: np.ndarray, counts: np.ndarray, size: int, path: Path, title: str,
+def plot_stuck_map(cells: npt.ArrayLike, counts: npt.ArrayLike, size: int, path: Path, title: str,
                    items: np.ndarray | None = None) -> Path:
     """Where robots were stuck: stuck robot-steps per cell as a heat map (log colour scale).
 
@@ -95,9 +96,9 @@ def plot_stuck_map(cells: np.ndarray, counts: np.ndarray, size: int, path: Path,
     """
     from matplotlib.colors import LogNorm
 
-    grid = np.zeros(size * size)
-    np.add.at(grid, np.asarray(cells, dtype=np.int64), np.asarray(counts, dtype=float))
-    grid = grid.reshape(size, size)
+    flat = np.zeros(size * size)
+    np.add.at(flat, np.asarray(cells, dtype=np.int64), np.asarray(counts, dtype=float))
+    grid = flat.reshape(size, size)
     fig, ax = plt.subplots(figsize=(6.4, 5.6))
     if items is not None:
         ax.imshow(np.where(items.T > 0, 1.0, np.nan), origin="lower", cmap="Greys", vmin=0,

@@ -265,9 +265,10 @@ def _behaviour(w, df) -> None:
     if "t_recruitment" in budgets.columns:
         for v, sub in budgets.groupby("variant"):
             if sub["t_recruitment"].notna().any():
-                slug = "".join(ch if ch.isalnum() else "_" for ch in str(v))
+                variant = str(v)  # a variant's name
+                slug = "".join(ch if ch.isalnum() else "_" for ch in variant)
                 png = plots.plot_recruitment(sub, w.out / f"recruitment_{slug}.png",
-                                             f"recruitment time, {v}")
+                                             f"recruitment time, {variant}")
                 cover = describe_levels(df[df["variant"] == v], keys=FACTORS)
-                w.figure(png, f"Recruitment time share of {v} by distribution and r. "
+                w.figure(png, f"Recruitment time share of {variant} by distribution and r. "
                          f"Covers: {cover}.")

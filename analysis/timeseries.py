@@ -9,8 +9,9 @@ per group), for ``epuck-swarm show``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from pathlib import Path
+from typing import Any, TypeGuard
 
 import numpy as np
 import pandas as pd
@@ -27,7 +28,7 @@ BANDS = {"sd": "mean ± 1 SD of runs", "ci95": "mean and its 95 % CI",
 PLAIN = ("variant", "algorithm", "backend")
 
 
-def _is_list(v) -> bool:
+def _is_list(v: object) -> TypeGuard[Sequence[Any]]:
     return v is not None and not isinstance(v, float | str) and hasattr(v, "__len__")
 
 
@@ -48,9 +49,8 @@ def long_series(df: pd.DataFrame, by: Sequence[str], columns: Sequence[str]) -> 
         block = pd.DataFrame({"t": t})
         for c in columns:
             v = row.get(f"series.{c}")
-            ok = _is_list(v) and len(v) == len(t)
             block[c] = (np.asarray([np.nan if x is None else x for x in v], dtype=float)
-                        if ok else np.nan)
+                        if _is_list(v) and len(v) == len(t) else np.nan)
         for k in by:
             block[k] = row[k]
         block["run"] = run
@@ -139,8 +139,8 @@ def plot_bands(bands: pd.DataFrame, by: Sequence[str], runs: dict, path: Path, *
     axes = fig.subplots(1, len(MEASURES), sharex=True)
     colors = [f"C{i}" for i in range(10)]
     groups = list(bands.groupby(list(by), sort=False)) if len(bands) else []
-    for i, (key, g) in enumerate(groups):
-        key = key[0] if len(by) == 1 and isinstance(key, tuple) else key
+    for i, (keys, g) in enumerate(groups):
+        key: Hashable = keys[0] if len(by) == 1 and isinstance(keys, tuple) else keys
         color = colors[i % len(colors)]
         label = group_label(key, by, runs.get(key, int(g["runs"].max())))
         for ax, m in zip(axes, MEASURES, strict=True):

@@ -53,7 +53,8 @@ def load_study_dir(path: Path) -> dict[str, Any] | None:
     fresh = {k: pd.read_parquet(f) for k, f in files.items()}
     trials = pd.read_parquet(path / "trials.parquet")
     done = trials[(trials["state"] == "COMPLETE") & ~trials["superseded"]]
-    best = done.loc[done["value"].idxmax()]
+    # pandas-stubs: idxmax gives a Hashable label, which loc's overloads do not take
+    best = done.loc[done["value"].idxmax()]  # type: ignore[call-overload]
     start = done[done["start"] == "defaults"]
     first = fresh["tuned"].iloc[0]
     return {"dir": path.name, "algorithm": first["algorithm"], "environment": environment(first),
@@ -126,7 +127,7 @@ def markdown(frame: pd.DataFrame, digits: int = 3) -> str:
     """
     def cell(v: Any) -> str:
         if isinstance(v, float | np.floating):
-            return f"{v:.{digits}g}" if abs(v) < 1e-2 and v else f"{v:.{digits}f}"
+            return f"{v:.{digits}g}" if abs(float(v)) < 1e-2 and v else f"{v:.{digits}f}"
         return str(v)
 
     head = "| " + " | ".join(frame.columns) + " |"

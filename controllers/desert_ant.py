@@ -13,7 +13,7 @@ from enum import Enum
 
 import numpy as np
 
-from epuck_swarm.contract import STOP, Action, Kind, Perception, steer
+from epuck_swarm.contract import STOP, Action, Controller, Kind, Perception, steer
 from epuck_swarm.navigation import to_compass
 from epuck_swarm.registry import ControllerSpec
 from epuck_swarm.seeding import UniformDraws
@@ -206,7 +206,7 @@ DesertAnt.bind_handlers(_STATES)
 
 
 def build_swarm(params: DesertAntParams, item_types: list[Kind],
-                rngs: list[np.random.Generator]) -> list[DesertAnt]:
+                rngs: list[np.random.Generator]) -> list[Controller]:
     """A desert-ant swarm: every robot explores from next to the sinks."""
     return [DesertAnt(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
 

@@ -16,13 +16,23 @@ P sites are danced. The robots communicate only through :class:`Dance` broadcast
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 from typing import NamedTuple
 
 import numpy as np
 
-from epuck_swarm.contract import STOP, Action, Detection, Kind, Message, Perception, steer
+from epuck_swarm.contract import (
+    STOP,
+    Action,
+    Controller,
+    Detection,
+    Kind,
+    Message,
+    Perception,
+    steer,
+)
 from epuck_swarm.navigation import to_compass
 from epuck_swarm.registry import ControllerSpec, FaultHooks, Recruitment
 from epuck_swarm.seeding import UniformDraws
@@ -297,6 +307,7 @@ class HoneyBee(StateMachine):
             return self._switch(State.EXPLORE)
         if self._steps == 1:
             self.dances += 1
+        assert self.site is not None  # a scout dances after gripping, which set its site
         x, y = p.position
         dance = Dance(site_offset=(self.site[0] - x, self.site[1] - y), quality=self.quality,
                       kind=self.item_type)
@@ -446,14 +457,14 @@ def initial_roles(n: int, scout_share: float) -> list[Role]:
 
 
 def build_swarm(params: HoneyBeeParams, item_types: list[Kind],
-                rngs: list[np.random.Generator]) -> list[HoneyBee]:
+                rngs: list[np.random.Generator]) -> list[Controller]:
     """A honey-bee swarm: X scouts exploring, the rest waiting; nobody is employed yet."""
     roles = initial_roles(len(item_types), params.scout_share)
     return [HoneyBee(params, rng, kind, role)
             for kind, rng, role in zip(item_types, rngs, roles, strict=True)]
 
 
-def swarm_measures(swarm: list[HoneyBee]) -> dict[str, float]:
+def swarm_measures(swarm: Sequence[HoneyBee]) -> dict[str, float]:
     """A run's recruitment: dances started and accepted, and the P site qualities measured.
 
     ``quality_P_over_phi`` is the share of P scouts' measurements above Phi (each such

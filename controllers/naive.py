@@ -12,7 +12,7 @@ from enum import Enum
 
 import numpy as np
 
-from epuck_swarm.contract import STOP, Action, Kind, Perception, steer
+from epuck_swarm.contract import STOP, Action, Controller, Kind, Perception, steer
 from epuck_swarm.registry import ControllerSpec
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
@@ -121,7 +121,7 @@ Naive.bind_handlers(_STATES)
 
 
 def build_swarm(params: NaiveParams, item_types: list[Kind],
-                rngs: list[np.random.Generator]) -> list[Naive]:
+                rngs: list[np.random.Generator]) -> list[Controller]:
     """A naive swarm: every robot explores from the start."""
     return [Naive(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
 

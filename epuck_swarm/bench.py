@@ -19,6 +19,7 @@ import os
 import platform
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from .recorder import Recorder
 from .runspec import RunSpec
 from .trial import Trial
 from .world import World
+
+if TYPE_CHECKING:
+    from .backends.continuous import ContinuousBackend
 
 #: The standard table: 50 and 500 robots at p = 0.2 and 0.9 on Lambda = 500.
 STANDARD = [(500, 0.2, 50), (500, 0.9, 50), (500, 0.2, 500), (500, 0.9, 500)]
@@ -116,7 +120,8 @@ def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
     for _ in range(p.warmup):
         trial.step()
     backend = trial.backend
-    per_step = backend.engine.physics.ticks_per_step if p.backend == "continuous" else 1
+    per_step = (cast("ContinuousBackend", backend).engine.physics.ticks_per_step
+                if p.backend == "continuous" else 1)
     timing0 = dict(getattr(backend, "timing", {}))
     ctrl0, obs0 = trial.controller_seconds, trial.observer_seconds
     t1 = time.perf_counter()
@@ -149,6 +154,6 @@ def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
         row["robot_steps_per_s"] = row["robot_ticks_per_s"]
         row["floor_seconds"] = row["floor_ratio"] = None
     elif floor:
-        row["floor_seconds"] = backend.floor_seconds(FLOOR_STEPS)
+        row["floor_seconds"] = cast("ContinuousBackend", backend).floor_seconds(FLOOR_STEPS)
         row["floor_ratio"] = row["seconds_per_tick"] / row["floor_seconds"]
     return row

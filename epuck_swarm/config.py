@@ -179,7 +179,7 @@ class Navigation:
             "navigation",
             "candidates",
             self.candidates,
-            isinstance(self.candidates, int) and self.candidates >= 1 and self.candidates % 2,
+            isinstance(self.candidates, int) and self.candidates >= 1 and self.candidates % 2 == 1,
             "an odd integer >= 1",
         )
 

@@ -233,12 +233,24 @@ class Controller(Protocol):
     """A robot's decision-maker: sees only a Perception, returns an Action, once per step.
 
     ``state``, ``role`` and ``item_type`` are read by observers (recorder, viewer) only; the
-    task rules never look at them.
+    task rules never look at them. Read-only here: a plain attribute, a class attribute or a
+    property all satisfy them.
     """
 
-    state: str
-    role: str
-    item_type: Kind
+    @property
+    def state(self) -> str:
+        """The current state's name."""
+        ...
+
+    @property
+    def role(self) -> str:
+        """The current role's name."""
+        ...
+
+    @property
+    def item_type(self) -> Kind:
+        """The item type the robot forages now."""
+        ...
 
     def act(self, perception: Perception) -> Action:
         """Decide this step's action."""

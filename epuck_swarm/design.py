@@ -252,7 +252,8 @@ class Design:
                 try:
                     if _is_param(key):
                         _, section, name = key.split(".")
-                        kw = {} if section in SHARED_SECTIONS else {"algorithm": section}
+                        kw: dict[str, Any] = ({} if section in SHARED_SECTIONS
+                                              else {"algorithm": section})
                         RunSpec(**kw, params={section: {name: value}})
                     else:
                         RunSpec(**{key: value})

@@ -16,6 +16,7 @@ and the actions the controllers asked for, so they mean the same on both backend
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Sequence
 from itertools import compress
 from typing import TYPE_CHECKING, Any
 
@@ -33,7 +34,7 @@ _NO_GRIP = Kind.NOTHING
 STUCK_DISTANCE = 0.1
 
 
-def _mean(values: list[float]) -> float:
+def _mean(values: Sequence[float]) -> float:
     return float(np.mean(values)) if values else float("nan")
 
 
@@ -79,6 +80,7 @@ class MotionMeter:
 
     def after_step(self, trial: Trial, states: list[str]) -> None:
         """Count the step just done; ``states`` are the controllers' states after it."""
+        assert self._xy is not None and self._carried is not None, "start() comes first"
         b = trial.backend
         xy = np.asarray(b.poses())[:, :2]
         carried = np.asarray(b.carried())
@@ -113,6 +115,7 @@ class MotionMeter:
         self._carried = carried.copy()
 
     def _trips(self, t: int, carried: np.ndarray, disabled: np.ndarray) -> None:
+        assert self._picked_at is not None and self._trip_start is not None  # set by start()
         before = self._carried
         picked = np.flatnonzero((before == Kind.NOTHING) & (carried != Kind.NOTHING))
         if picked.size:

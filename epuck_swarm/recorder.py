@@ -75,7 +75,7 @@ class Recorder:
         self.series.update({k: [] for k in PICKUP_KEYS})
         self._last = -1
         self._carried: np.ndarray | None = None
-        self._budgets = None  # the algorithm's Recruitment, when it has one
+        self._budgets: registry.Recruitment | None = None  # the algorithm's, when it has one
         self._waiting: frozenset[str] = frozenset()
         self._inactive: frozenset[str] = frozenset({DESTROYED})
         self._waited = 0  # robot-steps spent waiting so far
@@ -129,6 +129,7 @@ class Recorder:
 
     def _count_budgets(self, trial: Trial, states: list[str]) -> None:
         r = self._budgets
+        assert r is not None  # called only for an algorithm that recruits
         roles = [c.role for c in trial.controllers]
         waiting = self._waiting
         self._waited += sum(s in waiting for s in states)

@@ -91,7 +91,7 @@ class ControllerSpec:
     name: str
     params_type: type
     build_swarm: Callable[[Any, list[Kind], list[np.random.Generator]], list[Controller]]
-    measures: Callable[[Sequence[Controller]], dict[str, Any]] | None = None
+    measures: Callable[[Sequence[Any]], dict[str, Any]] | None = None
     states: tuple[str, ...] = ()
     roles: tuple[str, ...] = ()
     waiting: tuple[str, ...] = ()

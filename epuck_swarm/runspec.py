@@ -16,18 +16,16 @@ from .world import World, load_world
 
 
 def _number(name: str, value: object, lo: float, hi: float, lo_open: bool = False) -> float:
-    ok = isinstance(value, int | float) and not isinstance(value, bool)
-    ok = ok and (lo < value if lo_open else lo <= value) and value <= hi
-    if not ok:
+    if (not isinstance(value, int | float) or isinstance(value, bool)
+            or not ((lo < value if lo_open else lo <= value) and value <= hi)):
         bracket = "(" if lo_open else "["
         raise ConfigError(f"--{name}", value, f"a number in {bracket}{lo}, {hi}]")
     return float(value)
 
 
 def _integer(name: str, value: object, lo: int, hi: int | None = None) -> int:
-    ok = isinstance(value, int) and not isinstance(value, bool) and value >= lo
-    ok = ok and (hi is None or value <= hi)
-    if not ok:
+    if (not isinstance(value, int) or isinstance(value, bool) or not value >= lo
+            or not (hi is None or value <= hi)):
         raise ConfigError(
             f"--{name}",
             value,

@@ -5,7 +5,9 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from enum import Enum
 from types import MappingProxyType
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar, cast
+
+_State = TypeVar("_State", bound=Enum)
 
 
 class StateMachine:
@@ -19,9 +21,11 @@ class StateMachine:
     handlers: ClassVar[Mapping[Enum, Callable[..., Any]]] = MappingProxyType({})
 
     @classmethod
-    def bind_handlers(cls, handlers: Mapping[Enum, Callable[..., Any]]) -> None:
+    def bind_handlers(cls, handlers: Mapping[_State, Callable[..., Any]]) -> None:
         """Set the read-only state -> handler table of this controller class."""
-        cls.handlers = MappingProxyType(dict(handlers))
+        # A Mapping is invariant in its key type: the table keyed by the subclass's own State
+        # is looked up (``_state``) with members of that State only.
+        cls.handlers = cast("Mapping[Enum, Callable[..., Any]]", MappingProxyType(dict(handlers)))
 
     @property
     def _state(self) -> Enum:

@@ -17,6 +17,7 @@ import json
 import resource
 import sys
 import time
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from .cli import os_error
 from .errors import ConfigError
 from .runspec import RunSpec
 from .trial import Trial
+
+if TYPE_CHECKING:
+    from .backends.continuous import ContinuousBackend
 
 
 def rss_mb() -> float:
@@ -122,7 +126,7 @@ def stress(robots: int = 500, density: float = 0.9, size: int = 500, ticks: int 
     spec = RunSpec(algorithm=algorithm, backend="continuous", size=size, density=density,
                    swarm_density=robots / size, steps=10**9)
     trial = Trial.build(spec, seed)
-    backend = trial.backend
+    backend = cast("ContinuousBackend", trial.backend)  # backend="continuous" above
     tick_check = backend.after_tick = TickCheck(backend)
     per_step = backend.engine.physics.ticks_per_step
     steps = -(-ticks // per_step)

@@ -18,7 +18,7 @@ import os
 import socket
 import time
 import traceback
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Hashable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -162,8 +162,8 @@ def _pool(runs: Iterable[Run], fn: Callable[[Run], dict], workers: int
                     for f in list(inflight):
                         other = inflight.pop(f)
                         if f.done() and not isinstance(f.exception(), BrokenProcessPool):
-                            yield other, (f.result() if f.exception() is None else
-                                          error_row(other, f.exception()))
+                            exc = f.exception()
+                            yield other, (f.result() if exc is None else error_row(other, exc))
                         else:
                             suspects.append(other)
                     for suspect in suspects:
@@ -203,7 +203,7 @@ def _dask(runs: Iterable[Run], fn: Callable[[Run], dict], address: str, workers:
         client = Client(address)
     try:
         pending = iter(runs)
-        owner: dict[str, Run] = {}
+        owner: dict[Hashable, Run] = {}  # by Dask key
         ac = as_completed()
         checked, window = 0.0, least
 

@@ -15,6 +15,7 @@ robots that asked to move, in three situations, on either backend:
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -22,6 +23,9 @@ from .contract import Action, Kind
 from .runspec import RunSpec
 from .trial import Trial
 from .world import World, nest_layout
+
+if TYPE_CHECKING:
+    from .backends.continuous import ContinuousBackend
 
 #: Loaded robots this close to the middle between the sinks count as "at the nest" (cells).
 NEST_RADIUS = 8.0
@@ -99,6 +103,7 @@ def _place_at(trial: Trial, x: int, y: int) -> None:
     if hasattr(b, "place"):  # the grid
         b.place(np.array([(x, y)]), [2])
         return
+    b = cast("ContinuousBackend", b)
     body = b.bodies[0]
     body.position = ((x + 0.5) * b.cell, (y + 0.5) * b.cell)
     body.angle = math.pi / 2

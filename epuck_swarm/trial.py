@@ -46,13 +46,13 @@ class Trial:
     controllers: list[Controller]
     t: int = 0
     actions: Sequence[Action] = ()
-    observers: list[Any] = field(default_factory=list)
+    observers: list[Observer] = field(default_factory=list)
     controller_seconds: float = 0.0
     observer_seconds: float = 0.0
 
     @classmethod
     def build(cls, spec: RunSpec, seed: int, world: World | None = None,
-              observers: Sequence[Any] = (), n_robots: int | None = None) -> Trial:
+              observers: Sequence[Observer] = (), n_robots: int | None = None) -> Trial:
         """Everything a run needs, derived from ``spec`` and ``seed`` alone.
 
         ``n_robots`` overrides the swarm size round(c Lambda) (benchmarks beyond c = 1).
@@ -205,6 +205,7 @@ def _measures(trial: Trial) -> dict[str, Any]:
     return dict(spec.measures([getattr(c, "was", c) for c in trial.controllers]))
 
 
-def run_one(spec: RunSpec, seed: int, observers: Sequence[Any] = (), progress=None) -> TrialResult:
+def run_one(spec: RunSpec, seed: int, observers: Sequence[Observer] = (),
+            progress=None) -> TrialResult:
     """Build and run one trial."""
     return Trial.build(spec, seed, observers=observers).run(progress)

@@ -17,6 +17,7 @@ import zipfile
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -214,7 +215,7 @@ def load_world(path: str | os.PathLike, field_name: str = "world file") -> World
         raise ConfigError(field_name, str(path), "a consistent world (items, sinks, start cells)")
     return World(
         items=items,
-        sinks=sinks,
+        sinks=cast("tuple[Sink, Sink]", sinks),  # two: checked above
         start_cells=start,
         cell_size=cell,
         meta=dict(header.get("meta", {})),

@@ -137,6 +137,9 @@ class ContinuousBackend:
         self._speed = np.ones(n_robots)
         self._reverse = np.zeros(n_robots, dtype=bool)
         self._target = np.full(n_robots, math.inf)  # distance to what it drives at (cells)
+        # Set by every replan (_replan): direction, room and drive sense (steering.Plan).
+        self._direction: np.ndarray
+        self._free: np.ndarray
         # The carried item rides carry_offset ahead of the centre; its outer corners are the
         # farthest point of a loaded robot, which must be clear for it to turn on the spot.
         self._carry_centre = phys.carry_offset
@@ -192,7 +195,7 @@ class ContinuousBackend:
             controls.append(control)
         self._robot_ids = np.array([b.id for b in self.bodies], dtype=np.int64)
         self._control_ids = np.array([c.id for c in controls], dtype=np.int64)
-        self._row_ids = None
+        self._row_ids: np.ndarray | None = None
         self._carried = np.zeros(self.n_robots, dtype=np.int64)
         self._carried_shape: list[pymunk.Shape | None] = [None] * self.n_robots
         self._buf = pymunk.batch.Buffer()
@@ -282,7 +285,7 @@ class ContinuousBackend:
             np.concatenate(owners),
         )
 
-    def sense(self) -> list[Perception]:
+    def sense(self) -> list[Perception | None]:
         """Every robot's Perception (distance sensors, camera, gripper, beacons, PI)."""
         t0 = time.perf_counter()
         sens = self.engine.sensors
@@ -304,7 +307,7 @@ class ContinuousBackend:
         pi = self.pi.tolist()
         carried = self._carried.tolist()
         messages = self._deliver(pose)
-        out = []
+        out: list[Perception | None] = []
         for i in range(self.n_robots):
             out.append(
                 new_perception(
@@ -603,6 +606,7 @@ class ContinuousBackend:
             self._drop(i)
             cell = self._free_cell_near(held, pose)
             if cell is None:  # nowhere to put it: the wreck keeps holding it
+                assert shape is not None  # a robot that carries an item holds its box
                 self._carried_shape[i] = shape
                 self._carried[i] = kind
                 self.space.add(shape)
@@ -650,7 +654,8 @@ class ContinuousBackend:
         self._item_shapes[cell] = s
         self.grid_items[x, y] = int(kind)
 
-    def _without_disabled(self, perceptions: list[Perception]) -> list[Perception | None]:
+    def _without_disabled(self, perceptions: list[Perception | None]
+                          ) -> list[Perception | None]:
         """``sense``'s list with None for destroyed robots (indices stay robot ids)."""
         if not self.disabled.any():
             return perceptions

@@ -199,7 +199,7 @@ class GridBackend:
         return self._scanned
 
     # ----------------------------------------------------------------- Backend protocol
-    def sense(self) -> list[Perception]:
+    def sense(self) -> list[Perception | None]:
         """Every robot's Perception, computed for the whole swarm at once (None if destroyed)."""
         out = self._builder.build()
         if self.disabled.any():
@@ -347,16 +347,18 @@ class GridBackend:
             return
         order = np.argsort(priority[i], kind="stable")
         used = np.zeros(self.n_robots, dtype=bool)
-        si, sj, sq = [], [], []
+        swap_i: list[int] = []
+        swap_j: list[int] = []
+        swap_q: list[int] = []
         for a, b_, qa in zip(i[order].tolist(), j[order].tolist(), qi[order].tolist(),
                              strict=True):
             if used[a] or used[b_]:
                 continue
             used[a] = used[b_] = True
-            si.append(a)
-            sj.append(b_)
-            sq.append(qa)
-        si, sj, sq = np.array(si), np.array(sj), np.array(sq)
+            swap_i.append(a)
+            swap_j.append(b_)
+            swap_q.append(qa)
+        si, sj, sq = np.array(swap_i), np.array(swap_j), np.array(swap_q)
         li, lj = loc[si].copy(), loc[sj].copy()
         self._measure_moves(si, lj - li)
         self._measure_moves(sj, li - lj)
@@ -400,8 +402,8 @@ class GridBackend:
             if not kind:
                 continue
             r = np.arange(-3, 4)
-            dx, dy = np.meshgrid(r, r, indexing="ij")
-            dx, dy = dx.ravel(), dy.ravel()
+            gx, gy = np.meshgrid(r, r, indexing="ij")
+            dx, dy = gx.ravel(), gy.ravel()
             ahead = np.abs(wrap_array(np.arctan2(dy, dx) - self._h[i] * (math.pi / 4)))
             order = np.lexsort((ahead, np.hypot(dx, dy)))
             for j in order.tolist():

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from itertools import repeat
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -43,7 +43,7 @@ _LOADABLE_BIT = np.array([{Kind.P: 1, Kind.NP: 2}.get(Kind(v), 0) for v in range
                          dtype=np.int64)
 #: Digit weights of a sensor-kinds code: one base-5 digit (a Kind) per distance sensor.
 _KIND_WEIGHTS = len(Kind) ** np.arange(_N_SENSORS, dtype=np.int64)
-_LOADABLE = (frozenset(), frozenset({Kind.P}), frozenset({Kind.NP}),
+_LOADABLE: tuple[frozenset[Kind], ...] = (frozenset(), frozenset({Kind.P}), frozenset({Kind.NP}),
              frozenset({Kind.P, Kind.NP}))
 _HEADING = [float(a) for a in wrap_array(np.arange(N_DIR) * (math.pi / 4))]
 
@@ -77,7 +77,7 @@ class PerceptionBuilder:
         self._centres = np.array([backend.world.sink(k).centre for k in (Kind.P, Kind.NP)])
         self._zones = [backend.sink_zone(k) for k in (Kind.P, Kind.NP)]
 
-    def build(self) -> list[Perception]:
+    def build(self) -> list[Perception | None]:
         """This step's Perceptions, index = robot id."""
         b = self.b
         t = b.tables
@@ -173,6 +173,7 @@ class PerceptionBuilder:
         """The P and NP beacons at each ``loc * 8 + heading`` key, cached."""
         if self._slot is None:
             return self._beacons_by_dict(keys.tolist())
+        assert isinstance(self._beacon_p, np.ndarray) and isinstance(self._beacon_np, np.ndarray)
         slot = self._slot[keys]
         missing = slot < 0
         if missing.any():
@@ -197,6 +198,7 @@ class PerceptionBuilder:
 
     def _beacons_by_dict(self, keys: list[int]) -> tuple[list[Beacon], list[Beacon]]:
         cache_p, cache_np = self._beacon_p, self._beacon_np
+        assert isinstance(cache_p, dict) and isinstance(cache_np, dict)  # no dense slot table
         if len(cache_p) > self.b.options.beacon_cache:
             cache_p.clear()
             cache_np.clear()
@@ -205,7 +207,8 @@ class PerceptionBuilder:
             for key in {k for k, v in zip(keys, sink_p, strict=True) if v is None}:
                 cache_p[key], cache_np[key] = self._beacon_pair(key)
             sink_p = list(map(cache_p.get, keys))
-        return sink_p, list(map(cache_np.get, keys))
+        # every key is cached now: no None is left
+        return cast("list[Beacon]", sink_p), cast("list[Beacon]", list(map(cache_np.get, keys)))
 
     def _beacon_pair(self, key: int) -> tuple[Beacon, Beacon]:
         """The (P, NP) beacons at flat cell and heading ``key = loc * 8 + h``.

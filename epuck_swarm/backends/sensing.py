@@ -8,6 +8,7 @@ analytic geometry.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal, overload
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -96,6 +97,12 @@ def _circle_t(
     return np.where(hit, np.maximum(t, 0.0), np.inf)
 
 
+@overload
+def clearance(scene: Scene, angles: np.ndarray, depth: float, bodies: Literal[True] = ...,
+              include: np.ndarray | None = None) -> np.ndarray: ...
+@overload
+def clearance(scene: Scene, angles: np.ndarray, depth: float, bodies: Literal[False],
+              include: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]: ...
 def clearance(scene: Scene, angles: np.ndarray, depth: float, bodies: bool = True,
               include: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """How far each robot's disc can travel along each direction before touching (cells).

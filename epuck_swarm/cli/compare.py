@@ -53,8 +53,8 @@ def cmd_compare(args) -> int:
     base.pop("backend", None)
     args.backend = None
     seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
-    runs = args.runs if args.runs is not None else (file_runs if file_runs is not None else 1)
-    seeds = seeds_for(seed, runs)
+    n_runs = args.runs if args.runs is not None else (file_runs if file_runs is not None else 1)
+    seeds = seeds_for(seed, n_runs)
     chatty = not (args.quiet or args.json)
     if chatty and description:
         print(description, file=sys.stderr)

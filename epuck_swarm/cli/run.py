@@ -7,6 +7,7 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from ..crash import TrialCrashed, describe, write_report
 from ..errors import ConfigError
 from ..frames import FrameObserver, FrameOptions
 from ..results import to_row, write_parquet
-from ..trial import TrialResult, run_one
+from ..trial import Observer, TrialResult, run_one
 from ..world import load_world
 from .common import (
     add_spec_flags,
@@ -24,6 +25,9 @@ from .common import (
     seeds_for,
     spec_from_args,
 )
+
+if TYPE_CHECKING:
+    from ..viz import RerunSession
 
 
 def add_parser(sub) -> None:
@@ -194,7 +198,7 @@ def cmd_run(args) -> int:
     painters: list[FrameObserver] = []
     try:
         for s in seeds:
-            observers = [viewer.observer()] if viewer else []
+            observers: list[Observer] = [viewer.observer()] if viewer else []
             if pictures:
                 painters.append(FrameObserver(pictures, len(seeds)))
                 observers.append(painters[-1])
@@ -232,7 +236,7 @@ def cmd_run(args) -> int:
     return 0
 
 
-def _run_reported(spec, seed: int, observers: list, bar) -> TrialResult:
+def _run_reported(spec, seed: int, observers: list[Observer], bar) -> TrialResult:
     """``run_one``, with an unexpected error turned into a crash report naming the run."""
     try:
         return run_one(spec, seed, observers, progress=bar.update if bar else None)
@@ -266,7 +270,7 @@ def picture_summary(painters: list[FrameObserver]) -> dict:
     }
 
 
-def _viewer(args, runs: int):
+def _viewer(args, runs: int) -> RerunSession | None:
     """The Rerun session of ``--rerun`` (rerun imported only then), or None."""
     if args.rerun is None:
         return None

@@ -157,9 +157,9 @@ def cmd_show(args) -> int:
     except OSError as e:
         raise ConfigError("--out", str(out), f"a writable file ({e.strerror or e})") from None
     groups = []
-    for key, g in bands.groupby(by, sort=False):
-        key = key[0] if isinstance(key, tuple) and len(by) == 1 else key
-        last = g.iloc[-1]
+    for keys, band in bands.groupby(by, sort=False):
+        key = keys[0] if isinstance(keys, tuple) and len(by) == 1 else keys
+        last = band.iloc[-1]
         groups.append({"group": group_label(key, by, runs.get(key, 0)), "runs": runs.get(key, 0),
                        "t_last": float(last["t"]),
                        "final": {m: float(last[m]) for m in MEASURES}})
@@ -167,8 +167,8 @@ def cmd_show(args) -> int:
         print_json({"plot": str(out), "runs": len(df), "by": by, "band": args.band,
                     "groups": groups})
     elif not args.quiet:
-        for g in groups:
-            finals = ", ".join(f"{m} = {v:.3f}" for m, v in g["final"].items())
-            print(f"{g['group']}: at t = {g['t_last']:g}, {finals}", file=sys.stderr)
+        for group in groups:
+            finals = ", ".join(f"{m} = {v:.3f}" for m, v in group["final"].items())
+            print(f"{group['group']}: at t = {group['t_last']:g}, {finals}", file=sys.stderr)
         print(f"plot: {out}", file=sys.stderr)
     return 0

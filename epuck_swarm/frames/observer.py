@@ -163,6 +163,7 @@ class FrameObserver:
     # --- frames --------------------------------------------------------------------------
 
     def _take(self, trial: Trial) -> None:
+        assert self.painter is not None  # made by start()
         t0 = time.perf_counter()
         frame = self.painter.paint(Snapshot.of(trial))
         if self.directory is not None:

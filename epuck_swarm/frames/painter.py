@@ -11,7 +11,9 @@ Sizes and colours are the Rerun viewer's (:mod:`epuck_swarm.viz.scene`), lengths
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -31,6 +33,9 @@ from ..viz.scene import (
 )
 from ..world import Sink
 from .snapshot import Snapshot
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
 
 #: A frame's height over its width: the square arena, two title lines and the legend.
 ASPECT = 1.2
@@ -53,8 +58,13 @@ DESTROYED_COLOR = (70, 70, 70)
 OUTLINE_COLOR = (20, 20, 20)
 
 
-def _rgb(c) -> tuple[float, ...]:
-    return tuple(v / 255.0 for v in c)
+def _rgb(c: Sequence[int]) -> tuple[float, float, float]:
+    return cast("tuple[float, float, float]", tuple(v / 255.0 for v in c))  # c is RGB
+
+
+def _segments(lines: np.ndarray) -> Sequence[np.ndarray]:
+    """``(n, 2, 2)`` line ends as ``LineCollection.set_segments`` takes them (the array itself)."""
+    return cast("Sequence[np.ndarray]", lines)
 
 
 def frame_shape(width: int) -> tuple[int, int]:
@@ -188,10 +198,12 @@ class ArenaPainter:
                                     fontsize=11 * scale)
         # Blitting: the static parts (legend, sinks, outline, first title line) are drawn
         # once; each frame restores them and draws only what moves, about 5x cheaper.
-        self._moving = (self._items, self._rays, self._camera, self._robots, self._headings,
-                        self._carried, self._title)
-        for artist in self._moving:
-            artist.set_animated(True)
+        # The item layer is drawn as an Artist is (``draw``, ``set_animated``) without being one.
+        self._moving: tuple[Artist, ...] = (cast("Artist", self._items), self._rays,
+                                            self._camera, self._robots, self._headings,
+                                            self._carried, self._title)
+        for moving in self._moving:
+            moving.set_animated(True)
         self.canvas.draw()
         self._background = self.canvas.copy_from_bbox(self.fig.bbox)
         self._cells = self._pixel_cells()
@@ -240,14 +252,15 @@ class ArenaPainter:
         ids = np.fromiter((self._index.get(s, fallback) for s in snap.states), dtype=np.int64,
                           count=len(snap.states))
         self._robots.set_offsets(xy)
-        self._robots.set_facecolors(self._colors[ids])
-        self._headings.set_segments(np.stack([xy, xy + HEADING_LENGTH * unit], axis=1))
+        # matplotlib's stub takes no (n, 4) RGBA array, which set_facecolor does take
+        self._robots.set_facecolor(self._colors[ids])  # type: ignore[arg-type]
+        self._headings.set_segments(_segments(np.stack([xy, xy + HEADING_LENGTH * unit], axis=1)))
         held = snap.carried != Kind.NOTHING
         self._carried.set_offsets((xy + ROBOT_RADIUS * unit)[held].reshape(-1, 2))
-        self._carried.set_facecolors(self._kinds[snap.carried[held].astype(np.int64)])
+        self._carried.set_facecolor(self._kinds[snap.carried[held].astype(np.int64)])
         if self.detail:
-            self._rays.set_segments(self._ray_segments(xy, th))
-            self._camera.set_segments(self._camera_fields(xy, th))
+            self._rays.set_segments(_segments(self._ray_segments(xy, th)))
+            self._camera.set_segments(_segments(self._camera_fields(xy, th)))
         self._title.set_text(self.caption(snap))
         self.canvas.restore_region(self._background)
         for artist in self._moving:
@@ -271,9 +284,9 @@ class ArenaPainter:
         for c in KIND_COLORS.values():  # the sinks' fill
             bases.append(tuple(np.array(c) * 0.25 + white * 0.75))
         colors = [np.array(c, dtype=float) for c in bases]
-        for c in list(colors):
+        for base in list(colors):
             for a in (0.2, 0.4, 0.6, 0.8):
-                colors += [c * (1 - a) + white * a, c * (1 - a) + dark * a]
+                colors += [base * (1 - a) + white * a, base * (1 - a) + dark * a]
         colors += [np.array([g] * 3) for g in np.linspace(0, 255, 24)]
         table = np.unique(np.round(np.array(colors)).astype(np.uint8), axis=0)
         return table[:256]

@@ -110,7 +110,8 @@ def parse_objective(text: object, field: str = "objective") -> Objective:
     """
     if not isinstance(text, str) or not text.strip():
         raise ConfigError(field, text, _ALLOWED)
-    terms, pos = [], 0
+    terms: list[Term] = []
+    pos = 0
     while pos < len(text):
         m = _TERM.match(text, pos)
         if m is None or m.end() == pos or (terms and not m.group("sign")):

@@ -11,7 +11,7 @@ import json
 import os
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import pandas as pd
 
@@ -135,7 +135,8 @@ def trials_frame(study: Study, trials: list, superseded: set[int]) -> pd.DataFra
 def write_trials(out: Path, study: Study, trials: list, superseded: set[int]) -> Path:
     """Write ``trials.parquet`` atomically."""
     frame = trials_frame(study, trials, superseded)
-    return write_parquet(frame.to_dict("records"), Path(out) / TRIALS)
+    rows = cast("list[dict[str, Any]]", frame.to_dict("records"))  # the column names are str
+    return write_parquet(rows, Path(out) / TRIALS)
 
 
 def write_plots(out: Path, ostudy, default_value: float | None) -> tuple[list[Path], list[str]]:
@@ -152,6 +153,7 @@ def write_plots(out: Path, ostudy, default_value: float | None) -> tuple[list[Pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import optuna
+    from matplotlib.figure import Figure
     from optuna.visualization import matplotlib as ovm
 
     written, notes = [], []
@@ -162,8 +164,10 @@ def write_plots(out: Path, ostudy, default_value: float | None) -> tuple[list[Pa
             ax.axhline(default_value, color="grey", linestyle="--", label="defaults")
             ax.legend(loc="best")
         path = Path(out) / HISTORY_PNG
-        ax.figure.savefig(path, dpi=120, bbox_inches="tight")
-        plt.close(ax.figure)
+        fig = ax.figure
+        assert isinstance(fig, Figure)  # optuna draws on a pyplot figure of its own
+        fig.savefig(path, dpi=120, bbox_inches="tight")
+        plt.close(fig)
         written.append(path)
         values = {t.value for t in ostudy.get_trials(deepcopy=False,
                                                       states=(optuna.trial.TrialState.COMPLETE,))}
@@ -177,7 +181,9 @@ def write_plots(out: Path, ostudy, default_value: float | None) -> tuple[list[Pa
             notes.append(f"{IMPORTANCES_PNG} not written: {str(e).splitlines()[0]}")
             return written, notes
         path = Path(out) / IMPORTANCES_PNG
-        ax.figure.savefig(path, dpi=120, bbox_inches="tight")
-        plt.close(ax.figure)
+        fig = ax.figure
+        assert isinstance(fig, Figure)
+        fig.savefig(path, dpi=120, bbox_inches="tight")
+        plt.close(fig)
         written.append(path)
     return written, notes

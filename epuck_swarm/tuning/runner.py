@@ -29,7 +29,7 @@ import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import pandas as pd
 
@@ -163,7 +163,8 @@ def _small(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def _read_part(path: Path) -> dict[str, Any]:
-    return pd.read_parquet(path, columns=list(ROW_KEYS)).iloc[0].to_dict()
+    row = pd.read_parquet(path, columns=list(ROW_KEYS)).iloc[0].to_dict()
+    return cast("dict[str, Any]", row)  # the column names are str
 
 
 class Tuner:

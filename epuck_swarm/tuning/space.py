@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeGuard
 
 from ..errors import ConfigError
 
@@ -30,7 +30,7 @@ _KEYS = {"int": ("low", "high", "step", "log"), "float": ("low", "high", "step",
          "log": ("low", "high"), "categorical": ("choices",)}
 
 
-def _is_number(v: object) -> bool:
+def _is_number(v: object) -> TypeGuard[int | float]:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
@@ -142,14 +142,18 @@ def parse_dimension(key: str, table: object, field: str) -> Dimension:
     if not isinstance(table.get("log", False), bool):
         raise ConfigError(f"{field}.log", table["log"], "true or false")
     kind = "float" if kind == "log" else kind
-    bounds = {}
+    bounds: dict[str, float] = {}
     for end in ("low", "high"):
         v = table.get(end)
-        if kind == "int" and not (isinstance(v, int) and not isinstance(v, bool)):
-            raise ConfigError(f"{field}.{end}", "missing" if v is None else v, "an integer")
-        if kind == "float" and not _is_number(v):
-            raise ConfigError(f"{field}.{end}", "missing" if v is None else v, "a finite number")
-        bounds[end] = v if kind == "int" else float(v)
+        if kind == "int":
+            if not (isinstance(v, int) and not isinstance(v, bool)):
+                raise ConfigError(f"{field}.{end}", "missing" if v is None else v, "an integer")
+            bounds[end] = v
+        else:
+            if not _is_number(v):
+                raise ConfigError(f"{field}.{end}", "missing" if v is None else v,
+                                  "a finite number")
+            bounds[end] = float(v)
     low, high = bounds["low"], bounds["high"]
     if not low < high:
         raise ConfigError(field, f"[{low}, {high}]", "a range with low < high (a value that "

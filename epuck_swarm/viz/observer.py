@@ -184,6 +184,7 @@ class RerunObserver:
         ids.append(block[xs, ys].astype(np.uint16))
 
     def _log_items(self, trial: Trial) -> None:
+        assert self._lattice is not None  # set by start()
         lattice = np.asarray(trial.backend.lattice())
         changed = np.flatnonzero(lattice != self._lattice)
         if changed.size == 0:
@@ -229,12 +230,12 @@ class RerunObserver:
     def _send_frames(self) -> None:
         """Send the gathered robot frames and tile versions, one ``send_columns`` per entity."""
         f, rr = self._frames, self.rr
-        for path, (steps, positions, ids) in self._tile_frames.items():
+        for path, (steps, positions, tile_ids) in self._tile_frames.items():
             self.rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, sequence=steps)],
                                   columns=rr.Points2D.columns(
                                       positions=np.concatenate(positions).reshape(-1, 2),
-                                      class_ids=np.concatenate(ids),
-                                  ).partition([len(a) for a in ids]))
+                                      class_ids=np.concatenate(tile_ids),
+                                  ).partition([len(a) for a in tile_ids]))
         self._tile_frames = {}
         self._sent = time.perf_counter()
         if not f.steps:
