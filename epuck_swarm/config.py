@@ -137,6 +137,22 @@ class Navigation:
             crowd in which each robot steers around all the others zig-zags and jams at the
             nest: scenario B, honey bee, 600 steps, seeds 1-2, 240 NP items delivered with
             ``all`` against 390 with ``stopped`` (docs/continuous.md). The grid ignores it.
+        still_distance: a continuous robot that asked to drive and moved less than this over
+            a step stood still (cells). 0.1: the stuck measure's threshold (issue 12).
+        backoff_after: after this many steps in a row standing still while driving (and
+            avoiding obstacles, so not while driving at an item to grip it), a continuous
+            robot stops trusting the robots it pushes against to move away: for
+            ``backoff_steps`` steps it drives the way with the most room over the whole
+            circle, every robot counted as an obstacle, in place of its controller's
+            heading. 0 turns it off. Pushing is how driving robots pass each other
+            (``avoid_robots``), but a crowd pushing into a crowd, or two robots meeting dead
+            on the line between their centres, never clears: Lambda = 100, c = 1, honey bee,
+            600 steps, stuck share 86.5 % without, 9 % with (docs/continuous.md). 2: a turn
+            on the spot, which leaves the centre where it was, never lasts a whole step, so
+            two still steps mean a robot is held. It is the continuous counterpart of the
+            grid's ``grid.swap``; a real e-puck held in a crowd would see it with its IR ring.
+        backoff_steps: how long the back-off lasts (steps). 20: about 17 s, long enough for
+            a crowd's rim to open (5 and 10 steps left the same nest 34 % and 18 % stuck).
         approach_margin: a continuous robot driving at a seen item steers around what lies
             nearer than the item's closest corner less this margin (cells), and ignores what
             lies beyond, which may be the item itself.
@@ -154,6 +170,9 @@ class Navigation:
     candidates: int = 9
     stop_clarity: float = 0.97
     avoid_robots: str = "stopped"
+    still_distance: float = 0.1
+    backoff_after: int = 2
+    backoff_steps: int = 20
     approach_margin: float = 0.1
     escape: str = "attractor"
 
@@ -162,6 +181,15 @@ class Navigation:
         _positive("navigation", self, "field_of_view", "depth")
         _require("navigation", "avoid_robots", self.avoid_robots,
                  self.avoid_robots in ("stopped", "all"), "stopped or all")
+        _require("navigation", "still_distance", self.still_distance,
+                 isinstance(self.still_distance, int | float)
+                 and not isinstance(self.still_distance, bool)
+                 and 0 < self.still_distance <= 1, "a number of cells in (0, 1]")
+        for name in ("backoff_after", "backoff_steps"):
+            v = getattr(self, name)
+            _require("navigation", name, v,
+                     isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 1000,
+                     "a whole number of steps in [0, 1000]")
         _require("navigation", "escape", self.escape, self.escape in ("attractor", "clearest"),
                  "attractor or clearest")
         _require("navigation", "approach_margin", self.approach_margin,

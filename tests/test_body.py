@@ -164,3 +164,32 @@ def test_driving_robots_do_not_steer_around_each_other_by_default():
     b.sense()
     b.step([Action(heading=0.0), Action(heading=None)])
     assert abs(b.poses()[0, 2]) > 0.2
+
+
+def _head_on(backoff_after: int, steps: int) -> np.ndarray:
+    """Two robots driving straight at each other along one line; their poses after."""
+    eng = engine_with({"navigation": {"backoff_after": backoff_after}})
+    b = ContinuousBackend(hand_world(SIZE), eng, 2, seed=1)
+    place(b, 0, 6.5, 10.5, 0.0)
+    place(b, 1, 9.5, 10.5, math.pi)
+    for _ in range(steps):
+        b.sense()
+        pose = b.poses()
+        # each keeps heading for a point beyond the other, in world terms
+        goals = ((14.5, 10.5), (1.5, 10.5))
+        b.step([Action(heading=math.atan2(gy - pose[i, 1], gx - pose[i, 0]) - pose[i, 2])
+                for i, (gx, gy) in enumerate(goals)])
+    return b.poses()
+
+
+def test_robots_pressed_head_on_back_off_and_pass_each_other():
+    """A contact dead on the line between two centres pushes neither aside: they stall.
+
+    After ``navigation.backoff_after`` steps without moving, each takes the way with the
+    most room for ``backoff_steps`` steps, and the two pass; without it they stay pressed.
+    """
+    stalled = _head_on(0, 20)
+    assert stalled[0, 0] < stalled[1, 0]  # never passed
+    assert abs(stalled[1, 0] - stalled[0, 0]) < 1.1  # pressed together
+    passed = _head_on(3, 20)
+    assert passed[0, 0] > passed[1, 0] + 1.0, passed  # each is past the other

@@ -203,6 +203,10 @@ class ContinuousBackend:
         self._vel: np.ndarray | None = None  # the velocities _set_buf exports
         pose = self.poses()
         self._odo_prev = pose.copy()
+        self._step_start = pose[:, :2].copy()
+        self._still_steps = np.zeros(self.n_robots, dtype=np.int64)
+        self._backoff = np.zeros(self.n_robots, dtype=np.int64)  # steps of back-off left
+        self._backoff_dir = np.zeros(self.n_robots)  # its world direction (rad)
         # The PI frame: origin at the start position, oriented by the compass.
         self.pi = np.zeros((self.n_robots, 3))
         self.pi[:, 2] = pose[:, 2]
@@ -343,6 +347,7 @@ class ContinuousBackend:
         """Grips, releases and broadcasts, then ``ticks_per_step`` ticks of motion."""
         actions = self._active_actions(actions)
         pose = self.poses()
+        self._count_still(pose)
         self._grip_and_release(actions, pose)
         self._broadcast(actions, pose)
         for i, a in enumerate(actions):
@@ -353,9 +358,38 @@ class ContinuousBackend:
                 self._avoid[i] = a.avoid
                 self._speed[i] = min(max(a.speed, 0.0), 1.0)
                 self._target[i] = math.inf if a.target is None else a.target
+        self._back_off(pose)
         every = self.engine.physics.replan_every
         for k in range(self.engine.physics.ticks_per_step):
             self._tick(replan=k % every == 0)
+
+    def _count_still(self, pose: np.ndarray) -> None:
+        """Count, per robot, the steps in a row it drove (avoiding) but stayed put."""
+        moved = np.hypot(pose[:, 0] - self._step_start[:, 0], pose[:, 1] - self._step_start[:, 1])
+        still = self._moving & self._avoid & (moved < self.engine.navigation.still_distance)
+        self._still_steps = np.where(still, self._still_steps + 1, 0)
+        self._step_start = pose[:, :2].copy()
+
+    def _back_off(self, pose: np.ndarray) -> None:
+        """Send robots stuck in a crowd the way with the most room for a few steps.
+
+        ``navigation.backoff_after`` steps of driving without moving start
+        ``navigation.backoff_steps`` steps towards :meth:`Steering.way_out`, in place of the
+        controller's heading (the controller is not told; its PI sees the motion).
+        """
+        nav = self.engine.navigation
+        if not nav.backoff_after or not nav.backoff_steps:
+            return
+        active = self._moving & self._avoid
+        start = active & (self._still_steps >= nav.backoff_after) & (self._backoff == 0)
+        if start.any():
+            rows = np.flatnonzero(start)
+            self._backoff_dir[rows] = self._steering.way_out(self._scene(pose), rows)
+            self._backoff[rows] = nav.backoff_steps
+            self._still_steps[rows] = 0
+        on = active & (self._backoff > 0)
+        self._goal[on] = self._backoff_dir[on]
+        self._backoff = np.maximum(self._backoff - 1, 0)
 
     def _grip_and_release(self, actions: Sequence[Action], pose: np.ndarray) -> None:
         want = [i for i, a in enumerate(actions) if a.grip != Kind.NOTHING and not self._carried[i]]

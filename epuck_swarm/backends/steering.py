@@ -139,6 +139,17 @@ class Steering:
                 > math.pi / 2
         return Plan(direction, free, reverse)
 
+    def way_out(self, scene: sensing.Scene, rows: np.ndarray) -> np.ndarray:
+        """The direction with the most room over the whole circle, every robot an obstacle.
+
+        For robots that drove and stayed put for ``navigation.backoff_after`` steps: the
+        crowd they push against is no longer taken to move out of their way.
+        """
+        sub, _ = subset(scene, rows)
+        around = scene.theta[rows][:, None] + self.around[None, :]
+        room = sensing.clearance(sub, around, self.nav.depth)
+        return around[np.arange(rows.size), np.argmax(room, axis=1)]
+
     def _approach(self, choice: np.ndarray, clear: np.ndarray, mask: np.ndarray,
                   target: np.ndarray) -> None:
         """Steer robots driving at a seen object around what lies nearer than it."""
