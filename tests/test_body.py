@@ -188,8 +188,8 @@ def test_robots_pressed_head_on_back_off_and_pass_each_other():
     After ``navigation.backoff_after`` steps without moving, each takes the way with the
     most room for ``backoff_steps`` steps, and the two pass; without it they stay pressed.
     """
-    stalled = _head_on(0, 20)
+    stalled = _head_on(0, 60)
     assert stalled[0, 0] < stalled[1, 0]  # never passed
     assert abs(stalled[1, 0] - stalled[0, 0]) < 1.1  # pressed together
-    passed = _head_on(3, 20)
-    assert passed[0, 0] > passed[1, 0] + 1.0, passed  # each is past the other
+    passed = _head_on(2, 60)
+    assert passed[0, 0] > 9.5 and passed[1, 0] < 6.5, passed  # each beyond the other's start
