@@ -22,6 +22,11 @@ def _require(section: str, name: str, value: object, ok: bool, allowed: str) -> 
         raise ConfigError(f"{section}.{name}", value, allowed)
 
 
+def _is_number(v: object) -> bool:
+    """A real number, not a bool (``True`` is an int, and ``x = true`` in TOML is no length)."""
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
 def _positive(section: str, obj: Any, *names: str) -> None:
     for n in names:
         v = getattr(obj, n)
@@ -182,20 +187,17 @@ class Navigation:
         _require("navigation", "avoid_robots", self.avoid_robots,
                  self.avoid_robots in ("stopped", "all"), "stopped or all")
         _require("navigation", "still_distance", self.still_distance,
-                 isinstance(self.still_distance, int | float)
-                 and not isinstance(self.still_distance, bool)
-                 and 0 < self.still_distance <= 1, "a number of cells in (0, 1]")
+                 _is_number(self.still_distance) and 0 < self.still_distance <= 1,
+                 "a number of cells in (0, 1]")
         for name in ("backoff_after", "backoff_steps"):
             v = getattr(self, name)
-            _require("navigation", name, v,
-                     isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 1000,
+            _require("navigation", name, v, _is_number(v) and isinstance(v, int) and 0 <= v <= 1000,
                      "a whole number of steps in [0, 1000]")
         _require("navigation", "escape", self.escape, self.escape in ("attractor", "clearest"),
                  "attractor or clearest")
         _require("navigation", "approach_margin", self.approach_margin,
-                 isinstance(self.approach_margin, int | float)
-                 and not isinstance(self.approach_margin, bool)
-                 and 0 <= self.approach_margin <= 5, "a number of cells in [0, 5]")
+                 _is_number(self.approach_margin) and 0 <= self.approach_margin <= 5,
+                 "a number of cells in [0, 5]")
         _require(
             "navigation",
             "field_of_view",
@@ -291,8 +293,7 @@ class Physics:
                  "confined or never")
         for n in ("carry_offset", "turn_margin"):
             v = getattr(self, n)
-            _require("physics", n, v, isinstance(v, int | float) and not isinstance(v, bool)
-                     and 0 <= v <= 1, "a number of cells in [0, 1]")
+            _require("physics", n, v, _is_number(v) and 0 <= v <= 1, "a number of cells in [0, 1]")
         _positive("physics", self, "step_cells")
         _positive(
             "physics",

@@ -10,6 +10,7 @@ from epuck_swarm.backends import sensing
 from epuck_swarm.backends.continuous import ContinuousBackend
 from epuck_swarm.config import engine_with
 from epuck_swarm.contract import Action, Kind, drive_at
+from epuck_swarm.errors import ConfigError
 from tests.helpers import hand_world, place
 
 SIZE = 20
@@ -193,3 +194,13 @@ def test_robots_pressed_head_on_back_off_and_pass_each_other():
     assert abs(stalled[1, 0] - stalled[0, 0]) < 1.1  # pressed together
     passed = _head_on(2, 60)
     assert passed[0, 0] > 9.5 and passed[1, 0] < 6.5, passed  # each beyond the other's start
+
+
+@pytest.mark.parametrize("name, value", [
+    ("backoff_after", -1), ("backoff_after", 2.0), ("backoff_after", True),
+    ("backoff_steps", 1001), ("still_distance", 0), ("still_distance", 1.5),
+    ("still_distance", True),
+])
+def test_the_back_off_parameters_are_validated(name, value):
+    with pytest.raises(ConfigError, match=f"navigation.{name}"):
+        engine_with({"navigation": {name: value}})
