@@ -103,12 +103,7 @@ def _place_at(trial: Trial, x: int, y: int) -> None:
     if hasattr(b, "place"):  # the grid
         b.place(np.array([(x, y)]), [2])
         return
-    b = cast("ContinuousBackend", b)
-    body = b.bodies[0]
-    body.position = ((x + 0.5) * b.cell, (y + 0.5) * b.cell)
-    body.angle = math.pi / 2
-    b.space.reindex_shapes_for_body(body)
-    b._odo_prev = b.poses().copy()
+    cast("ContinuousBackend", b).teleport(0, x + 0.5, y + 0.5, math.pi / 2)
 
 
 def nest(backend: str, seed: int = 1) -> float:

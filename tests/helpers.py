@@ -19,15 +19,7 @@ def hand_world(size: int, items: dict[tuple[int, int], int] | None = None) -> Wo
 
 def place(backend, i: int, x: float, y: float, theta: float) -> None:
     """Put robot i at (x, y) cells with heading theta, resetting its odometry there."""
-    b = backend.bodies[i]
-    b.position = (x * backend.cell, y * backend.cell)
-    b.angle = theta
-    b.velocity = (0, 0)
-    b.angular_velocity = 0
-    backend.space.reindex_shapes_for_body(b)
-    pose = backend.poses()
-    backend._odo_prev = pose.copy()
-    backend.pi[i] = (0.0, 0.0, theta)
+    backend.teleport(i, x, y, theta)
 
 
 def engine(**physics) -> Engine:

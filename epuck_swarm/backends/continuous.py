@@ -9,8 +9,11 @@ obstacle stalls instead of sinking into it (setting the robots' own velocities b
 ``step`` lets them sink in; a ``velocity_func`` per body would cost about 9 us each;
 facts/pymunk.md).
 Items are static squares on the lattice; a gripped item leaves the static index and rides
-in front of its robot as part of its body. Sensing is numpy over all robots at once
-(``sensing.py``), so a tick's cost does not grow with the number of items.
+in front of its robot as part of its body. Only the items a robot can touch are in the
+space (:class:`~.touchable.Touchable`): in a dense world most items are walled in by
+others, and building a shape for each of them set the set-up time and half the memory.
+Sensing runs over all robots at once (``sensing.py``, its ray loops compiled in
+``kernels.py``), so a tick's cost does not grow with the number of items.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ from ..world import World
 from . import drive, sensing
 from .steering import Body as SteeringBody
 from .steering import Steering
+from .touchable import Touchable
 
 _ROBOT_CAT = 0b001
 _ITEM_CAT = 0b010
@@ -88,24 +92,26 @@ def static_space(items: np.ndarray, cell: float, half: float, phys) -> tuple[
         wall.filter = wall_filter
         wall.friction = 0.0
         space.add(wall)
-    h = half * cell
-    item_filter = pymunk.ShapeFilter(categories=_ITEM_CAT)
     item_shapes: dict[int, pymunk.Shape] = {}
     xs, ys = np.nonzero(items)
     shapes = []
     for x, y in zip(xs.tolist(), ys.tolist(), strict=True):
-        cx, cy = (x + 0.5) * cell, (y + 0.5) * cell
-        s = pymunk.Poly(
-            space.static_body,
-            [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)],
-        )
-        s.filter = item_filter
-        s.friction = 0.0
+        s = item_shape(space, x, y, cell, half)
         item_shapes[x * size + y] = s
         shapes.append(s)
     if shapes:
         space.add(*shapes)
     return space, item_shapes
+
+
+def item_shape(space: pymunk.Space, x: int, y: int, cell: float, half: float) -> pymunk.Poly:
+    """The static square of the item on lattice cell (x, y), not yet added to ``space``."""
+    cx, cy, h = (x + 0.5) * cell, (y + 0.5) * cell, half * cell
+    s = pymunk.Poly(space.static_body,
+                    [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)])
+    s.filter = pymunk.ShapeFilter(categories=_ITEM_CAT)
+    s.friction = 0.0
+    return s
 
 
 class ContinuousBackend:
@@ -160,8 +166,34 @@ class ContinuousBackend:
     # --- construction -------------------------------------------------------------------
 
     def _build_space(self) -> None:
-        self.space, self._item_shapes = static_space(self.grid_items, self.cell, self.half,
-                                                     self.engine.physics)
+        self._touchable = Touchable(self.grid_items, self.world.start_cells)
+        self.space, self._item_shapes = static_space(
+            self._touchable.items(self.grid_items), self.cell, self.half, self.engine.physics)
+
+    def _expose(self, cell: tuple[int, int]) -> None:
+        """``cell`` is reachable now: give the items it lets robots touch their shapes."""
+        for x, y in self._touchable.open(cell, self.grid_items):
+            flat = x * self.size + y
+            if flat not in self._item_shapes:
+                s = item_shape(self.space, x, y, self.cell, self.half)
+                self.space.add(s)
+                self._item_shapes[flat] = s
+
+    def teleport(self, i: int, x: float, y: float, theta: float) -> None:
+        """Put robot i at (x, y) cells with heading theta, at rest, odometry reset there.
+
+        For tests and the time-mapping benchmark, which set robots down by hand; the cell
+        becomes reachable, so the items around it are in the physics.
+        """
+        b = self.bodies[i]
+        b.position = (x * self.cell, y * self.cell)
+        b.angle = theta
+        b.velocity = (0, 0)
+        b.angular_velocity = 0
+        self.space.reindex_shapes_for_body(b)
+        self._expose((int(math.floor(x)), int(math.floor(y))))
+        self._odo_prev = self.poses().copy()
+        self.pi[i] = (0.0, 0.0, theta)
 
     def _place_robots(self) -> None:
         body_cfg, phys = self.engine.body, self.engine.physics
@@ -252,9 +284,16 @@ class ContinuousBackend:
         return v
 
     def world_counts(self) -> dict[Kind, int]:
-        """Items still on the lattice, counted from the lattice and the static shapes."""
+        """Items still on the lattice, counted from the lattice and checked against the shapes.
+
+        Every static shape must sit on an item, and every item a robot can touch must have
+        one.
+        """
         counts = {k: int(np.count_nonzero(self.grid_items == k)) for k in ITEM_KINDS}
-        if sum(counts.values()) != len(self._item_shapes):
+        flat = self.grid_items.ravel()
+        built = np.fromiter(self._item_shapes, dtype=np.int64, count=len(self._item_shapes))
+        touchable = np.count_nonzero(self._touchable.items(self.grid_items))
+        if (flat[built] == 0).any() or built.size != touchable:
             raise AssertionError("lattice and static shapes disagree")
         return counts
 
@@ -426,6 +465,7 @@ class ContinuousBackend:
     def _pick(self, i: int, cell: int, kind: Kind) -> None:
         self.space.remove(self._item_shapes.pop(cell))
         self.grid_items.ravel()[cell] = 0
+        self._expose(divmod(cell, self.size))
         self.ledger.pick(kind)
         c = self.cell
         h = self.half * c
@@ -490,13 +530,14 @@ class ContinuousBackend:
                                    body.max_wheel_speed, phys.turn_gain)
         v = np.where(self._moving, v, 0.0)
         w = np.where(self._moving, w, 0.0)
-        t1 = time.perf_counter()
-        self.timing["avoidance"] += t1 - t0
         dt = self.tick_seconds / self.substeps
         # One velocity for the whole tick, along the chord of the arc the wheels would drive
         # (the heading half a tick ahead): exact for constant curvature, and one batch write
         # per tick instead of one per substep.
-        self._drive(v, w, pose[:, 2] + w * self.tick_seconds / 2.0)
+        chord = pose[:, 2] + w * self.tick_seconds / 2.0
+        t1 = time.perf_counter()
+        self.timing["avoidance"] += t1 - t0
+        self._drive(v, w, chord)
         for _ in range(self.substeps):
             self.space.step(dt)
         self._odometry(self.poses())
@@ -677,16 +718,13 @@ class ContinuousBackend:
 
     def _restore_item(self, cell: int, kind: Kind) -> None:
         """Put an item of ``kind`` back on the lattice at ``cell`` (static shape included)."""
-        c, h = self.cell, self.half * self.cell
         x, y = divmod(cell, self.size)
-        cx, cy = (x + 0.5) * c, (y + 0.5) * c
-        s = pymunk.Poly(self.space.static_body,
-                        [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)])
-        s.filter = pymunk.ShapeFilter(categories=_ITEM_CAT)
-        s.friction = 0.0
-        self.space.add(s)
-        self._item_shapes[cell] = s
         self.grid_items[x, y] = int(kind)
+        reach = self._touchable.reach
+        if reach[max(x - 1, 0):x + 2, max(y - 1, 0):y + 2].any():  # a robot can touch it
+            s = item_shape(self.space, x, y, self.cell, self.half)
+            self.space.add(s)
+            self._item_shapes[cell] = s
 
     def _without_disabled(self, perceptions: list[Perception | None]
                           ) -> list[Perception | None]:

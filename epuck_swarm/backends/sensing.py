@@ -14,6 +14,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..contract import Kind
+from . import kernels
 from .raycast import march_lattice, walls
 
 #: Lateral offsets of the parallel rays that sweep the robot's disc, as fractions of its
@@ -82,19 +83,21 @@ class Scene:
         return self.lattice.shape[0]
 
 
-def _circle_t(
-    scene: Scene, j: np.ndarray, ok: np.ndarray, ux: np.ndarray, uy: np.ndarray, inflate: float
-) -> np.ndarray:
-    """``(n, m, k)`` distance along each robot's rays to each of its neighbour circles."""
-    c = scene.circles[j]  # (n, m, 3)
-    fx = (c[:, :, 0] - scene.x[:, None])[:, :, None]
-    fy = (c[:, :, 1] - scene.y[:, None])[:, :, None]
-    along = fx * ux[:, None, :] + fy * uy[:, None, :]
-    r2 = ((c[:, :, 2] + inflate) ** 2)[:, :, None]
-    perp2 = fx * fx + fy * fy - along * along
-    t = along - np.sqrt(np.maximum(r2 - perp2, 0.0))
-    hit = (perp2 <= r2) & (along > 0) & ok[:, :, None]
-    return np.where(hit, np.maximum(t, 0.0), np.inf)
+def _circles_first(scene: Scene, j: np.ndarray, ok: np.ndarray, ux: np.ndarray,
+                   uy: np.ndarray, inflate: float) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest of each robot's neighbour circles along each of its rays.
+
+    Returns:
+        ``(t, arg)`` each ``(n, k)``: distance along the ray (inf if it hits none) and the
+        column of ``j`` that it hits.
+    """
+    c = scene.circles
+    return kernels.circles_first(
+        np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
+        np.ascontiguousarray(c[:, 2]), np.ascontiguousarray(scene.x, np.float64),
+        np.ascontiguousarray(scene.y, np.float64), np.ascontiguousarray(j, np.int64),
+        np.ascontiguousarray(ok), np.ascontiguousarray(ux), np.ascontiguousarray(uy),
+        float(inflate))
 
 
 @overload
@@ -153,7 +156,7 @@ def clearance(scene: Scene, angles: np.ndarray, depth: float, bodies: bool = Tru
     if include is not None:
         ok = ok & include[j]
     if j.shape[1] and ok.any():
-        others = np.clip(_circle_t(scene, j, ok, ux, uy, r).min(axis=1), 0.0, depth)
+        others = np.clip(_circles_first(scene, j, ok, ux, uy, r)[0], 0.0, depth)
     if not bodies:
         return static, others
     return np.minimum(static, others)
@@ -183,9 +186,7 @@ def _first_hits(scene: Scene, angles: np.ndarray, t_max: float, half: float | No
     circ = np.full((n, k), -1, dtype=np.int64)
     j, ok = scene.near(t_max + scene.radius)
     if j.shape[1]:
-        tc = _circle_t(scene, j, ok, ux, uy, 0.0)  # (n, m, k)
-        nearest = np.argmin(tc, axis=1)  # (n, k)
-        t_circ = np.take_along_axis(tc, nearest[:, None, :], axis=1)[:, 0, :]
+        t_circ, nearest = _circles_first(scene, j, ok, ux, uy, 0.0)  # (n, k)
         t_circ = np.where(t_circ <= t_max, t_circ, np.inf)
         circ = np.where(np.isfinite(t_circ), np.take_along_axis(j, nearest, axis=1), -1)
     flat_kinds = scene.lattice.ravel()
@@ -334,7 +335,7 @@ def front_clearance(scene: Scene, rows: np.ndarray, angles: np.ndarray, depth: f
     if j.shape[1]:
         sub = Scene(scene.lattice, scene.half, scene.x[rows], scene.y[rows], scene.theta[rows],
                     scene.radius, scene.circles, scene.owner)
-        tc = _circle_t(sub, j[rows], ok[rows], ux, uy, half_width).min(axis=1)
+        tc, _ = _circles_first(sub, j[rows], ok[rows], ux, uy, half_width)
         best = np.minimum(best, tc - lead)
     return np.clip(best, 0.0, depth)
 

@@ -1,0 +1,110 @@
+"""The compiled ray kernels against geometry computed another way, ray by ray.
+
+``march_lattice`` walks the lattice cell by cell and stops at the first item square; the
+reference here tests every item square of the lattice against the ray with the slab method
+and keeps the nearest. ``circles_first`` keeps the nearest of each robot's neighbour circles;
+the reference solves the ray-circle quadratic for every pair.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from epuck_swarm.backends import kernels
+from epuck_swarm.backends.raycast import march_lattice
+from epuck_swarm.backends.sensing import Scene, _circles_first
+
+
+def _square_entry(ox, oy, ux, uy, cx, cy, half):
+    """Distance along the ray to where it enters the square, or None if it misses it."""
+    lo, hi = -math.inf, math.inf
+    for o, u, c in ((ox, ux, cx), (oy, uy, cy)):
+        if u == 0:
+            if abs(o - c) > half:
+                return None
+            continue
+        a, b = (c - half - o) / u, (c + half - o) / u
+        lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
+    if lo > hi or hi < 0:
+        return None
+    return max(lo, 0.0)
+
+
+@pytest.mark.parametrize("density", [0.05, 0.3, 0.9])
+def test_march_finds_the_nearest_item_square(density):
+    rng = np.random.default_rng(7)
+    size, half = 12, 0.25
+    lattice = (rng.random((size, size)) < density).astype(np.int8)
+    n = 400
+    ox, oy = rng.uniform(0, size, n), rng.uniform(0, size, n)
+    angle = rng.uniform(-math.pi, math.pi, n)
+    dx, dy = np.cos(angle), np.sin(angle)
+    dx[:20], dy[:20] = 0.0, 1.0  # along the lattice lines too
+    dx[20:40], dy[20:40] = -1.0, 0.0
+    t_max = rng.uniform(0.5, 8.0, n)
+    t, cell = march_lattice(lattice, ox, oy, dx, dy, t_max, half)
+    items = np.argwhere(lattice)
+    for r in range(n):
+        best, best_cell = math.inf, -1
+        for x, y in items.tolist():
+            e = _square_entry(ox[r], oy[r], dx[r], dy[r], x + 0.5, y + 0.5, half)
+            if e is not None and e <= t_max[r] and e < best:
+                best, best_cell = e, x * size + y
+        assert t[r] == pytest.approx(best, abs=1e-9), r
+        if math.isfinite(best):
+            assert cell[r] == best_cell, r
+        else:
+            assert cell[r] == -1
+
+
+def test_march_with_no_rays_and_out_of_range():
+    lattice = np.ones((4, 4), dtype=np.int8)
+    t, cell = march_lattice(lattice, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), 1.0,
+                            0.25)
+    assert t.shape == cell.shape == (0,)
+    # a ray outside the arena pointing away never enters it
+    t, cell = march_lattice(lattice, np.array([-2.0]), np.array([1.5]), np.array([-1.0]),
+                            np.array([0.0]), 10.0, 0.25)
+    assert t[0] == math.inf and cell[0] == -1
+
+
+def test_circles_first_is_the_nearest_circle_along_each_ray():
+    rng = np.random.default_rng(11)
+    n, m, k = 30, 90, 7
+    circles = np.column_stack([rng.uniform(0, 10, m), rng.uniform(0, 10, m),
+                               rng.choice([0.5, 0.25], m)])
+    scene = Scene(np.zeros((10, 10), dtype=np.int8), 0.25, circles[:n, 0], circles[:n, 1],
+                  np.zeros(n), 0.5, circles, np.arange(m) % n)
+    j, ok = scene.near(4.0)
+    angle = rng.uniform(-math.pi, math.pi, (n, k))
+    ux, uy = np.cos(angle), np.sin(angle)
+    inflate = 0.1
+    t, arg = _circles_first(scene, j, ok, ux, uy, inflate)
+    for i in range(n):
+        for a in range(k):
+            best, best_col = math.inf, 0
+            for col in range(j.shape[1]):
+                if not ok[i, col]:
+                    continue
+                cx, cy, cr = circles[j[i, col]]
+                fx, fy = cx - scene.x[i], cy - scene.y[i]
+                along = fx * ux[i, a] + fy * uy[i, a]
+                # |f - s u|^2 = R^2: s = along -+ sqrt(along^2 - |f|^2 + R^2)
+                disc = along * along - (fx * fx + fy * fy) + (cr + inflate) ** 2
+                if along <= 0 or disc < 0:
+                    continue
+                s = max(along - math.sqrt(disc), 0.0)
+                if s < best:
+                    best, best_col = s, col
+            assert t[i, a] == pytest.approx(best, abs=1e-9)
+            if math.isfinite(best):
+                assert arg[i, a] == best_col
+
+
+def test_kernels_compile_without_fast_math():
+    # Bit-for-bit results across machines need IEEE arithmetic: no fast-math flags.
+    for f in (kernels.march, kernels.circles_first):
+        assert not f.targetoptions.get("fastmath", False)
