@@ -530,14 +530,13 @@ class ContinuousBackend:
                                    body.max_wheel_speed, phys.turn_gain)
         v = np.where(self._moving, v, 0.0)
         w = np.where(self._moving, w, 0.0)
+        t1 = time.perf_counter()
+        self.timing["avoidance"] += t1 - t0
         dt = self.tick_seconds / self.substeps
         # One velocity for the whole tick, along the chord of the arc the wheels would drive
         # (the heading half a tick ahead): exact for constant curvature, and one batch write
         # per tick instead of one per substep.
-        chord = pose[:, 2] + w * self.tick_seconds / 2.0
-        t1 = time.perf_counter()
-        self.timing["avoidance"] += t1 - t0
-        self._drive(v, w, chord)
+        self._drive(v, w, pose[:, 2] + w * self.tick_seconds / 2.0)
         for _ in range(self.substeps):
             self.space.step(dt)
         self._odometry(self.poses())
@@ -720,8 +719,7 @@ class ContinuousBackend:
         """Put an item of ``kind`` back on the lattice at ``cell`` (static shape included)."""
         x, y = divmod(cell, self.size)
         self.grid_items[x, y] = int(kind)
-        reach = self._touchable.reach
-        if reach[max(x - 1, 0):x + 2, max(y - 1, 0):y + 2].any():  # a robot can touch it
+        if self._touchable.touches(x, y):
             s = item_shape(self.space, x, y, self.cell, self.half)
             self.space.add(s)
             self._item_shapes[cell] = s

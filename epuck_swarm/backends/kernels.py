@@ -22,6 +22,21 @@ from numba import njit
 INF = math.inf
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _slab(o, inv, c, half):  # pragma: no cover
+    """Where a ray enters and leaves the slab ``|u - c| <= half`` along one axis.
+
+    ``inv`` is 1 / the ray's direction on that axis (inf when it runs parallel: then the
+    ray is inside the slab all along or never).
+    """
+    if inv == INF:
+        inside = abs(o - c) <= half
+        return (-INF, INF) if inside else (INF, -INF)
+    t1 = (c - half - o) * inv
+    t2 = (c + half - o) * inv
+    return min(t1, t2), max(t1, t2)
+
+
 @njit(cache=True, nogil=True)
 def march(flat, size, ox, oy, dx, dy, t_max, half, max_iter, out_t, out_cell):  # pragma: no cover
     """Amanatides-Woo through the lattice for every ray; see ``raycast.march_lattice``.
@@ -56,24 +71,8 @@ def march(flat, size, ox, oy, dx, dy, t_max, half, max_iter, out_t, out_cell):  
             if inside and flat[ix * size + iy] != 0:
                 cx = ix + 0.5
                 cy = iy + 0.5
-                if inv_x == INF:  # parallel to the x slab: inside it or missing
-                    inx = abs(sx - cx) <= half
-                    tx_lo = -INF if inx else INF
-                    tx_hi = INF if inx else -INF
-                else:
-                    tx1 = (cx - half - sx) * inv_x
-                    tx2 = (cx + half - sx) * inv_x
-                    tx_lo = min(tx1, tx2)
-                    tx_hi = max(tx1, tx2)
-                if inv_y == INF:
-                    iny = abs(sy - cy) <= half
-                    ty_lo = -INF if iny else INF
-                    ty_hi = INF if iny else -INF
-                else:
-                    ty1 = (cy - half - sy) * inv_y
-                    ty2 = (cy + half - sy) * inv_y
-                    ty_lo = min(ty1, ty2)
-                    ty_hi = max(ty1, ty2)
+                tx_lo, tx_hi = _slab(sx, inv_x, cx, half)
+                ty_lo, ty_hi = _slab(sy, inv_y, cy, half)
                 t_in = max(tx_lo, ty_lo)
                 t_out = min(tx_hi, ty_hi)
                 if t_in <= t_out and t_out >= 0 and t_in <= tm:

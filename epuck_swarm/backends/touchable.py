@@ -39,13 +39,16 @@ class Touchable:
         near = ndimage.binary_dilation(self.reach, structure=np.ones((3, 3), dtype=bool))
         return np.where(near, items, 0).astype(items.dtype)
 
+    def touches(self, x: int, y: int) -> bool:
+        """Whether a robot can touch an item on cell (x, y): a reachable cell is beside it."""
+        return bool(self.reach[max(x - 1, 0):x + 2, max(y - 1, 0):y + 2].any())
+
     def open(self, cell: tuple[int, int], items: np.ndarray) -> list[tuple[int, int]]:
         """Mark ``cell`` reachable (it has just been freed or entered) and what it opens.
 
         Returns:
             The item cells that have become touchable, each once.
         """
-        size = self.size
         todo, fresh = [cell], []
         while todo:
             x, y = todo.pop()
@@ -53,14 +56,11 @@ class Touchable:
                 continue
             self.reach[x, y] = True
             fresh.append((x, y))
-            for ax in range(max(x - 1, 0), min(x + 2, size)):
-                for ay in range(max(y - 1, 0), min(y + 2, size)):
-                    if not items[ax, ay] and not self.reach[ax, ay]:
-                        todo.append((ax, ay))
-        out = set()
-        for x, y in fresh:
-            for ax in range(max(x - 1, 0), min(x + 2, size)):
-                for ay in range(max(y - 1, 0), min(y + 2, size)):
-                    if items[ax, ay]:
-                        out.add((ax, ay))
-        return sorted(out)
+            todo.extend(c for c in self._around(x, y) if not items[c] and not self.reach[c])
+        return sorted({c for x, y in fresh for c in self._around(x, y) if items[c]})
+
+    def _around(self, x: int, y: int) -> list[tuple[int, int]]:
+        """The cells of the 3 x 3 block centred on (x, y) inside the lattice."""
+        size = self.size
+        return [(ax, ay) for ax in range(max(x - 1, 0), min(x + 2, size))
+                for ay in range(max(y - 1, 0), min(y + 2, size))]
