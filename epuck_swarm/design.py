@@ -10,6 +10,11 @@ out takes the RunSpec default.
 Seeds and run ids are a hash of the base seed, the canonical configuration and the run index,
 so a run means the same trial whatever the worker count, the execution order or the other
 configurations of the design: adding a factor value never changes an existing run.
+
+``same_seeds`` (a list of factor keys, optional) pairs the levels of those factors: a run's
+seed then hashes the configuration without them, so run i of ``backend = "grid"`` and run i
+of ``backend = "continuous"`` are the same world, swarm and random streams on two bodies
+(``epuck-swarm compare DESIGN``). Run ids still name every run apart.
 """
 
 from __future__ import annotations
@@ -39,7 +44,7 @@ CORE_FACTORS = ("algorithm", "backend", "distribution", "size", "density", "rati
 #: RunSpec fields that are not factors (``steps`` and ``record_every`` are top-level keys).
 _NOT_FACTORS = ("params", "steps", "record_every")
 
-TOP_KEYS = ("runs", "steps", "seed", "record_every", "description", "factors")
+TOP_KEYS = ("runs", "steps", "seed", "record_every", "description", "same_seeds", "factors")
 
 _HINTS = typing.get_type_hints(RunSpec)
 
@@ -161,8 +166,19 @@ class Run:
     seed: int
 
 
-def _prefix(base_seed: int, config: Configuration) -> Any:
-    return hashlib.sha256(f"epuck-swarm/run/v1|{base_seed}|{config.canonical()}|".encode())
+def _prefix(base_seed: int, config: Configuration, tag: str = "") -> Any:
+    return hashlib.sha256(f"epuck-swarm/run/v1|{base_seed}|{config.canonical()}|{tag}"
+                          .encode())
+
+
+def without(config: Configuration, keys: tuple[str, ...]) -> Configuration:
+    """``config`` with the factors ``keys`` left out: what a paired run's seed hashes."""
+    return Configuration(tuple(kv for kv in config.values if kv[0] not in keys),
+                         config.steps, config.record_every)
+
+
+def _paired_tag(keys: tuple[str, ...]) -> str:
+    return "same_seeds=" + ",".join(keys) + "|" if keys else ""
 
 
 def _finish(prefix: Any, index: int) -> tuple[str, int]:
@@ -192,6 +208,8 @@ class Design:
         seed: base seed mixed into every run's seed.
         record_every: time-series period (the RunSpec default, 200, if not given).
         description: free text.
+        same_seeds: factors whose levels share seeds (sorted; empty: every configuration
+            has its own seeds).
     """
 
     factors: tuple[tuple[str, tuple[Any, ...]], ...]
@@ -200,6 +218,7 @@ class Design:
     seed: int = 0
     record_every: int = RunSpec.record_every
     description: str = ""
+    same_seeds: tuple[str, ...] = ()
 
     @property
     def n_configurations(self) -> int:
@@ -233,11 +252,26 @@ class Design:
 
     def runs_of(self, configs: list[Configuration] | None = None) -> Iterator[Run]:
         """Every planned run, configuration by configuration."""
+        tag = _paired_tag(self.same_seeds)
         for cfg in configs if configs is not None else self.configurations():
-            prefix = _prefix(self.seed, cfg)
+            prefix = _prefix(self.seed, cfg, tag)
+            seeds = _prefix(self.seed, without(cfg, self.same_seeds)) if tag else prefix
             for i in range(self.runs):
                 run_id, seed = _finish(prefix, i)
+                if tag:
+                    seed = _finish(seeds, i)[1]
                 yield Run(run_id, cfg, i, seed)
+
+    def paired(self, keys: tuple[str, ...]) -> Design:
+        """This design with the levels of ``keys`` sharing seeds (added to ``same_seeds``)."""
+        return dataclasses.replace(self, same_seeds=tuple(sorted({*self.same_seeds, *keys})))
+
+    def with_factor(self, key: str, values: tuple[Any, ...]) -> Design:
+        """This design with factor ``key`` set to ``values`` (added if it was missing)."""
+        factors = dict(self.factors)
+        factors[key] = tuple(values)
+        return dataclasses.replace(
+            self, factors=tuple(sorted(factors.items(), key=lambda kv: _order(kv[0]))))
 
     def check(self) -> None:
         """Validate every factor value against RunSpec, one factor at a time.
@@ -264,7 +298,10 @@ class Design:
         """The design as canonical TOML (what a sweep directory keeps as ``design.toml``)."""
         lines = [f"runs = {self.runs}", f"steps = {self.steps}", f"seed = {self.seed}",
                  f"record_every = {self.record_every}",
-                 f"description = {json.dumps(self.description)}", "", "[factors]"]
+                 f"description = {json.dumps(self.description)}"]
+        if self.same_seeds:
+            lines.append("same_seeds = [" + ", ".join(map(json.dumps, self.same_seeds)) + "]")
+        lines += ["", "[factors]"]
         for key, values in self.factors:
             items = ", ".join(_toml_scalar(v) for v in values)
             lines.append(f"{json.dumps(key) if '.' in key else key} = [{items}]")
@@ -325,7 +362,20 @@ def parse_design(data: dict[str, Any], where: str = "design",
         parsed.append((key, tuple(values)))
     parsed.sort(key=lambda kv: _order(kv[0]))
     return Design(factors=tuple(parsed), runs=runs, steps=steps, seed=seed,
-                  record_every=record_every, description=str(data.get("description", "")))
+                  record_every=record_every, description=str(data.get("description", "")),
+                  same_seeds=_same_seeds(data.get("same_seeds", []), f"{where}: same_seeds"))
+
+
+def _same_seeds(value: Any, where: str) -> tuple[str, ...]:
+    """The ``same_seeds`` keys: a list of factor names (core factors or ``param.*``)."""
+    allowed = factor_keys()
+    if not isinstance(value, list) or not all(isinstance(k, str) for k in value):
+        raise ConfigError(where, value, "a list of factor names, e.g. [\"backend\"]")
+    for key in value:
+        if key not in allowed and not _is_param(key):
+            raise ConfigError(where, key, "factor names among " + ", ".join(allowed)
+                              + ' or "param.<section>.<name>"')
+    return tuple(sorted(set(value)))
 
 
 def load_design(path: str | Path) -> Design:
