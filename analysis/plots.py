@@ -112,3 +112,27 @@ def plot_stuck_map(cells: npt.ArrayLike, counts: npt.ArrayLike, size: int, path:
     ax.set_ylabel("y (cells)")
     ax.set_title(title, fontsize=9)
     return _save(fig, path)
+
+
+def plot_backend_scatter(configs: pd.DataFrame, path: Path, title: str,
+                         by: str = "variant") -> Path:
+    """Continuous against grid mean E_P per configuration, coloured by algorithm.
+
+    The diagonal is agreement; each point's bars span the two backends' standard errors
+    where the frame has them (``se:<backend>``).
+    """
+    fig, ax = plt.subplots(figsize=(4.8, 4.6))
+    for v, s in configs.groupby(by, sort=True):
+        ax.errorbar(s["E_P:grid"], s["E_P:continuous"], xerr=s.get("se:grid"),
+                    yerr=s.get("se:continuous"), fmt="o", ms=4, alpha=0.8, capsize=0,
+                    elinewidth=0.6, label=str(v))
+    ax.plot([0, 1], [0, 1], "k--", lw=0.8, label="agreement")
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_aspect("equal")
+    ax.set_xlabel("E_P, grid (mean per configuration)")
+    ax.set_ylabel("E_P, continuous (mean per configuration)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(title, fontsize=9)
+    return _save(fig, path)

@@ -15,6 +15,7 @@ import pandas as pd
 
 from . import plots
 from .behaviour import CORE_SERIES, budget_table, mean_series
+from .crossval import BACKENDS, cross_validation
 from .efficiency import efficiency_table
 from .flexibility import flexibility
 from .frame import FACTORS, cell_keys, describe_levels, missing_cells, planned_cells, tidy
@@ -110,6 +111,7 @@ def build_report(rows: pd.DataFrame, out: Path, *, errors: pd.DataFrame | None =
            "(efficiency_by_configuration.csv).")
     _wins(w, df)
     _flexibility(w, df)
+    _cross_validation(w, df)
     _scalability(w, df)
     _robustness(w, df)
     _behaviour(w, df)
@@ -165,11 +167,55 @@ def _wins(w, df) -> None:
            "Per configuration and pair: two-sided Mann-Whitney U at 0.05, then the one-sided "
            f"tests decide. Covers: {describe_levels(df)}.")
     res = wins_losses(df)
-    w.table(res.table, "wins_losses", "Share of each algorithm's comparisons:")
+    pooled = "backend" in df.columns and df["backend"].nunique() > 1
+    w.table(res.table, "wins_losses", "Share of each algorithm's comparisons"
+            + (" (each comparison within one backend, the counts of both pooled; per "
+               "backend below, under Cross-validation):" if pooled else ":"))
     if len(res.pairs):
         res.pairs.to_csv(w.out / "comparisons.csv", index=False)
         w.text("Every comparison: [comparisons.csv](comparisons.csv).")
     w.notes(res.notes)
+
+
+def _cross_validation(w, df) -> None:
+    """Grid against continuous, when the rows hold both (``compare DESIGN``)."""
+    if "backend" not in df.columns or not set(BACKENDS) <= set(df["backend"]):
+        return
+    cv = cross_validation(df)
+    s = cv.summary
+    w.text("## Cross-validation: grid against continuous (docs/cross-validation.md)",
+           "Each configuration on both backends; with `compare DESIGN` the seeds are the "
+           "same, so run i is the same world and swarm on both bodies. Per configuration: "
+           "the two-sided rank-sum test between the backends' E_P samples and Cliff's delta "
+           "of continuous against grid (−1: every continuous run below every grid run).",
+           *(f"- time mapping: {t}" for t in s["time_mapping"].values()),
+           f"- Spearman rank correlation of the configurations' mean E_P: "
+           f"{_fmt(s['spearman_E_P']) or 'undefined (fewer than 3 configurations)'}",
+           f"- the algorithm order (sign of the mean E_P difference of each pair, per "
+           f"configuration) agrees in {_fmt(100 * s['order_agreement'])} % of "
+           f"{s['order_cases']} cases",
+           f"- configurations whose backends differ at p < 0.05: {s['differing']} of "
+           f"{s['configurations']}")
+    png = plots.plot_backend_scatter(cv.configurations, w.out / "backends_scatter.png",
+                                     "mean E_P per configuration")
+    w.figure(png, "Continuous against grid mean E_P per configuration (bars: standard "
+             "errors), coloured by algorithm; the dashed line is agreement.")
+    wins = pd.concat([t.assign(backend=b) for b, t in cv.wins.items()], ignore_index=True)
+    w.table(wins[["backend", *[c for c in wins.columns if c != "backend"]]],
+            "wins_losses_by_backend", "Table 7.1's wins and losses on each backend:")
+    flex = pd.concat([t.assign(backend=b) for b, t in cv.flexibility.items()],
+                     ignore_index=True)
+    if len(flex.columns) > 2:
+        w.table(flex[["backend", *[c for c in flex.columns if c != "backend"]]],
+                "flexibility_by_backend", "F_ε and F_r on each backend:")
+    cols = [*cv.keys, "E_P:grid", "E_P:continuous", "p_value", "effect"]
+    w.table(cv.disagreeing()[cols], "disagreeing_configurations",
+            "The configurations whose backends differ (p < 0.05), largest effect first:")
+    cv.configurations.to_csv(w.out / "backends_by_configuration.csv", index=False)
+    cv.pairs.to_csv(w.out / "backends_order.csv", index=False)
+    w.text("Every configuration: [backends_by_configuration.csv]"
+           "(backends_by_configuration.csv); every algorithm pair: "
+           "[backends_order.csv](backends_order.csv).")
 
 
 def _flexibility(w, df) -> None:
@@ -177,8 +223,12 @@ def _flexibility(w, df) -> None:
            "Z_ij = mean E_P over every run with τ_i(0) and level j; the best τ(0) per level "
            "(max over the τ index, SPEC 10). Smaller is more flexible.")
     summary, levels, matrix, notes = [], [], [], []
-    for v, sub in df.groupby("variant", sort=True):
-        row = {"variant": v}
+    # Two bodies are two experiments: their runs are never pooled into one matrix.
+    by = (["backend", "variant"] if "backend" in df.columns and df["backend"].nunique() > 1
+          else ["variant"])
+    for key, sub in df.groupby(by, sort=True):
+        row = dict(zip(by, key if isinstance(key, tuple) else (key,), strict=True))
+        v = " on ".join(str(row[k]) for k in reversed(by))
         for over, name in (("ratio", "F_r"), ("distribution", "F_ε")):
             if over not in sub.columns:
                 continue

@@ -37,6 +37,19 @@ CORRIDOR_EXIT = 3.5
 NEST_WINDOW = (100, 400)
 
 
+def describe_step(backend: str, step_seconds: float, config: dict) -> str:
+    """What one source step means on ``backend``, from a run's resolved configuration."""
+    if backend == "grid":
+        return "grid: one step = one cell move (the source's unit)"
+    phys = config["physics"]
+    return (
+        f"continuous: one step = {step_seconds:.3f} s, the time an e-puck needs to cover "
+        f"{phys['step_cells']:.3f} cells ({config['cell_size']} m each, the mean length "
+        f"of a grid move when step_cells is its default) at cruise speed "
+        f"{phys['cruise_speed']} m/s"
+    )
+
+
 def _path_per_step(trial: Trial, steps: int, keep=None) -> float:
     """Mean distance per step (cells) of the robots that asked to move (and ``keep``)."""
     b = trial.backend

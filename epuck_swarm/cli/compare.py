@@ -1,5 +1,7 @@
 """``epuck-swarm compare``: one world, algorithm and seeds on both backends, side by side.
 
+(Given a design file instead, the whole design runs on both backends: :mod:`.crossval`.)
+
 Both backends count time in source steps (the controllers' unit), so the two time series share
 their sample times; the table and the plot put E_P(t), E_NP(t) and tau(t) of the grid and the
 continuous run next to each other, and the output states what one step means on each.
@@ -11,8 +13,10 @@ import sys
 from pathlib import Path
 
 from ..backends import BACKENDS
+from ..errors import ConfigError
 from ..trial import TrialResult, run_one
 from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_from_args
+from .crossval import cmd_compare_design, is_design
 from .run import _mapping, _mean, _source, mean_series, motion_means
 
 #: The measures compared, in table order.
@@ -22,14 +26,19 @@ MEASURES = ("E_P", "E_NP", "tau")
 def add_parser(sub) -> None:
     """Register the ``compare`` subcommand."""
     p = sub.add_parser(
-        "compare", help="run one configuration on the grid and the continuous backend",
+        "compare", help="run one configuration, or a whole design, on the grid and the "
+        "continuous backend",
         description="Run the same world, algorithm and seeds on both backends and show "
         "E_P(t), E_NP(t) and tau(t) side by side (a table and a PNG plot). SOURCE is a "
-        "scenario (.toml) or a world file; its 'backend' key (and --backend) are ignored.",
+        "scenario (.toml) or a world file; its 'backend' key (and --backend) are ignored. "
+        "Given a design file (.toml with [factors]) and --out DIR, every configuration runs "
+        "on both backends with the same seeds, resumably, and the backends' agreement is "
+        "printed (docs/cross-validation.md).",
     )
-    p.add_argument("source", metavar="WORLD_OR_SCENARIO", nargs="?",
-                   help="a scenario (.toml) or world file (epuck-swarm world generate); "
-                   "default: generate the world from the flags, as run does")
+    p.add_argument("source", metavar="WORLD_SCENARIO_OR_DESIGN", nargs="?",
+                   help="a scenario (.toml), world file (epuck-swarm world generate) or "
+                   "design (.toml with [factors]); default: generate the world from the "
+                   "flags, as run does")
     add_spec_flags(p)
     g = p.add_argument_group("runs and output")
     g.add_argument("--seed", type=int, help="seed of the first run; run i uses seed + i "
@@ -43,11 +52,26 @@ def add_parser(sub) -> None:
                    "(default: beside the plot, <plot name>_stuck.png)")
     g.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     g.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    d = p.add_argument_group("a design on both backends (SOURCE is a design file)")
+    d.add_argument("--out", type=Path, metavar="DIR",
+                   help="the sweep directory of the paired runs (required with a design)")
+    d.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes (default: the usable CPUs; 1 runs in this "
+                   "process); with --scheduler local, the LocalCluster's workers")
+    d.add_argument("--scheduler", metavar="ADDRESS",
+                   help="send the runs to a Dask cluster, e.g. tcp://host:8786; 'local' "
+                   "starts a Dask LocalCluster here")
     p.set_defaults(func=cmd_compare)
 
 
 def cmd_compare(args) -> int:
     """Run both backends on the same seeds, print the table, write the plot."""
+    if is_design(args.source):
+        return cmd_compare_design(args)
+    for flag in ("out", "workers", "scheduler"):
+        if getattr(args, flag) is not None:
+            raise ConfigError(f"--{flag}", getattr(args, flag), "nothing without a DESIGN "
+                              "(a scenario or world compares one configuration)")
     args.demo = False  # _source (shared with run) reads it
     base, file_seed, file_runs, description = _source(args)
     base.pop("backend", None)

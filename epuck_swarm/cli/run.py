@@ -282,15 +282,9 @@ def _viewer(args, runs: int) -> RerunSession | None:
 
 
 def _mapping(r: TrialResult) -> str:
-    if r.backend == "grid":
-        return "grid: one step = one cell move (the source's unit)"
-    phys = r.config["physics"]
-    return (
-        f"continuous: one step = {r.step_seconds:.3f} s, the time an e-puck needs to cover "
-        f"{phys['step_cells']:.3f} cells ({r.config['cell_size']} m each, the mean length "
-        f"of a grid move when step_cells is its default) at cruise speed "
-        f"{phys['cruise_speed']} m/s"
-    )
+    from ..timemap import describe_step
+
+    return describe_step(r.backend, r.step_seconds, r.config)
 
 
 def _print_summary(s: dict, results: list[TrialResult]) -> None:

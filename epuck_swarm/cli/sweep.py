@@ -5,8 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..design import load_design
-from ..sweep import run_sweep
+from ..design import Design, load_design
+from ..sweep import SweepSummary, run_sweep
 from .common import add_executor_flags, check_executor_args, print_json
 
 
@@ -30,34 +30,7 @@ def cmd_sweep(args) -> int:
     check_executor_args(args)
     design = load_design(args.design)
     design.check()
-    chatty = not (args.quiet or args.json)
-    bar = None
-    failures: list[str] = []
-
-    def on_start(planned: int, skipped: int) -> None:
-        nonlocal bar
-        if chatty:
-            from tqdm import tqdm
-
-            print(f"{args.design}: {planned} runs planned, {skipped} already finished",
-                  file=sys.stderr)
-            bar = tqdm(total=planned, initial=skipped, desc="sweep", unit="run",
-                       file=sys.stderr, dynamic_ncols=True, mininterval=0.5, smoothing=0.05)
-
-    def on_result(run, row) -> None:
-        if row.get("status") != "ok":
-            failures.append(f"{run.run_id} ({run.config.label()}): {row.get('error')}")
-            if chatty:
-                (bar.write if bar else print)(f"run failed: {failures[-1]}", file=sys.stderr)
-        if bar:
-            bar.update(1)
-
-    try:
-        summary = run_sweep(design, args.out, workers=args.workers, scheduler=args.scheduler,
-                            source=args.design, on_result=on_result, on_start=on_start)
-    finally:
-        if bar:
-            bar.close()
+    summary, failures = sweep_with_progress(design, args, "sweep")
     if args.json:
         print_json({"design": str(args.design), "out": str(args.out),
                     "planned": summary.planned, "skipped": summary.skipped,
@@ -78,3 +51,40 @@ def cmd_sweep(args) -> int:
             print(f"failed runs are recorded in {args.out / 'errors'}; run the same command "
                   "again to retry them", file=sys.stderr)
     return 1 if summary.failed else 0
+
+
+def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, list[str]]:
+    """:func:`run_sweep` of ``design`` into ``args.out`` with a progress bar (unless quiet).
+
+    Shared by ``sweep`` and ``compare DESIGN``; returns the summary and the failed runs'
+    one-line descriptions.
+    """
+    chatty = not (args.quiet or args.json)
+    bar = None
+    failures: list[str] = []
+
+    def on_start(planned: int, skipped: int) -> None:
+        nonlocal bar
+        if chatty:
+            from tqdm import tqdm
+
+            print(f"{args.design}: {planned} runs planned, {skipped} already finished",
+                  file=sys.stderr)
+            bar = tqdm(total=planned, initial=skipped, desc=desc, unit="run",
+                       file=sys.stderr, dynamic_ncols=True, mininterval=0.5, smoothing=0.05)
+
+    def on_result(run, row) -> None:
+        if row.get("status") != "ok":
+            failures.append(f"{run.run_id} ({run.config.label()}): {row.get('error')}")
+            if chatty:
+                (bar.write if bar else print)(f"run failed: {failures[-1]}", file=sys.stderr)
+        if bar:
+            bar.update(1)
+
+    try:
+        summary = run_sweep(design, args.out, workers=args.workers, scheduler=args.scheduler,
+                            source=args.design, on_result=on_result, on_start=on_start)
+    finally:
+        if bar:
+            bar.close()
+    return summary, failures
