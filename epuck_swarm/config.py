@@ -346,15 +346,25 @@ class GridOptions:
             per robot cannot show. Without it the nest gridlocks once the start block is
             full: at Lambda = 500, c = 1 the rim robots load within steps and turn home into
             the block, and 97 % of robot-steps are refused moves (docs/calibration.md).
+        cut_corners: a robot may move diagonally between its two orthogonal neighbours on
+            that side when both hold an item (or a wall). The source's grid only asks for a
+            free target cell, so True. An e-puck cannot: the corners of two such items are
+            0.71 cells apart (``physics.item_size`` = 0.5), less than its body's width, and
+            at p = 0.5 free cells percolate through 8-connected moves but not 4-connected
+            ones. False forbids the move, to measure what the grid gains by it
+            (docs/cross-validation.md).
     """
 
     skip_blocked: bool = True
     tie_break: float = 1e-6
     beacon_cache: int = 200_000
     swap: bool = True
+    cut_corners: bool = True
 
     def __post_init__(self):
         _require("grid", "swap", self.swap, isinstance(self.swap, bool), "true or false")
+        _require("grid", "cut_corners", self.cut_corners, isinstance(self.cut_corners, bool),
+                 "true or false")
         _require("grid", "skip_blocked", self.skip_blocked, isinstance(self.skip_blocked, bool),
                  "true or false")
         _require("grid", "tie_break", self.tie_break,

@@ -219,6 +219,24 @@ def test_straight_move_blocked_and_avoidance_goes_round():
     assert b.sense()[0].heading in (pytest.approx(math.pi / 4), pytest.approx(-math.pi / 4))
 
 
+@pytest.mark.parametrize("cut, after", [(True, [11, 11]), (False, [10, 10])])
+def test_a_diagonal_between_two_items_is_a_corner_cut_only_when_allowed(cut, after):
+    corner = {(11, 10): Kind.NP, (10, 11): Kind.P}  # both sides of the north-east move
+    b = scene([(10, 10, 1)], corner, options=GridOptions(cut_corners=cut))
+    b.step(idle(b, r0=Action(heading=0.0, avoid=False)))  # straight on: north-east
+    assert b.cells()[0].tolist() == after
+
+
+def test_without_corner_cuts_avoidance_takes_an_open_direction():
+    corner = {(11, 10): Kind.NP, (10, 11): Kind.P}
+    b = scene([(10, 10, 1)], corner, options=GridOptions(cut_corners=False))
+    b.step(idle(b, r0=Action(heading=0.0, avoid=True)))
+    assert b.cells()[0].tolist() in ([11, 9], [9, 11])  # round the items, not between
+    b = scene([(10, 10, 1)], {(11, 10): Kind.NP}, options=GridOptions(cut_corners=False))
+    b.step(idle(b, r0=Action(heading=0.0, avoid=False)))  # one side free: no corner
+    assert b.cells()[0].tolist() == [11, 11]
+
+
 def test_literal_minimum_waits_behind_an_obstacle():
     wall = {(11, y): Kind.NP for y in range(5, 16)} | {(12, 11): Kind.NP, (12, 9): Kind.NP}
     b = scene([(10, 10, 0)], wall, options=GridOptions(skip_blocked=False))

@@ -70,6 +70,26 @@ _NAN = float("nan")
 #: Added to d_q of an occupied neighbour under ``skip_blocked``: more than any free direction
 #: can score (d_q <= 1 plus the tie-break), so a blocked one wins only when all are blocked.
 _BLOCKED_PENALTY = 2.0
+
+#: The two orthogonal directions beside each diagonal direction (an orthogonal direction,
+#: which has no corner to cut, gets itself twice; the tests below mask it out).
+_SIDES = np.array([((q - 1) % N_DIR, (q + 1) % N_DIR) if q % 2 else (q, q)
+                   for q in range(N_DIR)], dtype=np.int64)
+
+
+def _solid(codes: np.ndarray) -> np.ndarray:
+    """Cells a body cannot squeeze past at a corner: items and walls (robots move on)."""
+    return (codes != 0) & (codes != _ROBOT)
+
+
+def _corner_blocked(first: np.ndarray) -> np.ndarray:
+    """``(n, 8)``: diagonal directions whose two orthogonal sides are both solid.
+
+    ``first`` holds each direction's neighbouring cell code (the rays' first cells).
+    """
+    out = _solid(first[:, _SIDES[:, 0]]) & _solid(first[:, _SIDES[:, 1]])
+    out[:, 0::2] = False  # orthogonal moves have no corner to cut
+    return out
 #: Direction index of every column of an ``(n, 8)`` per-direction array.
 _DIRECTION_COLUMNS = np.arange(N_DIR)[None, :]
 
@@ -294,7 +314,10 @@ class GridBackend:
         d = nav.avoid_weight * clarity + (1 - nav.avoid_weight) * directness
         d += opt.tie_break * offset
         if opt.skip_blocked:
-            d[rays[:, :, 0] != 0] += _BLOCKED_PENALTY
+            blocked = rays[:, :, 0] != 0
+            if not opt.cut_corners:
+                blocked |= _corner_blocked(rays[:, :, 0])
+            d[blocked] += _BLOCKED_PENALTY
         d[~in_fov] = np.inf
         return d.argmin(axis=1)
 
@@ -302,6 +325,11 @@ class GridBackend:
         """Carry out the moves in rounds, conflicts settled by a seeded random order."""
         priority = self._rng.permutation(self.n_robots)
         flat, loc = self._flat, self._loc
+        if not self.options.cut_corners:  # items and walls stay put while robots move
+            offsets = self.tables.neighbour_offsets
+            sides = flat[loc[idx][:, None] + offsets[_SIDES[q]]]
+            keep = ~((q % 2 == 1) & _solid(sides[:, 0]) & _solid(sides[:, 1]))
+            idx, q = idx[keep], q[keep]
         target = loc[idx] + self.tables.neighbour_offsets[q]
         while idx.size:
             free = flat[target] == 0
