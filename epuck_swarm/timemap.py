@@ -10,12 +10,18 @@ robots that asked to move, in three situations, on either backend:
 - ``corridor``: a loaded robot homing down a straight corridor one cell wide;
 - ``nest``: loaded robots within ``NEST_RADIUS`` cells of the sinks in scenario B (honey
   bee, 50 robots), over steps ``NEST_WINDOW``: the crowd at the nest.
+
+And one measure of progress rather than path: ``dense``, how much nearer its sink a loaded
+robot gets per step in a half-full world (``DENSE``), farther than ``DENSE_FAR`` from the
+sinks. There the grid's diagonal moves between two items (``grid.cut_corners``) are ways a
+body cannot take, which the cross-validation found to be the largest difference between the
+bodies (docs/cross-validation.md); the grid is measured with and without them.
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -35,6 +41,18 @@ CORRIDOR_EXIT = 3.5
 #: The steps of scenario B whose crowd at the nest is measured: after the start block has
 #: emptied, while the swarm clears the ground next to the sinks.
 NEST_WINDOW = (100, 400)
+
+
+#: The half-full world of ``dense``: the cross-validation design's (designs/crossval.toml).
+DENSE: dict[str, Any] = {"algorithm": "desert_ant", "size": 50, "density": 0.5, "ratio": 0.5,
+         "distribution": "uniform", "tau": 0.8, "swarm_density": 0.5}
+#: The steps of ``dense``: after the start block has emptied, before the near ground is bare.
+DENSE_WINDOW = (100, 600)
+#: ``dense`` counts loaded robots farther than this from their sink (cells): the way home,
+#: not the queue at the nest (which ``nest`` measures).
+DENSE_FAR = 6.0
+#: The row ``measure`` adds: the grid without its corner cuts.
+GRID_NO_CORNER_CUTS = "grid, cut_corners = false"
 
 
 def describe_step(backend: str, step_seconds: float, config: dict) -> str:
@@ -137,8 +155,37 @@ def nest(backend: str, seed: int = 1) -> float:
     return _path_per_step(trial, hi - lo, near_and_loaded)
 
 
+def dense(backend: str, seed: int = 7, params: dict | None = None) -> float:
+    """Progress towards its sink per step (cells) of a loaded robot far out in ``DENSE``."""
+    spec = RunSpec(**DENSE, backend=backend, steps=DENSE_WINDOW[1], params=params or {})
+    trial = Trial.build(spec, seed)
+    b = trial.backend
+    sinks = {k: np.array(trial.world.sink(k).centre) for k in (Kind.P, Kind.NP)}
+    lo, hi = DENSE_WINDOW
+    for _ in range(lo):
+        trial.step()
+    total, count = 0.0, 0
+    prev = np.asarray(b.poses())[:, :2].copy()
+    for _ in range(hi - lo):
+        held = np.asarray(b.carried()).copy()
+        trial.step()
+        xy = np.asarray(b.poses())[:, :2]
+        for i in np.flatnonzero(held):
+            home = sinks[Kind(int(held[i]))]
+            before = float(np.hypot(*(prev[i] - home)))
+            if before > DENSE_FAR and b.carried()[i] == held[i]:
+                total += before - float(np.hypot(*(xy[i] - home)))
+                count += 1
+        prev = xy.copy()
+    return total / count if count else float("nan")
+
+
 def measure(backends=("grid", "continuous")) -> list[dict]:
-    """One row per backend: cells per step in the open, in a corridor and at the nest."""
+    """One row per backend: cells per step in the open, in a corridor, at the nest, home.
+
+    ``dense`` (the progress home in a half-full world) has a further row: the grid without
+    its corner cuts.
+    """
     rows = []
     for backend in backends:
         spec = RunSpec(backend=backend)
@@ -148,5 +195,10 @@ def measure(backends=("grid", "continuous")) -> list[dict]:
             "open": open_floor(backend),
             "corridor": corridor(backend),
             "nest": nest(backend),
+            "dense": dense(backend),
         })
+    if "grid" in backends:
+        rows.append({"backend": GRID_NO_CORNER_CUTS, "step_seconds": None,
+                     "open": None, "corridor": None, "nest": None,
+                     "dense": dense("grid", params={"grid": {"cut_corners": False}})})
     return rows

@@ -425,3 +425,15 @@ def test_a_nest_packed_to_c_1_does_not_jam():
     few, packed = _delivered(0.3, True), _delivered(1.0, True)
     assert packed >= 0.9 * few, (few, packed)
     assert _delivered(1.0, False) < 0.5 * few  # the test sees a jam when there is one
+
+
+def test_corner_cuts_are_what_speeds_the_grid_home_in_a_half_full_world():
+    # The cross-validation's finding (docs/cross-validation.md): without diagonal moves
+    # between two items, which a body one cell wide cannot take, a loaded grid robot gets
+    # home markedly slower (0.95 against 0.64 cells per step when this was written).
+    from epuck_swarm.timemap import dense
+
+    with_cuts = dense("grid")
+    without = dense("grid", params={"grid": {"cut_corners": False}})
+    assert 0.8 < with_cuts <= 1.5  # nearly straight home: a step is at most sqrt 2 cells
+    assert without < with_cuts - 0.15

@@ -112,10 +112,13 @@ def _time_mapping(args) -> int:
         print_json(rows)
         return 0
     print(f"machine: {machine()}")
-    print("cells covered per source step by robots that asked to move")
-    print(f"{'backend':>10}  {'open':>6}  {'corridor':>8}  {'nest':>6}  step")
+    print("cells covered per source step by robots that asked to move (open, corridor, "
+          "nest); cells nearer home per step of a loaded robot in a half-full world (dense)")
+    print(f"{'backend':>26}  {'open':>6}  {'corridor':>8}  {'nest':>6}  {'dense':>6}  step")
     for r in rows:
-        step = "one cell move" if r["backend"] == "grid" else f"{r['step_seconds']:.3f} s"
-        print(f"{r['backend']:>10}  {r['open']:6.2f}  {r['corridor']:8.2f}  {r['nest']:6.2f}  "
-              f"{step}")
+        step = ("" if r["step_seconds"] is None and r["backend"] != "grid" else
+                "one cell move" if r["backend"] == "grid" else f"{r['step_seconds']:.3f} s")
+        cells = "  ".join(f"{'-' if r[k] is None else format(r[k], '.2f'):>{w}}"
+                          for k, w in (("open", 6), ("corridor", 8), ("nest", 6), ("dense", 6)))
+        print(f"{r['backend']:>26}  {cells}  {step}")
     return 0
