@@ -86,6 +86,12 @@ class CrossValidation:
     flexibility: dict[str, pd.DataFrame]
     summary: dict[str, Any]
 
+    @property
+    def varying(self) -> tuple[str, ...]:
+        """The keys whose level changes between configurations (what tells them apart)."""
+        c = self.configurations
+        return tuple(k for k in self.keys if k == "variant" or c[k].nunique(dropna=False) > 1)
+
     def disagreeing(self) -> pd.DataFrame:
         """Configurations whose backends' E_P samples differ at p < ALPHA, largest first."""
         c = self.configurations

@@ -208,7 +208,7 @@ def _cross_validation(w, df) -> None:
     if len(flex.columns) > 2:
         w.table(flex[["backend", *[c for c in flex.columns if c != "backend"]]],
                 "flexibility_by_backend", "F_ε and F_r on each backend:")
-    cols = [*cv.keys, "E_P:grid", "E_P:continuous", "p_value", "effect"]
+    cols = [*cv.varying, "E_P:grid", "E_P:continuous", "p_value", "effect"]
     w.table(cv.disagreeing()[cols], "disagreeing_configurations",
             "The configurations whose backends differ (p < 0.05), largest effect first:")
     cv.configurations.to_csv(w.out / "backends_by_configuration.csv", index=False)

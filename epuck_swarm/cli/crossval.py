@@ -104,7 +104,8 @@ def print_comparison(result, sweep: dict) -> None:
                           for r in table.itertuples())
         print(f"wins/losses {backend}: {cells}")
     for _, row in result.disagreeing().head(10).iterrows():
-        label = " ".join(f"{k}={row[k]}" for k in result.keys)
+        label = " ".join(f"{'algorithm' if k == 'variant' else k}={row[k]}"
+                         for k in result.varying)
         print(f"  differs: {label}: E_P grid {row['E_P:grid']:.3f}, continuous "
               f"{row['E_P:continuous']:.3f} (p = {row['p_value']:.3f}, delta = "
               f"{row['effect']:+.2f})")
