@@ -1,5 +1,6 @@
 """Design files: parsing, one-line errors, expansion counts, order-free seeds."""
 
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -116,3 +117,26 @@ def test_canonical_copy_round_trips(tmp_path):
     f = tmp_path / "copy.toml"
     f.write_text(d.to_toml())
     assert load_design(f) == d
+
+
+def test_same_seeds_pairs_levels_and_keeps_ids_apart():
+    plain = design({"algorithm": ["naive"], "backend": ["grid", "continuous"]})
+    paired = design({"algorithm": ["naive"], "backend": ["grid", "continuous"]},
+                    same_seeds=["backend"])
+    by = {}
+    for r in paired.runs_of():
+        by.setdefault(r.index, {})[r.config.as_dict()["backend"]] = r
+    for runs in by.values():
+        assert runs["grid"].seed == runs["continuous"].seed
+        assert runs["grid"].run_id != runs["continuous"].run_id
+    # pairing changes the seeds, and the ids, so a sweep directory never mixes the two
+    assert not {r.run_id for r in plain.runs_of()} & {r.run_id for r in paired.runs_of()}
+    assert len({r.seed for r in plain.runs_of()}) == 4
+    again = parse_design(tomllib.loads(paired.to_toml()))
+    assert again == paired and again.same_seeds == ("backend",)
+
+
+@pytest.mark.parametrize("value", ["backend", ["colour"], [1]])
+def test_same_seeds_must_name_factors(value):
+    with pytest.raises(ConfigError, match="same_seeds"):
+        design({"algorithm": ["naive"]}, same_seeds=value)
