@@ -64,7 +64,11 @@ class DesertAntParams(WalkParams):
             and the sink's beacon guides it over the last ``pi_handover`` cells.
             ``beacon``: by the beacon all the way, as the naive forager does (the first
             model). A first PI model that homed to the start cell before the first delivery
-            jammed the nest at Lambda = 500, c = 1 (docs/calibration.md).
+            jammed the nest at Lambda = 500, c = 1 (docs/calibration.md). The continuous
+            backend's default is ``beacon`` (:data:`CONTINUOUS_DEFAULTS`): on the grid PI
+            homing delivers more (scenario B, 8 runs: final E_P 0.918 against 0.891), on the
+            body less (the cross-validation design, 32 runs paired by seed: E_P 0.368 by PI
+            against 0.408 by beacon, higher in 29; docs/cross-validation.md).
         pi_handover: within this distance of the remembered sink position (cells) the beacon
             takes over. 2: another robot may stand where this one delivered last time, and
             the delivery zone reaches round the sink; the beacon's at_sink says when it is
@@ -205,6 +209,11 @@ _STATES = {
 DesertAnt.bind_handlers(_STATES)
 
 
+#: Defaults of the continuous backend that differ from the dataclass's (grid-calibrated)
+#: ones; each has its evidence in the :class:`DesertAntParams` docstring.
+CONTINUOUS_DEFAULTS = {"home_by": "beacon"}
+
+
 def build_swarm(params: DesertAntParams, item_types: list[Kind],
                 rngs: list[np.random.Generator]) -> list[Controller]:
     """A desert-ant swarm: every robot explores from next to the sinks."""
@@ -212,4 +221,5 @@ def build_swarm(params: DesertAntParams, item_types: list[Kind],
 
 
 SPEC = ControllerSpec(SECTION, DesertAntParams, build_swarm, states=tuple(s.value for s in State),
-                      roles=(DesertAnt.role,))
+                      roles=(DesertAnt.role,),
+                      backend_defaults={"continuous": CONTINUOUS_DEFAULTS})

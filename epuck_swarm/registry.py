@@ -13,7 +13,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -86,6 +86,11 @@ class ControllerSpec:
         faults: its fault-injection hooks.
         message_type: the payload type of its broadcasts (``Action.broadcast``, heard as
             ``Message.payload``); None: its robots never broadcast.
+        backend_defaults: parameter defaults that differ on one backend, ``{backend:
+            {field: value}}``: the dataclass defaults were calibrated on the grid, and a
+            body may need another value (the dataclass's docstring gives each one's
+            evidence). A run's own parameters override them; ``run --json`` states them in
+            its ``config`` as ``backend_defaults``.
     """
 
     name: str
@@ -98,6 +103,7 @@ class ControllerSpec:
     recruitment: Recruitment | None = None
     faults: FaultHooks = field(default_factory=FaultHooks)
     message_type: type | None = None
+    backend_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
 
 _REGISTRY: dict[str, ControllerSpec] = {}

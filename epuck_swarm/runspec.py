@@ -101,11 +101,16 @@ class RunSpec:
         return engine_with(self.params)
 
     def controller_params(self) -> Any:
-        """The controller's parameter dataclass with this run's overrides."""
+        """The controller's parameter dataclass: its backend's defaults, then this run's."""
         spec = registry.get(self.algorithm)
-        return replace_fields(
-            spec.params_type(), self.algorithm, self.params.get(self.algorithm, {})
-        )
+        values = {**self.backend_defaults(), **self.params.get(self.algorithm, {})}
+        return replace_fields(spec.params_type(), self.algorithm, values)
+
+    def backend_defaults(self) -> dict[str, Any]:
+        """The controller defaults this run's backend changes and the run does not set."""
+        own = registry.get(self.algorithm).backend_defaults.get(self.backend, {})
+        mine = self.params.get(self.algorithm, {})
+        return {k: v for k, v in own.items() if k not in mine}
 
     def load_world(self, seed: int) -> World:
         """The world of a run: the file if given, else generated from the seed."""
@@ -137,6 +142,8 @@ class RunSpec:
             out[section] = dataclasses.asdict(getattr(engine, section))
         out[FAULTS_SECTION] = dataclasses.asdict(self.faults())
         out[self.algorithm] = dataclasses.asdict(self.controller_params())
+        out["backend_defaults"] = {f"{self.algorithm}.{k}": v
+                                   for k, v in self.backend_defaults().items()}
         return out
 
     def replace(self, **changes: Any) -> RunSpec:

@@ -239,3 +239,24 @@ def test_bad_parameters_are_config_errors(change):
 
     with pytest.raises(ConfigError, match="desert_ant"):
         replace(PARAMS, **change)
+
+
+def test_the_continuous_backend_homes_by_beacon_unless_the_run_says_otherwise(capsys):
+    import json
+
+    from epuck_swarm.cli import main
+    from epuck_swarm.runspec import RunSpec
+
+    grid = RunSpec(algorithm="desert_ant", backend="grid")
+    body = RunSpec(algorithm="desert_ant", backend="continuous")
+    assert grid.controller_params().home_by == "pi" and grid.resolved()["backend_defaults"] == {}
+    assert body.controller_params().home_by == "beacon"
+    assert body.resolved()["backend_defaults"] == {"desert_ant.home_by": "beacon"}
+    mine = RunSpec(algorithm="desert_ant", backend="continuous",
+                   params={"desert_ant": {"home_by": "pi"}})
+    assert mine.controller_params().home_by == "pi" and mine.resolved()["backend_defaults"] == {}
+    assert main(["run", "--algorithm", "desert_ant", "--backend", "continuous", "--size", "12",
+                 "--steps", "3", "--json"]) == 0
+    config = json.loads(capsys.readouterr().out)["config"]
+    assert config["backend_defaults"] == {"desert_ant.home_by": "beacon"}
+    assert config["desert_ant"]["home_by"] == "beacon"
