@@ -10,6 +10,7 @@ import it.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import importlib.util
 import sys
@@ -104,6 +105,20 @@ class ControllerSpec:
     faults: FaultHooks = field(default_factory=FaultHooks)
     message_type: type | None = None
     backend_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self):
+        from .backends import BACKENDS
+
+        names = {f.name for f in dataclasses.fields(self.params_type)}
+        for backend, values in self.backend_defaults.items():
+            if backend not in BACKENDS:
+                raise TypeError(f"{self.name}: backend_defaults names backend {backend!r}, "
+                                f"not one of {', '.join(BACKENDS)}")
+            unknown = sorted(set(values) - names)
+            if unknown:
+                raise TypeError(f"{self.name}: backend_defaults[{backend!r}] sets "
+                                f"{', '.join(unknown)}, not fields of "
+                                f"{self.params_type.__name__}")
 
 
 _REGISTRY: dict[str, ControllerSpec] = {}

@@ -59,3 +59,16 @@ def test_get_imports_only_the_asked_module():
     code = ("import sys; from epuck_swarm import registry; registry.get('naive'); "
             "print(sorted(m for m in sys.modules if m.startswith('controllers.')))")
     assert "controllers.honey_bee" not in _fresh(code)
+
+
+def test_backend_defaults_must_name_a_backend_and_fields_of_the_params():
+    import pytest
+
+    from controllers.naive import NaiveParams, build_swarm
+
+    ControllerSpec("ok", NaiveParams, build_swarm, backend_defaults={"continuous": {"t_load": 30}})
+    with pytest.raises(TypeError, match="backend 'gird'"):
+        ControllerSpec("typo", NaiveParams, build_swarm, backend_defaults={"gird": {"t_load": 30}})
+    with pytest.raises(TypeError, match="t_lode"):
+        ControllerSpec("typo", NaiveParams, build_swarm,
+                       backend_defaults={"grid": {"t_lode": 30}})
