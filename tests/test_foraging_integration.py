@@ -78,23 +78,29 @@ class DanceWatch:
         pass
 
 
-def test_honey_bees_dance_and_recruits_reach_the_advertised_site():
-    # Phi is lowered for this test only: the continuous body's rear distance sensors look
-    # back along the path it came by, so the published Phi = 0.8 is rarely exceeded (SPEC 8
-    # calibration belongs to the grid backend); the test is about the dance mechanism.
+# The grid's receiver moves a whole cell (1 or sqrt 2) in the step between reading and
+# delivery when it steps aside; the body a fraction of one.
+@pytest.mark.parametrize("backend, least_recruits, told_within",
+                         [("continuous", 3, 0.5), ("grid", 2, 1.5)])
+def test_honey_bees_dance_and_recruits_reach_the_advertised_site(backend, least_recruits,
+                                                                 told_within):
+    # At the published Phi = 0.8: the default site-quality model (``front``) rates the
+    # block's interior above it, which the first model (all eight sensors, the rear ones
+    # looking back down the scout's path) never did.
     world = _block_world()
     watch = DanceWatch()
-    spec = RunSpec(algorithm="honey_bee", size=20, swarm_density=0.5, tau=1.0, steps=250,
-                   record_every=50, params={"honey_bee": {"phi": 0.2, "scout_share": 0.5,
-                                                          "t_wait": 400}})
-    # One fixed seed: how many robots a dance recruits is a matter of the draws (seeds 1-8
-    # recruited 5, 2, 5, 0, 4, 4, 4 and 4 robots when this was written).
+    spec = RunSpec(algorithm="honey_bee", backend=backend, size=20, swarm_density=0.5,
+                   tau=1.0, steps=250, record_every=50,
+                   params={"honey_bee": {"scout_share": 0.5, "t_wait": 400}})
+    # One fixed seed: how many robots a dance recruits is a matter of the draws (seeds 1-3
+    # danced 2, 1 and 1 times on both backends and recruited 3, 2 and 1 robots on the body,
+    # 2, 1 and 0 on the grid, when this was written).
     trial = Trial.build(spec, 1, world=world, observers=[watch])
     result = trial.run()
     s = result.series
     sink_centre = np.array(world.sink(Kind.P).centre)
     assert len(watch.danced) >= 20
-    assert len(watch.recruits) >= 3
+    assert len(watch.recruits) >= least_recruits
     assert max(s["t_recruitment"][1:]) > 0
     told = []
     for robot, (t, site) in watch.recruits.items():
@@ -116,7 +122,7 @@ def test_honey_bees_dance_and_recruits_reach_the_advertised_site():
     # the site a recruit takes is the one danced, re-expressed in its own frame: exact up to
     # odometry and the one step between the backend's range-and-bearing reading and its
     # delivery (a receiver turning or pushed aside in that step is off by its motion)
-    assert np.median(told) < 0.5, told
+    assert np.median(told) < told_within, told
 
 
 def test_tau_rises_from_zero_above_half_on_a_uniform_world_with_r_075():

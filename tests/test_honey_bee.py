@@ -9,10 +9,13 @@ import math
 from dataclasses import replace
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from perceptions import dance_heard, perceive, rng, run, seen, sink
 
 from controllers import moves
 from controllers.honey_bee import (
+    QUALITY_MODELS,
     SPEC,
     Dance,
     HoneyBee,
@@ -369,6 +372,26 @@ def test_front_quality_counts_the_sensors_within_quality_fov():
     assert _measured(view_of(Kind.P, (0,)), **narrow) == pytest.approx(1.0)
     assert _measured(view_of(Kind.P, (1, 7)), **narrow) == 0.0
     assert _measured(view_of(Kind.P, FRONT, 0.6), quality_reading=0.5) == pytest.approx(1.0)
+
+
+_SENSOR = st.tuples(st.floats(0.0, 1.0), st.sampled_from([Kind.NOTHING, Kind.NP, Kind.ROBOT]))
+
+
+@pytest.mark.parametrize("model", QUALITY_MODELS)
+@given(ring=st.lists(_SENSOR, min_size=8, max_size=8), order=st.permutations(range(8)))
+def test_quality_is_in_the_unit_interval_and_never_falls_as_p_neighbours_are_added(model, ring,
+                                                                                  order):
+    readings = [r for r, _ in ring]
+    kinds = [k for _, k in ring]
+    last = -1.0
+    for j in [None, *order]:  # turn the sensors' sightings into P items one by one
+        if j is not None:
+            kinds[j] = Kind.P
+        p = perceive(proximity=readings, proximity_kinds=kinds)
+        mu = moves.site_quality(p, Kind.P, model, PARAMS.quality_reading, PARAMS.quality_fov)
+        assert 0.0 <= mu <= 1.0
+        assert mu >= last
+        last = mu
 
 
 def test_linear_quality_is_the_mean_reading_of_the_type_over_all_eight_sensors():
