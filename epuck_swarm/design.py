@@ -258,9 +258,7 @@ class Design:
             seeds = _prefix(self.seed, without(cfg, self.same_seeds)) if tag else prefix
             for i in range(self.runs):
                 run_id, seed = _finish(prefix, i)
-                if tag:
-                    seed = _finish(seeds, i)[1]
-                yield Run(run_id, cfg, i, seed)
+                yield Run(run_id, cfg, i, _finish(seeds, i)[1] if tag else seed)
 
     def paired(self, keys: tuple[str, ...]) -> Design:
         """This design with the levels of ``keys`` sharing seeds (added to ``same_seeds``)."""

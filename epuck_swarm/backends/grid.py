@@ -90,6 +90,8 @@ def _corner_blocked(first: np.ndarray) -> np.ndarray:
     out = _solid(first[:, _SIDES[:, 0]]) & _solid(first[:, _SIDES[:, 1]])
     out[:, 0::2] = False  # orthogonal moves have no corner to cut
     return out
+
+
 #: Direction index of every column of an ``(n, 8)`` per-direction array.
 _DIRECTION_COLUMNS = np.arange(N_DIR)[None, :]
 
