@@ -29,32 +29,36 @@ import numpy as np
 import pandas as pd
 from scipy.stats import mannwhitneyu, spearmanr
 
+from epuck_swarm.backends import PAIRED
+
 from .flexibility import flexibility
 from .frame import cell_keys
 from .wins import wins_losses
 
 #: The two bodies, in the order the outputs list them.
-BACKENDS = ("grid", "continuous")
+BACKENDS = PAIRED
 #: Per-backend means a configuration reports (those present in the rows).
 MEANS = ("E_P", "E_NP", "dances", "recruits", "stuck_share")
 #: A configuration whose backends' E_P differ with p below this is listed as disagreeing.
 ALPHA = 0.05
 
 
+def _finite(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    return a[~np.isnan(a)]
+
+
 def cliffs_delta(a: np.ndarray, b: np.ndarray) -> float:
     """P(a > b) - P(a < b) over all pairs: the rank effect size of ``a`` against ``b``."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+    a, b = _finite(a), _finite(b)
     if not len(a) or not len(b):
         return float("nan")
-    diff = np.sign(a[:, None] - b[None, :])
-    return float(diff.mean())
+    return float(np.sign(a[:, None] - b[None, :]).mean())
 
 
 def rank_test(a: np.ndarray, b: np.ndarray) -> float:
     """The two-sided Mann-Whitney p of two samples (NaN if either has no finite value)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+    a, b = _finite(a), _finite(b)
     if not len(a) or not len(b):
         return float("nan")
     return float(mannwhitneyu(a, b, alternative="two-sided").pvalue)

@@ -25,8 +25,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
+
 from .design import Design, Run, load_design
-from .results import to_row, write_parquet
+from .results import read_results, to_row, write_parquet
 from .trial import run_one
 
 #: ``--scheduler local`` starts a Dask LocalCluster on this machine instead of connecting.
@@ -51,6 +53,21 @@ def identity(run: Run) -> dict[str, Any]:
     for key, value in run.config.values:
         row[f"factor.{key}"] = value
     return row
+
+
+def design_rows(design: Design, out: Path | str, kind: str = "parts"
+                ) -> tuple[pd.DataFrame, int]:
+    """The rows of ``out`` (parts or errors) that runs of ``design`` wrote, and how many not.
+
+    A directory keeps the parts of an earlier design it held (their runs are skipped, not
+    deleted, when a new design shares them), so every reader of a design's results filters
+    by its run ids.
+    """
+    rows = read_results(out, kind=kind)
+    if not len(rows) or "run_id" not in rows.columns:
+        return rows, 0
+    keep = rows["run_id"].isin({r.run_id for r in design.runs_of()})
+    return rows[keep].reset_index(drop=True), int((~keep).sum())
 
 
 def execute(run: Run) -> dict[str, Any]:

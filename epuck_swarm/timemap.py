@@ -170,10 +170,11 @@ def dense(backend: str, seed: int = 7, params: dict | None = None) -> float:
         held = np.asarray(b.carried()).copy()
         trial.step()
         xy = np.asarray(b.poses())[:, :2]
+        still = np.asarray(b.carried())
         for i in np.flatnonzero(held):
             home = sinks[Kind(int(held[i]))]
             before = float(np.hypot(*(prev[i] - home)))
-            if before > DENSE_FAR and b.carried()[i] == held[i]:
+            if before > DENSE_FAR and still[i] == held[i]:
                 total += before - float(np.hypot(*(xy[i] - home)))
                 count += 1
         prev = xy.copy()

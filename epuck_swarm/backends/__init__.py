@@ -18,6 +18,8 @@ from ..rules import ItemLedger
 from ..world import World
 
 BACKENDS = ("continuous", "grid")
+#: The backends a cross-validation compares, the reference (the source's grid) first.
+PAIRED = ("grid", "continuous")
 
 
 class Backend(Protocol):

@@ -72,7 +72,7 @@ _NAN = float("nan")
 _BLOCKED_PENALTY = 2.0
 
 #: The two orthogonal directions beside each diagonal direction (an orthogonal direction,
-#: which has no corner to cut, gets itself twice; the tests below mask it out).
+#: which has no corner to cut, gets itself twice; ``_corner_blocked`` masks it out).
 _SIDES = np.array([((q - 1) % N_DIR, (q + 1) % N_DIR) if q % 2 else (q, q)
                    for q in range(N_DIR)], dtype=np.int64)
 
@@ -85,7 +85,8 @@ def _solid(codes: np.ndarray) -> np.ndarray:
 def _corner_blocked(first: np.ndarray) -> np.ndarray:
     """``(n, 8)``: diagonal directions whose two orthogonal sides are both solid.
 
-    ``first`` holds each direction's neighbouring cell code (the rays' first cells).
+    ``first`` holds each direction's neighbouring cell code (the rays' first cells, or the
+    lattice at ``neighbour_offsets``).
     """
     out = _solid(first[:, _SIDES[:, 0]]) & _solid(first[:, _SIDES[:, 1]])
     out[:, 0::2] = False  # orthogonal moves have no corner to cut
@@ -328,9 +329,8 @@ class GridBackend:
         priority = self._rng.permutation(self.n_robots)
         flat, loc = self._flat, self._loc
         if not self.options.cut_corners:  # items and walls stay put while robots move
-            offsets = self.tables.neighbour_offsets
-            sides = flat[loc[idx][:, None] + offsets[_SIDES[q]]]
-            keep = ~((q % 2 == 1) & _solid(sides[:, 0]) & _solid(sides[:, 1]))
+            first = flat[loc[idx][:, None] + self.tables.neighbour_offsets[None, :]]
+            keep = ~_corner_blocked(first)[np.arange(idx.size), q]
             idx, q = idx[keep], q[keep]
         target = loc[idx] + self.tables.neighbour_offsets[q]
         while idx.size:

@@ -13,14 +13,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..backends import PAIRED
 from ..design import Design, load_design
-from ..errors import ConfigError
-from ..results import read_results
+from ..errors import ConfigError, read_toml
+from ..sweep import design_rows
 from .common import check_executor_args, print_json
 from .sweep import sweep_with_progress
-
-#: The backends a cross-validation runs every configuration on.
-PAIRED = ("grid", "continuous")
 
 #: compare's flags of the one-configuration form, which a design sets itself.
 _SCENARIO_ONLY = ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
@@ -32,8 +30,6 @@ def is_design(source: str | None) -> bool:
     """Whether SOURCE names a design file (a TOML file with a ``[factors]`` table)."""
     if source is None or Path(source).suffix.lower() != ".toml" or not Path(source).is_file():
         return False
-    from ..errors import read_toml
-
     return "factors" in read_toml(source, "design or scenario file", "SOURCE")
 
 
@@ -67,9 +63,7 @@ def cmd_compare_design(args) -> int:
     design.check()
     design = paired_design(design)
     summary, failures = sweep_with_progress(design, args, "compare")
-    rows = read_results(args.out)
-    ids = {r.run_id for r in design.runs_of()}
-    rows = rows[rows["run_id"].isin(ids)] if len(rows) else rows
+    rows, _ = design_rows(design, args.out)
     sweep = {"design": str(args.design), "out": str(args.out), "planned": summary.planned,
              "skipped": summary.skipped, "executed": summary.executed, "ok": summary.ok,
              "failed": summary.failed, "wall_seconds": summary.wall_seconds,

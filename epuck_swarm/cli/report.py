@@ -8,6 +8,7 @@ from pathlib import Path
 from ..design import load_design
 from ..errors import ConfigError
 from ..results import read_results
+from ..sweep import design_rows
 from .common import print_json
 
 
@@ -33,8 +34,6 @@ def cmd_report(args) -> int:
 
     if not args.directory.is_dir():
         raise ConfigError("DIR", str(args.directory), "an existing sweep directory")
-    rows = read_results(args.directory)
-    errors = read_results(args.directory, kind="errors")
     design_file = args.directory / "design.toml"
     planned = runs = None
     header = [f"Results: `{args.directory}`."]
@@ -47,17 +46,14 @@ def cmd_report(args) -> int:
         header.append(f"Design: {design.description or '(no description)'}; "
                       f"{len(configs)} configurations × {design.runs} runs, {design.steps} "
                       f"steps, base seed {design.seed}.")
-        if len(rows) and "run_id" in rows.columns:
-            ids = {r.run_id for r in design.runs_of(configs)}
-            keep = rows["run_id"].isin(ids)
-            extra = int((~keep).sum())
-            rows = rows[keep].reset_index(drop=True)
-            if len(errors) and "run_id" in errors.columns:
-                errors = errors[errors["run_id"].isin(ids)].reset_index(drop=True)
+        rows, extra = design_rows(design, args.directory)
+        errors, _ = design_rows(design, args.directory, kind="errors")
         if extra:
             header.append(f"{extra} result rows from an earlier design are not in this one "
                           "and are left out.")
     else:
+        rows = read_results(args.directory)
+        errors = read_results(args.directory, kind="errors")
         header.append("No design.toml: the planned configurations are unknown, so missing "
                       "cells are not listed.")
     path = build_report(rows, args.out, errors=errors, planned=planned, runs=runs,
