@@ -131,6 +131,19 @@ def _complete(out: Path) -> list:
     return [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
 
 
+def _complete_in_table(trials) -> int:
+    """COMPLETE rows of the tuner's table, read through one file handle.
+
+    The tuner replaces the file atomically, but a reader that opens the path twice (pyarrow
+    reads the footer and the pages apart) can straddle a replacement; one handle holds one
+    version of the file.
+    """
+    if not trials.is_file():
+        return 0
+    with open(trials, "rb") as f:
+        return int((pd.read_parquet(f)["state"] == "COMPLETE").sum())
+
+
 def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path, capsys):
     study, _, whole = tiny
     out = tmp_path / "killed"
@@ -140,8 +153,7 @@ def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path
     deadline = time.monotonic() + 90
     try:
         while time.monotonic() < deadline:
-            trials = out / "trials.parquet"
-            if trials.is_file() and (pd.read_parquet(trials)["state"] == "COMPLETE").sum() >= 2:
+            if _complete_in_table(out / "trials.parquet") >= 2:
                 break
             assert proc.poll() is None, proc.stderr.read().decode()
             time.sleep(0.02)
