@@ -271,7 +271,10 @@ def test_objectives_read_final_values_weighted_sums_and_recorded_steps():
     parse_objective("E_P@500").check_steps(500, 200, "objective")  # the last step is recorded
     with pytest.raises(ValueError, match="a recorded step"):
         parse_objective("E_P@300").check_steps(500, 200, "objective")
-    for bad in ("", "E_P E_NP", "E_P+", "2*", "tau"):
+    row["series.tau"] = [0.8, 0.1, 0.5, 0.7]
+    assert parse_objective("tau@400-tau@200").value(row) == pytest.approx(0.4)
+    assert parse_objective("tau").value(row) == 0.7  # the last sample: the last step's
+    for bad in ("", "E_P E_NP", "E_P+", "2*", "TAU", "tau_P"):
         with pytest.raises(ValueError, match="METRIC"):
             parse_objective(bad)
 
@@ -319,3 +322,14 @@ def test_fresh_seed_comparison_of_a_study_directory(tiny, capsys):
     table = capsys.readouterr().out
     assert "| uniform Λ=12" in table and "naive" in table
     assert rank_test([0.1, 0.2], [0.2, 0.1]) == {"U": 2.0, "p": 1.0, "A12": 0.5}
+
+
+def test_every_shipped_study_loads_with_its_objective_on_recorded_steps():
+    studies = sorted((REPO / "designs" / "tuning").glob("*.toml"))
+    assert any(p.name == "b_honey_bee_tau.toml" for p in studies)
+    for path in studies:
+        study = load_study(path)  # raises a one-line error for a bad key, range or step
+        spec = study.spec()
+        assert spec.steps > 0
+    tau = load_study(REPO / "designs" / "tuning" / "b_honey_bee_tau.toml")
+    assert tau.objective.metrics() == {"tau"} and tau.objective.steps() == {200, 800}

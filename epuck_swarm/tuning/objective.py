@@ -1,9 +1,11 @@
-"""A study's objective: a weighted sum of efficiencies, final or at a recorded step.
+"""A study's objective: a weighted sum of measures, final or at a recorded step.
 
 The text is what a researcher writes in the study file: ``E_P`` (the default: mean final
 E_P), ``E_P+0.5*E_NP`` (NP clearing counted at half weight), ``E_P@400`` (E_P at step 400,
 which must be a sample time of the recorder, so it is read from the run's own time series,
-never interpolated). A trial's value is the mean over its seeds of each run's value, so a
+never interpolated), ``tau@800-tau@200`` (the task allocation tau(t), SPEC 7: how far the
+share of robots on P recovers between two recorded steps, the shape of scenario B's
+published time course). A trial's value is the mean over its seeds of each run's value, so a
 weighted sum of means and the mean of weighted sums agree. The objective is maximised.
 """
 
@@ -17,8 +19,8 @@ from typing import Any
 
 from ..errors import ConfigError
 
-#: The efficiencies an objective may use (SPEC 7).
-METRICS = ("E_P", "E_NP")
+#: The measures an objective may use (SPEC 7): the efficiencies and the task allocation.
+METRICS = ("E_P", "E_NP", "tau")
 
 _TERM = re.compile(
     r"\s*(?P<sign>[+-])?\s*"
@@ -37,7 +39,7 @@ class Term:
 
     Attributes:
         weight: the factor (negative for a subtracted term).
-        metric: E_P or E_NP.
+        metric: E_P, E_NP or tau.
         step: the recorded step to read, or None for the run's final value.
     """
 
@@ -52,9 +54,15 @@ class Term:
         return f"{w}{self.metric}{at}"
 
     def value(self, row: Mapping[str, Any]) -> float:
-        """This term's value for one run's result row."""
+        """This term's value for one run's result row.
+
+        tau has no final column of its own: its final value is the series' last sample,
+        which the recorder always takes at the run's last step.
+        """
         if self.step is None:
-            return float(row[self.metric])
+            if self.metric in row:
+                return float(row[self.metric])
+            return float(row[f"series.{self.metric}"][-1])
         times = [int(t) for t in row["series.t"]]
         return float(row[f"series.{self.metric}"][times.index(self.step)])
 
@@ -78,7 +86,7 @@ class Objective:
         return out
 
     def metrics(self) -> set[str]:
-        """The efficiencies used."""
+        """The measures used."""
         return {t.metric for t in self.terms}
 
     def steps(self) -> set[int]:

@@ -44,7 +44,7 @@ DB = "study.db"
 SOURCE = "study.source.toml"
 LOCK = ".tune.lock"
 #: The columns of a run's row that objectives read.
-ROW_KEYS = ("E_P", "E_NP", "series.t", "series.E_P", "series.E_NP")
+ROW_KEYS = ("E_P", "E_NP", "series.t", "series.E_P", "series.E_NP", "series.tau")
 
 
 def import_optuna():
