@@ -179,6 +179,20 @@ def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path
         [(t["params"], t["value"]) for t in whole["trials"]]
 
 
+
+def test_a_tuner_killed_while_storing_a_trial_resumes_the_same_sequence(tiny, tmp_path, capsys):
+    """Optuna stores an asked trial's values one at a time: a kill can leave some unstored."""
+    study, _, whole = tiny
+    out = tmp_path / "partial"
+    tune_json(capsys, str(study), "--out", str(out), "--workers", "1", "--trials", "2")
+    ostudy = optuna.load_study(study_name=STUDY_NAME, storage=f"sqlite:///{out / DB}")
+    ostudy.ask().suggest_int("param.naive.walk_max_length", 1, 20)  # tau never stored
+    result = tune_json(capsys, str(study), "--out", str(out), "--workers", "1")
+    assert result["complete"] == 6
+    assert [(t["params"], t["value"]) for t in result["trials"]] == \
+        [(t["params"], t["value"]) for t in whole["trials"]]
+
+
 BAD = [
     ({'"param.naive.walk_max_length" = { type = "int", low = 1, high = 20 }':
       '"param.naive.nope" = { type = "int", low = 1, high = 20 }'}, "search: 'param.naive.nope'"),

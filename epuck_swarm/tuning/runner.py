@@ -13,7 +13,10 @@ that has landed. A trial is told as soon as its last run lands; a run that is al
 
 Resuming: a trial left unfinished by an earlier invocation (killed mid-trial, or failed
 because a run raised) is marked ``superseded`` and enqueued again with the same parameters,
-so its finished runs are reused and only the missing ones run. Trial k's sampler is seeded
+so its finished runs are reused and only the missing ones run; one killed while Optuna was
+still storing its sampled values (no run of it started) is superseded and asked afresh, so
+no value of it is drawn from a sampler state the uninterrupted study never had. Trial k's
+sampler is seeded
 from the study's seed and k, counting only trials that are not superseded, so a serial
 study (``--workers 1``) is the same sequence of trials whether or not it was interrupted.
 """
@@ -226,17 +229,28 @@ class Tuner:
         state = self.optuna.trial.TrialState
         superseded = self.superseded()
         retried = []
+        keys = {d.key for d in self.study.space}
+        dropped = []
         for t in self.ostudy.get_trials(deepcopy=False):
             if t.number in superseded or t.state not in (state.RUNNING, state.FAIL):
                 continue
             if t.state == state.RUNNING:  # we hold the lock: its tuner is dead
                 self.ostudy.tell(t.number, state=state.FAIL)
+            params = self._asked_params(t, keys)
+            if params is None:
+                # Killed while Optuna stored a sampled trial's values one by one: no run of
+                # it started, and a retry would draw the missing values from a sampler
+                # state the uninterrupted study never had. Dropped; its place is asked
+                # afresh, with the same sampler seed.
+                dropped.append(t.number)
+                continue
             attrs = {"retry_of": t.number, **({"start": t.user_attrs["start"]}
                                               if "start" in t.user_attrs else {})}
-            self.ostudy.enqueue_trial(t.params, user_attrs=attrs)
+            self.ostudy.enqueue_trial(params, user_attrs=attrs)
             retried.append(t.number)
-        if retried:
-            self.ostudy.set_user_attr("superseded", sorted(superseded | set(retried)))
+        if retried or dropped:
+            self.ostudy.set_user_attr("superseded", sorted(superseded | set(retried)
+                                                           | set(dropped)))
         if retried:
             self.notes.append(f"{len(retried)} unfinished trial(s) of an earlier invocation "
                               "retried with the same parameters (finished runs reused)")
@@ -257,6 +271,21 @@ class Tuner:
                 self.best_value = max(self.best_value, t.value)
         self.k = done
         return done
+
+    def _asked_params(self, trial, keys: set[str]) -> dict[str, Any] | None:
+        """All of an unfinished trial's values, or None if some were never stored.
+
+        A trial whose values were fixed in advance (the defaults, or a retry) has them all
+        even if its tuner died while storing them.
+        """
+        if set(trial.params) == keys:
+            return dict(trial.params)
+        if "start" in trial.user_attrs:
+            return self.study.start()
+        if "retry_of" in trial.user_attrs:
+            first = self.ostudy.get_trials(deepcopy=False)[trial.user_attrs["retry_of"]]
+            return self._asked_params(first, keys)
+        return None
 
     # -- the run stream ---------------------------------------------------------------------
 
