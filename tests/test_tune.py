@@ -189,6 +189,7 @@ def test_a_tuner_killed_while_storing_a_trial_resumes_the_same_sequence(tiny, tm
     ostudy.ask().suggest_int("param.naive.walk_max_length", 1, 20)  # tau never stored
     result = tune_json(capsys, str(study), "--out", str(out), "--workers", "1")
     assert result["complete"] == 6
+    assert any("before all their values were stored" in n for n in result["notes"])
     assert [(t["params"], t["value"]) for t in result["trials"]] == \
         [(t["params"], t["value"]) for t in whole["trials"]]
 
@@ -286,6 +287,7 @@ def test_objectives_read_final_values_weighted_sums_and_recorded_steps():
     with pytest.raises(ValueError, match="a recorded step"):
         parse_objective("E_P@300").check_steps(500, 200, "objective")
     row["series.tau"] = [0.8, 0.1, 0.5, 0.7]
+    row["tau"] = 0.05  # a design's factor tau(0), not the final task allocation
     assert parse_objective("tau@400-tau@200").value(row) == pytest.approx(0.4)
     assert parse_objective("tau").value(row) == 0.7  # the last sample: the last step's
     for bad in ("", "E_P E_NP", "E_P+", "2*", "TAU", "tau_P"):

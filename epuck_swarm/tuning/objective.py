@@ -56,13 +56,13 @@ class Term:
     def value(self, row: Mapping[str, Any]) -> float:
         """This term's value for one run's result row.
 
-        tau has no final column of its own: its final value is the series' last sample,
-        which the recorder always takes at the run's last step.
+        tau has no final column of its own (a row's ``tau`` may be the factor tau(0)): its
+        final value is the series' last sample, which the recorder takes at the last step.
         """
         if self.step is None:
-            if self.metric in row:
-                return float(row[self.metric])
-            return float(row[f"series.{self.metric}"][-1])
+            if self.metric == "tau":
+                return float(row["series.tau"][-1])
+            return float(row[self.metric])
         times = [int(t) for t in row["series.t"]]
         return float(row[f"series.{self.metric}"][times.index(self.step)])
 

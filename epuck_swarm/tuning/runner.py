@@ -16,9 +16,9 @@ because a run raised) is marked ``superseded`` and enqueued again with the same 
 so its finished runs are reused and only the missing ones run; one killed while Optuna was
 still storing its sampled values (no run of it started) is superseded and asked afresh, so
 no value of it is drawn from a sampler state the uninterrupted study never had. Trial k's
-sampler is seeded
-from the study's seed and k, counting only trials that are not superseded, so a serial
-study (``--workers 1``) is the same sequence of trials whether or not it was interrupted.
+sampler is seeded from the study's seed and k, counting only trials that are not
+superseded, so a serial study (``--workers 1``) is the same sequence of trials whether or
+not it was interrupted.
 """
 
 from __future__ import annotations
@@ -254,6 +254,9 @@ class Tuner:
         if retried:
             self.notes.append(f"{len(retried)} unfinished trial(s) of an earlier invocation "
                               "retried with the same parameters (finished runs reused)")
+        if dropped:
+            self.notes.append(f"{len(dropped)} trial(s) killed before all their values were "
+                              "stored asked afresh")
         if not self.ostudy.get_trials(deepcopy=False):
             start = self.study.start()
             if start is not None:
