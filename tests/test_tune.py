@@ -179,7 +179,6 @@ def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path
         [(t["params"], t["value"]) for t in whole["trials"]]
 
 
-
 def test_a_tuner_killed_while_storing_a_trial_resumes_the_same_sequence(tiny, tmp_path, capsys):
     """Optuna stores an asked trial's values one at a time: a kill can leave some unstored."""
     study, _, whole = tiny
