@@ -191,6 +191,12 @@ def test_a_tuner_killed_while_storing_a_trial_resumes_the_same_sequence(tiny, tm
     assert any("before all their values were stored" in n for n in result["notes"])
     assert [(t["params"], t["value"]) for t in result["trials"]] == \
         [(t["params"], t["value"]) for t in whole["trials"]]
+    # A trial fixed in advance (enqueued) keeps all its values, stored or not.
+    fixed = {"param.naive.walk_max_length": 7, "tau": 0.6}
+    ostudy.enqueue_trial(fixed)
+    ostudy.ask().suggest_int("param.naive.walk_max_length", 1, 20)
+    again = tune_json(capsys, str(study), "--out", str(out), "--workers", "1", "--trials", "7")
+    assert again["trials"][-1]["params"] == fixed
 
 
 BAD = [

@@ -275,19 +275,17 @@ class Tuner:
         self.k = done
         return done
 
-    def _asked_params(self, trial, keys: set[str]) -> dict[str, Any] | None:
+    @staticmethod
+    def _asked_params(trial, keys: set[str]) -> dict[str, Any] | None:
         """All of an unfinished trial's values, or None if some were never stored.
 
         A trial whose values were fixed in advance (the defaults, or a retry) has them all
-        even if its tuner died while storing them.
+        in Optuna's own record of an enqueued trial, even if its tuner died while storing
+        them.
         """
-        if set(trial.params) == keys:
-            return dict(trial.params)
-        if "start" in trial.user_attrs:
-            return self.study.start()
-        if "retry_of" in trial.user_attrs:
-            first = self.ostudy.get_trials(deepcopy=False)[trial.user_attrs["retry_of"]]
-            return self._asked_params(first, keys)
+        for params in (trial.params, trial.system_attrs.get("fixed_params") or {}):
+            if set(params) == keys:
+                return dict(params)
         return None
 
     # -- the run stream ---------------------------------------------------------------------
