@@ -33,12 +33,13 @@ def series_columns(df: pd.DataFrame) -> list[str]:
             continue
         ok = df[c].map(_is_list)
         if ok.any() and (df.loc[ok, c].map(len) == lengths[ok]).all():
-            out.append(c[len("series."):])
+            out.append(c[len("series.") :])
     return out
 
 
-def mean_series(df: pd.DataFrame, by: Sequence[str] = ("variant",),
-                columns: Sequence[str] | None = None) -> pd.DataFrame:
+def mean_series(
+    df: pd.DataFrame, by: Sequence[str] = ("variant",), columns: Sequence[str] | None = None
+) -> pd.DataFrame:
     """Series averaged over runs at each sample time, per group (long form).
 
     Returns columns ``by..., t, runs, <column>...``; NaN samples (E_P with no P item) are
@@ -75,12 +76,14 @@ def final_budgets(df: pd.DataFrame) -> pd.DataFrame:
     out = pd.DataFrame(index=df.index)
     for b in have:
         out[b] = df[f"series.{b}"].map(
-            lambda v: float(v[-1]) if _is_list(v) and len(v) and v[-1] is not None else np.nan)
+            lambda v: float(v[-1]) if _is_list(v) and len(v) and v[-1] is not None else np.nan
+        )
     return out
 
 
-def budget_table(df: pd.DataFrame, by: Sequence[str] = ("variant", "distribution", "ratio")
-                 ) -> pd.DataFrame:
+def budget_table(
+    df: pd.DataFrame, by: Sequence[str] = ("variant", "distribution", "ratio")
+) -> pd.DataFrame:
     """Mean final t_wait, t_recruitment (and per item) per group, over runs that record them."""
     budgets = final_budgets(df)
     if budgets.empty or budgets.columns.empty:

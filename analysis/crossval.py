@@ -106,8 +106,11 @@ class CrossValidation:
         """``configurations`` (a list) and ``summary``, as ``compare DESIGN --json`` prints."""
         configs = []
         for _, row in self.configurations.iterrows():
-            entry: dict[str, Any] = {"factors": {
-                ("algorithm" if k == "variant" else k): _plain(row[k]) for k in self.keys}}
+            entry: dict[str, Any] = {
+                "factors": {
+                    ("algorithm" if k == "variant" else k): _plain(row[k]) for k in self.keys
+                }
+            }
             for b in BACKENDS:
                 entry[b] = {m: _plain(row[f"{m}:{b}"]) for m in MEANS if f"{m}:{b}" in row}
                 entry[b]["runs"] = int(row[f"runs:{b}"])
@@ -116,8 +119,7 @@ class CrossValidation:
             configs.append(entry)
         summary = dict(self.summary)
         summary["wins"] = {b: _records(t, "variant") for b, t in self.wins.items()}
-        summary["flexibility"] = {b: _records(t, "variant") for b, t in
-                                  self.flexibility.items()}
+        summary["flexibility"] = {b: _records(t, "variant") for b, t in self.flexibility.items()}
         return {"configurations": configs, "summary": summary}
 
 
@@ -130,8 +132,10 @@ def _plain(v: Any) -> Any:
 
 
 def _records(table: pd.DataFrame, key: str) -> dict[str, dict[str, Any]]:
-    return {str(r[key]): {str(k): _plain(v) for k, v in r.items() if k != key}
-            for _, r in table.iterrows()}
+    return {
+        str(r[key]): {str(k): _plain(v) for k, v in r.items() if k != key}
+        for _, r in table.iterrows()
+    }
 
 
 def cross_validation(df: pd.DataFrame) -> CrossValidation:
@@ -149,8 +153,11 @@ def cross_validation(df: pd.DataFrame) -> CrossValidation:
     wins = {b: wins_losses(df[df["backend"] == b]).table for b in BACKENDS}
     flex = {b: _flexibility(df[df["backend"] == b]) for b in BACKENDS}
     means = configs[[f"E_P:{b}" for b in BACKENDS]].dropna()
-    rho = (float(spearmanr(means.iloc[:, 0], means.iloc[:, 1]).statistic)
-           if len(means) >= 3 and means.nunique().min() > 1 else float("nan"))
+    rho = (
+        float(spearmanr(means.iloc[:, 0], means.iloc[:, 1]).statistic)
+        if len(means) >= 3 and means.nunique().min() > 1
+        else float("nan")
+    )
     summary = {
         "configurations": len(configs),
         "spearman_E_P": rho,
@@ -171,8 +178,9 @@ def _configurations(df: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
             s = sub[sub["backend"] == b]
             samples[b] = s["E_P"].to_numpy(dtype=float)
             row[f"runs:{b}"] = len(s)
-            row[f"se:{b}"] = (float(np.std(samples[b], ddof=1) / np.sqrt(len(s)))
-                              if len(s) > 1 else np.nan)
+            row[f"se:{b}"] = (
+                float(np.std(samples[b], ddof=1) / np.sqrt(len(s))) if len(s) > 1 else np.nan
+            )
             for m in MEANS:
                 if m in s.columns:
                     row[f"{m}:{b}"] = float(s[m].astype(float).mean()) if len(s) else np.nan
@@ -188,15 +196,23 @@ def _pairs(configs: pd.DataFrame, cell: list[str]) -> pd.DataFrame:
     groups = configs.groupby(cell, dropna=False, sort=True) if cell else [((), configs)]
     for key, sub in groups:
         key = key if isinstance(key, tuple) else (key,)
-        means = {be: dict(zip(sub["variant"], sub[f"E_P:{be}"].astype(float), strict=True))
-                 for be in BACKENDS}
+        means = {
+            be: dict(zip(sub["variant"], sub[f"E_P:{be}"].astype(float), strict=True))
+            for be in BACKENDS
+        }
         for a, b in itertools.combinations(sorted(means["grid"]), 2):
             diff = {be: means[be][a] - means[be][b] for be in BACKENDS}
             if any(math.isnan(d) for d in diff.values()):
                 continue
-            rows.append({**dict(zip(cell, key, strict=True)), "A": a, "B": b,
-                         **{f"A-B:{be}": d for be, d in diff.items()},
-                         "agree": bool(np.sign(diff["grid"]) == np.sign(diff["continuous"]))})
+            rows.append(
+                {
+                    **dict(zip(cell, key, strict=True)),
+                    "A": a,
+                    "B": b,
+                    **{f"A-B:{be}": d for be, d in diff.items()},
+                    "agree": bool(np.sign(diff["grid"]) == np.sign(diff["continuous"])),
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -207,8 +223,9 @@ def _flexibility(df: pd.DataFrame) -> pd.DataFrame:
         row: dict[str, Any] = {"variant": v}
         for over, name in (("distribution", "F_ε"), ("ratio", "F_r")):
             if over in sub.columns and sub[over].nunique() > 1 and len(taus) > 1:
-                row[name] = flexibility(sub, over, taus=taus,
-                                        levels=sorted(df[over].unique())).value
+                row[name] = flexibility(
+                    sub, over, taus=taus, levels=sorted(df[over].unique())
+                ).value
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -14,10 +14,15 @@ def efficiency_table(df: pd.DataFrame, by: Sequence[str] = ("variant",)) -> pd.D
     counted in ``n_E_P`` / ``n_E_NP``, so each mean says how many runs it is over.
     """
     g = df.groupby(list(by), dropna=False, sort=True)
-    out = pd.DataFrame({
-        "runs": g.size(),
-        "E_P_mean": g["E_P"].mean(), "E_P_std": g["E_P"].std(), "n_E_P": g["E_P"].count(),
-        "E_NP_mean": g["E_NP"].mean(), "E_NP_std": g["E_NP"].std(),
-        "n_E_NP": g["E_NP"].count(),
-    })
+    out = pd.DataFrame(
+        {
+            "runs": g.size(),
+            "E_P_mean": g["E_P"].mean(),
+            "E_P_std": g["E_P"].std(),
+            "n_E_P": g["E_P"].count(),
+            "E_NP_mean": g["E_NP"].mean(),
+            "E_NP_std": g["E_NP"].std(),
+            "n_E_NP": g["E_NP"].count(),
+        }
+    )
     return out.reset_index()

@@ -44,8 +44,13 @@ class Flexibility:
     notes: tuple[str, ...]
 
 
-def mean_matrix(df: pd.DataFrame, over: str, measure: str = "E_P",
-                taus: Sequence | None = None, levels: Sequence | None = None) -> pd.DataFrame:
+def mean_matrix(
+    df: pd.DataFrame,
+    over: str,
+    measure: str = "E_P",
+    taus: Sequence | None = None,
+    levels: Sequence | None = None,
+) -> pd.DataFrame:
     """Z: mean ``measure`` per (τ(0), level), reindexed to the planned levels (NaN if absent)."""
     sub = df[df[measure].notna()]
     z = sub.groupby(["tau", over])[measure].mean().unstack(over)
@@ -59,8 +64,12 @@ def flexibility_from_matrix(z: pd.DataFrame, over: str = "ratio") -> Flexibility
     notes = []
     values = z.to_numpy(dtype=float)
     per, best = {}, {}
-    missing = [(t, c) for i, t in enumerate(z.index) for j, c in enumerate(z.columns)
-               if np.isnan(values[i, j])]
+    missing = [
+        (t, c)
+        for i, t in enumerate(z.index)
+        for j, c in enumerate(z.columns)
+        if np.isnan(values[i, j])
+    ]
     for u, level in enumerate(z.columns):
         col = values[:, u]
         if np.isnan(col).all():
@@ -72,8 +81,10 @@ def flexibility_from_matrix(z: pd.DataFrame, over: str = "ratio") -> Flexibility
         top = col[i]
         if top == 0:
             per[level] = np.nan
-            notes.append(f"{over} = {level}: the best mean E_P is 0 (division by zero); F_u "
-                         "undefined and left out of F")
+            notes.append(
+                f"{over} = {level}: the best mean E_P is 0 (division by zero); F_u "
+                "undefined and left out of F"
+            )
             continue
         row = values[i]
         per[level] = float(np.nansum(np.abs(top - row)) / top)
@@ -83,13 +94,23 @@ def flexibility_from_matrix(z: pd.DataFrame, over: str = "ratio") -> Flexibility
         notes.append(f"{len(missing)} missing cells of Z skipped: {shown}{more}")
     per_s = pd.Series(per, name=f"F_{over}_u", dtype=float)
     value = float(per_s.mean()) if per_s.notna().any() else float("nan")
-    return Flexibility(over=over, value=value, per_level=per_s,
-                       best_tau=pd.Series(best, name="best_tau", dtype=object), matrix=z,
-                       notes=tuple(notes))
+    return Flexibility(
+        over=over,
+        value=value,
+        per_level=per_s,
+        best_tau=pd.Series(best, name="best_tau", dtype=object),
+        matrix=z,
+        notes=tuple(notes),
+    )
 
 
-def flexibility(df: pd.DataFrame, over: str = "ratio", measure: str = "E_P",
-                taus: Sequence | None = None, levels: Sequence | None = None) -> Flexibility:
+def flexibility(
+    df: pd.DataFrame,
+    over: str = "ratio",
+    measure: str = "E_P",
+    taus: Sequence | None = None,
+    levels: Sequence | None = None,
+) -> Flexibility:
     """F_r (``over="ratio"``) or F_ε (``over="distribution"``) of the runs of one variant.
 
     Args:
@@ -109,5 +130,6 @@ def flexibility(df: pd.DataFrame, over: str = "ratio", measure: str = "E_P",
         nan = pd.Series(dtype=float)
         return Flexibility(over, float("nan"), nan, nan, pd.DataFrame(), tuple(notes))
     res = flexibility_from_matrix(mean_matrix(df, over, measure, taus, levels), over)
-    return Flexibility(res.over, res.value, res.per_level, res.best_tau, res.matrix,
-                       tuple(notes) + res.notes)
+    return Flexibility(
+        res.over, res.value, res.per_level, res.best_tau, res.matrix, tuple(notes) + res.notes
+    )

@@ -9,8 +9,16 @@ import pandas as pd
 
 #: The SPEC 6 factors beside the algorithm, with the symbols the report prints.
 FACTORS = ("backend", "size", "density", "ratio", "distribution", "tau", "swarm_density")
-SYMBOLS = {"size": "Λ", "density": "p", "ratio": "r", "distribution": "ε", "tau": "τ(0)",
-           "swarm_density": "c", "backend": "backend", "steps": "steps"}
+SYMBOLS = {
+    "size": "Λ",
+    "density": "p",
+    "ratio": "r",
+    "distribution": "ε",
+    "tau": "τ(0)",
+    "swarm_density": "c",
+    "backend": "backend",
+    "steps": "steps",
+}
 #: Shared sections (the engine's and ``faults``): their parameters vary the world for every
 #: algorithm (cell factors); any other ``param.<section>.<name>`` is a controller parameter
 #: (part of the variant).
@@ -37,15 +45,20 @@ def tidy(rows: pd.DataFrame) -> pd.DataFrame:
         if col is not None:
             df[name] = col
     for c in [c for c in df.columns if c.startswith("factor.")]:
-        df[c[len("factor."):]] = df[c]
+        df[c[len("factor.") :]] = df[c]
     params = [c for c in df.columns if c.startswith("factor.param.")]
-    ctrl = [c[len("factor."):] for c in params if c.split(".")[2] not in ENGINE_SECTIONS]
+    ctrl = [c[len("factor.") :] for c in params if c.split(".")[2] not in ENGINE_SECTIONS]
     if "variant" not in df.columns and "algorithm" in df.columns:
+
         def label(row) -> str:
-            own = [(c.split(".", 2)[2], row[c]) for c in ctrl
-                   if c.split(".")[1] == row["algorithm"] and pd.notna(row[c])]
+            own = [
+                (c.split(".", 2)[2], row[c])
+                for c in ctrl
+                if c.split(".")[1] == row["algorithm"] and pd.notna(row[c])
+            ]
             inner = ", ".join(f"{k}={_fmt(v)}" for k, v in own)
             return f"{row['algorithm']} ({inner})" if inner else row["algorithm"]
+
         df["variant"] = df.apply(label, axis=1) if ctrl else df["algorithm"]
     return df
 
@@ -53,11 +66,15 @@ def tidy(rows: pd.DataFrame) -> pd.DataFrame:
 def cell_keys(df: pd.DataFrame) -> list[str]:
     """Columns that define a cell of the design apart from the algorithm (variant)."""
     keys = [k for k in (*FACTORS, "steps") if k in df.columns]
-    keys += [c for c in df.columns if c.startswith("param.") and c.split(".")[1] in
-             ENGINE_SECTIONS]
-    keys += [c[len("factor."):] for c in df.columns if c.startswith("factor.")
-             and c[len("factor."):] not in keys and c != "factor.algorithm"
-             and not c.startswith("factor.param.")]
+    keys += [c for c in df.columns if c.startswith("param.") and c.split(".")[1] in ENGINE_SECTIONS]
+    keys += [
+        c[len("factor.") :]
+        for c in df.columns
+        if c.startswith("factor.")
+        and c[len("factor.") :] not in keys
+        and c != "factor.algorithm"
+        and not c.startswith("factor.param.")
+    ]
     return keys
 
 
@@ -92,8 +109,11 @@ def missing_cells(planned: pd.DataFrame, done: pd.DataFrame, runs: int) -> pd.Da
         done: result rows with ``design_config``.
         runs: runs planned per configuration.
     """
-    counts = (done.groupby("design_config").size() if len(done) and "design_config" in done
-              else pd.Series(dtype=int))
+    counts = (
+        done.groupby("design_config").size()
+        if len(done) and "design_config" in done
+        else pd.Series(dtype=int)
+    )
     out = planned.copy()
     out["runs_done"] = out["design_config"].map(counts).fillna(0).astype(int)
     out["runs_planned"] = runs

@@ -26,9 +26,14 @@ from .wins import wins_losses
 #: Named cells of SPEC 8 drawn on their own when the results hold them.
 SCENARIOS = {
     "scenario A (thesis fig. 7.1)": {"distribution": "uniform", "ratio": 0.75, "tau": 0.0},
-    "scenario B (thesis figs. 7.2-7.4)": {"distribution": "gaussian", "ratio": 0.2,
-                                          "density": 0.9, "size": 100, "tau": 0.8,
-                                          "swarm_density": 0.5},
+    "scenario B (thesis figs. 7.2-7.4)": {
+        "distribution": "gaussian",
+        "ratio": 0.2,
+        "density": 0.9,
+        "size": 100,
+        "tau": 0.8,
+        "swarm_density": 0.5,
+    },
 }
 
 
@@ -81,9 +86,16 @@ class _Writer:
         self.md.append(f"_{caption}_\n")
 
 
-def build_report(rows: pd.DataFrame, out: Path, *, errors: pd.DataFrame | None = None,
-                 planned: Sequence[str] | None = None, runs: int | None = None,
-                 title: str = "Sweep report", header: Sequence[str] = ()) -> Path:
+def build_report(
+    rows: pd.DataFrame,
+    out: Path,
+    *,
+    errors: pd.DataFrame | None = None,
+    planned: Sequence[str] | None = None,
+    runs: int | None = None,
+    title: str = "Sweep report",
+    header: Sequence[str] = (),
+) -> Path:
     """Write ``out/report.md`` with its CSVs and PNGs; returns the Markdown path.
 
     Args:
@@ -102,13 +114,14 @@ def build_report(rows: pd.DataFrame, out: Path, *, errors: pd.DataFrame | None =
     if df.empty or "E_P" not in df.columns:
         w.text("No finished runs: nothing to analyse yet.")
         return _finish(w)
-    w.text("## Efficiency (SPEC 7)",
-           f"Mean E_P and E_NP over every finished run. Covers: {describe_levels(df)}.")
+    w.text(
+        "## Efficiency (SPEC 7)",
+        f"Mean E_P and E_NP over every finished run. Covers: {describe_levels(df)}.",
+    )
     w.table(efficiency_table(df), "efficiency", "Per algorithm:")
     eff_cells = efficiency_table(df, by=[*cell_keys(df), "variant"])
     eff_cells.to_csv(w.out / "efficiency_by_configuration.csv", index=False)
-    w.text("Per configuration: [efficiency_by_configuration.csv]"
-           "(efficiency_by_configuration.csv).")
+    w.text("Per configuration: [efficiency_by_configuration.csv](efficiency_by_configuration.csv).")
     _wins(w, df)
     _flexibility(w, df)
     _cross_validation(w, df)
@@ -122,18 +135,24 @@ def _robustness(w, df) -> None:
     levels = fault_factors(df)
     if not levels:
         return
-    w.text("## Robustness: E_P against fault level (SPEC 9)",
-           "Mean E_P (± one standard deviation) per algorithm at each level of each fault "
-           "factor, all other factors pooled; `E_P_rel` is the mean over the same algorithm's "
-           "mean at the lowest level. Destroyed robots stay in the arena as obstacles; faulty "
-           "scouts measure μ = 1 at every site (honey bee only).")
+    w.text(
+        "## Robustness: E_P against fault level (SPEC 9)",
+        "Mean E_P (± one standard deviation) per algorithm at each level of each fault "
+        "factor, all other factors pooled; `E_P_rel` is the mean over the same algorithm's "
+        "mean at the lowest level. Destroyed robots stay in the arena as obstacles; faulty "
+        "scouts measure μ = 1 at every site (honey bee only).",
+    )
     for level in levels:
         table = robustness_table(df, level)
         slug = level.split(".")[-1]
-        w.table(table, f"robustness_{slug}", f"{FAULT_LEVELS[level]} (`{level}`). "
-                f"Covers: {describe_levels(df)}.")
-        png = plot_robustness(table, level, w.out / f"robustness_{slug}.png",
-                              f"E_P against {FAULT_LEVELS[level]}")
+        w.table(
+            table,
+            f"robustness_{slug}",
+            f"{FAULT_LEVELS[level]} (`{level}`). Covers: {describe_levels(df)}.",
+        )
+        png = plot_robustness(
+            table, level, w.out / f"robustness_{slug}.png", f"E_P against {FAULT_LEVELS[level]}"
+        )
         w.figure(png, f"Mean E_P against {FAULT_LEVELS[level]}, per algorithm.")
 
 
@@ -148,12 +167,16 @@ def _coverage(w, df, errors, planned, runs) -> None:
     n_err = 0 if errors is None or errors.empty else len(errors)
     lines = [f"- finished runs: {len(df)}", f"- failed runs (recorded errors): {n_err}"]
     if planned is not None and runs is not None:
-        lines.insert(0, f"- planned: {len(planned)} configurations × {runs} runs = "
-                     f"{len(planned) * runs} runs")
+        lines.insert(
+            0,
+            f"- planned: {len(planned)} configurations × {runs} runs = {len(planned) * runs} runs",
+        )
         miss = missing_cells(planned_cells(planned), df, runs)
         absent = int((miss["runs_done"] == 0).sum()) if len(miss) else 0
-        lines.append(f"- configurations short of runs: {len(miss)} ({absent} with none); "
-                     "each measure below skips them and says so")
+        lines.append(
+            f"- configurations short of runs: {len(miss)} ({absent} with none); "
+            "each measure below skips them and says so"
+        )
         miss.to_csv(w.out / "missing_configurations.csv", index=False)
         lines.append("- list: [missing_configurations.csv](missing_configurations.csv)")
     w.text(*lines)
@@ -163,14 +186,24 @@ def _coverage(w, df, errors, planned, runs) -> None:
 
 
 def _wins(w, df) -> None:
-    w.text("## Pairwise wins and losses (SPEC 7, thesis table 7.1)",
-           "Per configuration and pair: two-sided Mann-Whitney U at 0.05, then the one-sided "
-           f"tests decide. Covers: {describe_levels(df)}.")
+    w.text(
+        "## Pairwise wins and losses (SPEC 7, thesis table 7.1)",
+        "Per configuration and pair: two-sided Mann-Whitney U at 0.05, then the one-sided "
+        f"tests decide. Covers: {describe_levels(df)}.",
+    )
     res = wins_losses(df)
     pooled = "backend" in df.columns and df["backend"].nunique() > 1
-    w.table(res.table, "wins_losses", "Share of each algorithm's comparisons"
-            + (" (each comparison within one backend, the counts of both pooled; per "
-               "backend below, under Cross-validation):" if pooled else ":"))
+    w.table(
+        res.table,
+        "wins_losses",
+        "Share of each algorithm's comparisons"
+        + (
+            " (each comparison within one backend, the counts of both pooled; per "
+            "backend below, under Cross-validation):"
+            if pooled
+            else ":"
+        ),
+    )
     if len(res.pairs):
         res.pairs.to_csv(w.out / "comparisons.csv", index=False)
         w.text("Every comparison: [comparisons.csv](comparisons.csv).")
@@ -183,66 +216,96 @@ def _cross_validation(w, df) -> None:
         return
     cv = cross_validation(df)
     s = cv.summary
-    w.text("## Cross-validation: grid against continuous (docs/cross-validation.md)",
-           "Each configuration on both backends; with `compare DESIGN` the seeds are the "
-           "same, so run i is the same world and swarm on both bodies. Per configuration: "
-           "the two-sided rank-sum test between the backends' E_P samples and Cliff's delta "
-           "of continuous against grid (−1: every continuous run below every grid run).",
-           *(f"- time mapping: {t}" for t in s["time_mapping"].values()),
-           f"- Spearman rank correlation of the configurations' mean E_P: "
-           f"{_fmt(s['spearman_E_P']) or 'undefined (fewer than 3 configurations)'}",
-           f"- the algorithm order (sign of the mean E_P difference of each pair, per "
-           f"configuration) agrees in {_fmt(100 * s['order_agreement'])} % of "
-           f"{s['order_cases']} cases",
-           f"- configurations whose backends differ at p < 0.05: {s['differing']} of "
-           f"{s['configurations']}")
-    png = plots.plot_backend_scatter(cv.configurations, w.out / "backends_scatter.png",
-                                     "mean E_P per configuration")
-    w.figure(png, "Continuous against grid mean E_P per configuration (bars: standard "
-             "errors), coloured by algorithm; the dashed line is agreement.")
+    w.text(
+        "## Cross-validation: grid against continuous (docs/cross-validation.md)",
+        "Each configuration on both backends; with `compare DESIGN` the seeds are the "
+        "same, so run i is the same world and swarm on both bodies. Per configuration: "
+        "the two-sided rank-sum test between the backends' E_P samples and Cliff's delta "
+        "of continuous against grid (−1: every continuous run below every grid run).",
+        *(f"- time mapping: {t}" for t in s["time_mapping"].values()),
+        f"- Spearman rank correlation of the configurations' mean E_P: "
+        f"{_fmt(s['spearman_E_P']) or 'undefined (fewer than 3 configurations)'}",
+        f"- the algorithm order (sign of the mean E_P difference of each pair, per "
+        f"configuration) agrees in {_fmt(100 * s['order_agreement'])} % of "
+        f"{s['order_cases']} cases",
+        f"- configurations whose backends differ at p < 0.05: {s['differing']} of "
+        f"{s['configurations']}",
+    )
+    png = plots.plot_backend_scatter(
+        cv.configurations, w.out / "backends_scatter.png", "mean E_P per configuration"
+    )
+    w.figure(
+        png,
+        "Continuous against grid mean E_P per configuration (bars: standard "
+        "errors), coloured by algorithm; the dashed line is agreement.",
+    )
     wins = pd.concat([t.assign(backend=b) for b, t in cv.wins.items()], ignore_index=True)
-    w.table(wins[["backend", *[c for c in wins.columns if c != "backend"]]],
-            "wins_losses_by_backend", "Table 7.1's wins and losses on each backend:")
-    flex = pd.concat([t.assign(backend=b) for b, t in cv.flexibility.items()],
-                     ignore_index=True)
+    w.table(
+        wins[["backend", *[c for c in wins.columns if c != "backend"]]],
+        "wins_losses_by_backend",
+        "Table 7.1's wins and losses on each backend:",
+    )
+    flex = pd.concat([t.assign(backend=b) for b, t in cv.flexibility.items()], ignore_index=True)
     if len(flex.columns) > 2:
-        w.table(flex[["backend", *[c for c in flex.columns if c != "backend"]]],
-                "flexibility_by_backend", "F_ε and F_r on each backend:")
+        w.table(
+            flex[["backend", *[c for c in flex.columns if c != "backend"]]],
+            "flexibility_by_backend",
+            "F_ε and F_r on each backend:",
+        )
     cols = [*cv.varying, "E_P:grid", "E_P:continuous", "p_value", "effect"]
-    w.table(cv.disagreeing()[cols], "disagreeing_configurations",
-            "The configurations whose backends differ (p < 0.05), largest effect first:")
+    w.table(
+        cv.disagreeing()[cols],
+        "disagreeing_configurations",
+        "The configurations whose backends differ (p < 0.05), largest effect first:",
+    )
     cv.configurations.to_csv(w.out / "backends_by_configuration.csv", index=False)
     cv.pairs.to_csv(w.out / "backends_order.csv", index=False)
-    w.text("Every configuration: [backends_by_configuration.csv]"
-           "(backends_by_configuration.csv); every algorithm pair: "
-           "[backends_order.csv](backends_order.csv).")
+    w.text(
+        "Every configuration: [backends_by_configuration.csv]"
+        "(backends_by_configuration.csv); every algorithm pair: "
+        "[backends_order.csv](backends_order.csv)."
+    )
 
 
 def _flexibility(w, df) -> None:
-    w.text("## Flexibility F_r and F_ε (SPEC 7, thesis table 7.2)",
-           "Z_ij = mean E_P over every run with τ_i(0) and level j; the best τ(0) per level "
-           "(max over the τ index, SPEC 10). Smaller is more flexible.")
+    w.text(
+        "## Flexibility F_r and F_ε (SPEC 7, thesis table 7.2)",
+        "Z_ij = mean E_P over every run with τ_i(0) and level j; the best τ(0) per level "
+        "(max over the τ index, SPEC 10). Smaller is more flexible.",
+    )
     summary, levels, matrix, notes = [], [], [], []
     # Two bodies are two experiments: their runs are never pooled into one matrix.
-    by = (["backend", "variant"] if "backend" in df.columns and df["backend"].nunique() > 1
-          else ["variant"])
+    by = (
+        ["backend", "variant"]
+        if "backend" in df.columns and df["backend"].nunique() > 1
+        else ["variant"]
+    )
     for key, sub in df.groupby(by, sort=True):
         row = dict(zip(by, key if isinstance(key, tuple) else (key,), strict=True))
         v = " on ".join(str(row[k]) for k in reversed(by))
         for over, name in (("ratio", "F_r"), ("distribution", "F_ε")):
             if over not in sub.columns:
                 continue
-            res = flexibility(sub, over, taus=sorted(df["tau"].unique()),
-                              levels=sorted(df[over].unique()))
+            res = flexibility(
+                sub, over, taus=sorted(df["tau"].unique()), levels=sorted(df[over].unique())
+            )
             row[name] = res.value
             notes += [f"{v}, {name}: {n}" for n in res.notes]
             for lv, f in res.per_level.items():
-                levels.append({"variant": v, "measure": name, "level": lv, "F_u": f,
-                               "best_tau": res.best_tau.get(lv)})
+                levels.append(
+                    {
+                        "variant": v,
+                        "measure": name,
+                        "level": lv,
+                        "F_u": f,
+                        "best_tau": res.best_tau.get(lv),
+                    }
+                )
             for tau, r in res.matrix.iterrows():
                 for lv, z in r.items():
-                    matrix.append({"variant": v, "over": over, "tau": tau, "level": lv,
-                                   "mean_E_P": z})
+                    matrix.append(
+                        {"variant": v, "over": over, "tau": tau, "level": lv, "mean_E_P": z}
+                    )
         summary.append(row)
     w.table(pd.DataFrame(summary), "flexibility", f"Covers: {describe_levels(df)}.")
     w.table(pd.DataFrame(levels), "flexibility_levels", "F_u per level and its best τ(0):")
@@ -253,20 +316,29 @@ def _flexibility(w, df) -> None:
 
 def _scalability(w, df) -> None:
     size, size_notes = choose_size(df)
-    for over, name, fig_title in (("swarm_density", "S_c", "swarm scalability"),
-                                  ("density", "S_p", "problem scalability")):
-        w.text(f"## {fig_title.capitalize()} {name} (SPEC 7)",
-               f"At Λ = {size}. Two values, labelled: `S_i` is the formula (E_i − E_min)/E_min "
-               f"and {name} = Σ S_i; `ratio` is E_i/E_min, which thesis tables 7.3/7.4 show "
-               f"(1 at the smallest level). Reference: {REFERENCE[over]}.")
+    for over, name, fig_title in (
+        ("swarm_density", "S_c", "swarm scalability"),
+        ("density", "S_p", "problem scalability"),
+    ):
+        w.text(
+            f"## {fig_title.capitalize()} {name} (SPEC 7)",
+            f"At Λ = {size}. Two values, labelled: `S_i` is the formula (E_i − E_min)/E_min "
+            f"and {name} = Σ S_i; `ratio` is E_i/E_min, which thesis tables 7.3/7.4 show "
+            f"(1 at the smallest level). Reference: {REFERENCE[over]}.",
+        )
         w.notes(size_notes)
         results, rows, totals, notes = {}, [], [], []
         sub_all = df[df["size"] == size]
         for v, sub in df.groupby("variant", sort=True):
             res = scalability(sub, over, size=size, levels=sorted(sub_all[over].unique()))
             results[v] = res
-            totals.append({"variant": v, f"{name} (formula Σ S_i)": res.value,
-                           "ratio at largest level (E_max/E_min)": res.table["ratio"].iloc[-1]})
+            totals.append(
+                {
+                    "variant": v,
+                    f"{name} (formula Σ S_i)": res.value,
+                    "ratio at largest level (E_max/E_min)": res.table["ratio"].iloc[-1],
+                }
+            )
             rows += [{"variant": v, **r} for r in res.table.to_dict("records")]
             notes += [f"{v}: {n}" for n in res.notes]
         key = "swarm" if over == "swarm_density" else "problem"
@@ -274,23 +346,31 @@ def _scalability(w, df) -> None:
         w.table(pd.DataFrame(rows), f"scalability_{key}", "Per level:")
         w.notes(notes)
         cover = describe_levels(sub_all)
-        png = plots.plot_scalability(results, w.out / f"scalability_{key}.png",
-                                     f"{fig_title}, Λ = {size}")
-        w.figure(png, f"{fig_title.capitalize()}: E_i/E_min per algorithm with the "
-                 f"{REFERENCE[over].split(' ')[0]} line. Covers: {cover}.")
+        png = plots.plot_scalability(
+            results, w.out / f"scalability_{key}.png", f"{fig_title}, Λ = {size}"
+        )
+        w.figure(
+            png,
+            f"{fig_title.capitalize()}: E_i/E_min per algorithm with the "
+            f"{REFERENCE[over].split(' ')[0]} line. Covers: {cover}.",
+        )
 
 
 def _behaviour(w, df) -> None:
-    w.text("## Behaviour over time (SPEC 7)",
-           "τ(t), E_P^t and E_NP^t averaged over runs at each sample time.")
+    w.text(
+        "## Behaviour over time (SPEC 7)",
+        "τ(t), E_P^t and E_NP^t averaged over runs at each sample time.",
+    )
     if "series.t" not in df.columns:
         w.text("No time series in these results.")
         return
     series = mean_series(df, by=("variant",))
     w.table(series, "behaviour_series", "All configurations pooled, per algorithm:")
     png = plots.plot_time_series(series, w.out / "behaviour_all.png", "all configurations")
-    w.figure(png, f"τ(t), E_P and E_NP over time, all configurations pooled. Covers: "
-             f"{describe_levels(df)}.")
+    w.figure(
+        png,
+        f"τ(t), E_P and E_NP over time, all configurations pooled. Covers: {describe_levels(df)}.",
+    )
     for name, cell in SCENARIOS.items():
         mask = pd.Series(True, index=df.index)
         for k, v in cell.items():
@@ -307,18 +387,27 @@ def _behaviour(w, df) -> None:
     w.text("### Time budgets: waiting and recruitment (honey bee)")
     budgets = budget_table(df, by=("variant", "distribution", "ratio"))
     if budgets.empty:
-        w.text("No t_wait / t_recruitment series in these results (they are recorded for the "
-               "honey bee only).")
+        w.text(
+            "No t_wait / t_recruitment series in these results (they are recorded for the "
+            "honey bee only)."
+        )
         return
-    w.table(budgets, "time_budgets", "Mean share of steps spent waiting and recruiting "
-            "(last sample of the cumulative series), and per item delivered:")
+    w.table(
+        budgets,
+        "time_budgets",
+        "Mean share of steps spent waiting and recruiting "
+        "(last sample of the cumulative series), and per item delivered:",
+    )
     if "t_recruitment" in budgets.columns:
         for v, sub in budgets.groupby("variant"):
             if sub["t_recruitment"].notna().any():
                 variant = str(v)  # a variant's name
                 slug = "".join(ch if ch.isalnum() else "_" for ch in variant)
-                png = plots.plot_recruitment(sub, w.out / f"recruitment_{slug}.png",
-                                             f"recruitment time, {variant}")
+                png = plots.plot_recruitment(
+                    sub, w.out / f"recruitment_{slug}.png", f"recruitment time, {variant}"
+                )
                 cover = describe_levels(df[df["variant"] == v], keys=FACTORS)
-                w.figure(png, f"Recruitment time share of {variant} by distribution and r. "
-                         f"Covers: {cover}.")
+                w.figure(
+                    png,
+                    f"Recruitment time share of {variant} by distribution and r. Covers: {cover}.",
+                )

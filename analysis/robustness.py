@@ -55,8 +55,14 @@ def plot_robustness(table: pd.DataFrame, level: str, path: Path, title: str) -> 
         key = key if isinstance(key, tuple) else (key,)
         label = ", ".join(str(k) for k in key)
         sub = sub.sort_values(level)
-        ax.errorbar(sub[level], sub["E_P_mean"], yerr=sub["E_P_std"].fillna(0.0), marker="o",
-                    capsize=3, label=label)
+        ax.errorbar(
+            sub[level],
+            sub["E_P_mean"],
+            yerr=sub["E_P_std"].fillna(0.0),
+            marker="o",
+            capsize=3,
+            label=label,
+        )
     ax.set_xlabel(FAULT_LEVELS.get(level, level))
     ax.set_ylabel("mean E_P")
     ax.set_ylim(-0.02, 1.02)

@@ -20,8 +20,10 @@ import numpy as np
 import pandas as pd
 
 SOURCE_SIZE = 500
-REFERENCE = {"swarm_density": "ideal (E_ci/E_cmin = c_i/c_min)",
-             "density": "expected (E_pi/E_pmin = p_min/p_i)"}
+REFERENCE = {
+    "swarm_density": "ideal (E_ci/E_cmin = c_i/c_min)",
+    "density": "expected (E_pi/E_pmin = p_min/p_i)",
+}
 
 
 def choose_size(df: pd.DataFrame, size: int = SOURCE_SIZE) -> tuple[int | None, tuple[str, ...]]:
@@ -31,8 +33,10 @@ def choose_size(df: pd.DataFrame, size: int = SOURCE_SIZE) -> tuple[int | None, 
         return None, ("no Λ in the results",)
     if size in sizes:
         return size, ()
-    return int(sizes[-1]), (f"Λ = {size} is not in the results; the largest Λ present, "
-                            f"{int(sizes[-1])}, is used instead",)
+    return int(sizes[-1]), (
+        f"Λ = {size} is not in the results; the largest Λ present, "
+        f"{int(sizes[-1])}, is used instead",
+    )
 
 
 @dataclass(frozen=True)
@@ -55,8 +59,13 @@ class Scalability:
     notes: tuple[str, ...]
 
 
-def scalability(df: pd.DataFrame, over: str = "swarm_density", size: int | None = None,
-                measure: str = "E_P", levels=None) -> Scalability:
+def scalability(
+    df: pd.DataFrame,
+    over: str = "swarm_density",
+    size: int | None = None,
+    measure: str = "E_P",
+    levels=None,
+) -> Scalability:
     """S_c (``over="swarm_density"``) or S_p (``over="density"``) of one variant's runs.
 
     Args:
@@ -92,8 +101,10 @@ def scalability(df: pd.DataFrame, over: str = "swarm_density", size: int | None 
     lv = np.asarray(levels, dtype=float)
     table["reference"] = lv / float(lo) if over == "swarm_density" else float(lo) / lv
     if e_min == 0:
-        notes.append(f"E_P at the reference level {lo} is 0: S_i and E_i/E_min are undefined "
-                     "(division by zero)")
+        notes.append(
+            f"E_P at the reference level {lo} is 0: S_i and E_i/E_min are undefined "
+            "(division by zero)"
+        )
         table["S_i"] = table["ratio"] = np.nan
         return Scalability(over, size, float("nan"), table, tuple(notes))
     table["ratio"] = table["E"] / e_min

@@ -22,8 +22,12 @@ from .frame import SYMBOLS
 MEASURES = {"E_P": "E_P(t)", "E_NP": "E_NP(t)", "tau": "τ(t)"}
 #: The bands around the mean: one standard deviation of the runs, the 95 % confidence
 #: interval of the mean (Student's t), the runs' range, or none.
-BANDS = {"sd": "mean ± 1 SD of runs", "ci95": "mean and its 95 % CI",
-         "range": "mean, band from min to max of runs", "none": "mean of runs"}
+BANDS = {
+    "sd": "mean ± 1 SD of runs",
+    "ci95": "mean and its 95 % CI",
+    "range": "mean, band from min to max of runs",
+    "none": "mean of runs",
+}
 #: Group columns whose values are names, shown without ``column=``.
 PLAIN = ("variant", "algorithm", "backend")
 
@@ -49,8 +53,11 @@ def long_series(df: pd.DataFrame, by: Sequence[str], columns: Sequence[str]) -> 
         block = pd.DataFrame({"t": t})
         for c in columns:
             v = row.get(f"series.{c}")
-            block[c] = (np.asarray([np.nan if x is None else x for x in v], dtype=float)
-                        if _is_list(v) and len(v) == len(t) else np.nan)
+            block[c] = (
+                np.asarray([np.nan if x is None else x for x in v], dtype=float)
+                if _is_list(v) and len(v) == len(t)
+                else np.nan
+            )
         for k in by:
             block[k] = row[k]
         block["run"] = run
@@ -60,8 +67,9 @@ def long_series(df: pd.DataFrame, by: Sequence[str], columns: Sequence[str]) -> 
     return pd.concat(blocks, ignore_index=True)
 
 
-def series_bands(df: pd.DataFrame, by: Sequence[str], columns: Sequence[str] = tuple(MEASURES),
-                 band: str = "sd") -> pd.DataFrame:
+def series_bands(
+    df: pd.DataFrame, by: Sequence[str], columns: Sequence[str] = tuple(MEASURES), band: str = "sd"
+) -> pd.DataFrame:
     """The mean of each column over runs, per group and sample time, with its band.
 
     Args:
@@ -113,13 +121,23 @@ def group_label(key, by: Sequence[str], runs: int) -> str:
     (``honey_bee, grid, r=0.2 (8 runs)``).
     """
     values = key if isinstance(key, tuple) else (key,)
-    parts = [str(v) if k in PLAIN else f"{SYMBOLS.get(k, k)}={_fmt(v)}"
-             for k, v in zip(by, values, strict=True)]
+    parts = [
+        str(v) if k in PLAIN else f"{SYMBOLS.get(k, k)}={_fmt(v)}"
+        for k, v in zip(by, values, strict=True)
+    ]
     return f"{', '.join(parts)} ({runs} run{'s' if runs != 1 else ''})"
 
 
-def plot_bands(bands: pd.DataFrame, by: Sequence[str], runs: dict, path: Path, *, title: str,
-               band: str, foot: str = "") -> Path:
+def plot_bands(
+    bands: pd.DataFrame,
+    by: Sequence[str],
+    runs: dict,
+    path: Path,
+    *,
+    title: str,
+    band: str,
+    foot: str = "",
+) -> Path:
     """Draw :func:`series_bands` output: one panel per measure, one colour per group.
 
     Args:
@@ -146,8 +164,9 @@ def plot_bands(bands: pd.DataFrame, by: Sequence[str], runs: dict, path: Path, *
         for ax, m in zip(axes, MEASURES, strict=True):
             ax.plot(g["t"], g[m], color=color, label=label, linewidth=1.6)
             if band != "none":
-                ax.fill_between(g["t"], g[f"{m}_lo"], g[f"{m}_hi"], color=color, alpha=0.18,
-                                linewidth=0)
+                ax.fill_between(
+                    g["t"], g[f"{m}_lo"], g[f"{m}_hi"], color=color, alpha=0.18, linewidth=0
+                )
     for ax, name in zip(axes, MEASURES.values(), strict=True):
         ax.set_title(name)
         ax.set_xlabel("t (source steps)")
@@ -155,9 +174,15 @@ def plot_bands(bands: pd.DataFrame, by: Sequence[str], runs: dict, path: Path, *
         ax.grid(alpha=0.3)
     ncol = max(1, min(len(groups), 4))
     rows = math.ceil(len(groups) / ncol) if groups else 0
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=ncol,
-               frameon=False, fontsize=9, bbox_to_anchor=(0.5, 0.035 if foot else 0.0),
-               borderaxespad=0.2)
+    fig.legend(
+        *axes[0].get_legend_handles_labels(),
+        loc="lower center",
+        ncol=ncol,
+        frameon=False,
+        fontsize=9,
+        bbox_to_anchor=(0.5, 0.035 if foot else 0.0),
+        borderaxespad=0.2,
+    )
     fig.suptitle(f"{title}\n{BANDS[band]}", fontsize=10)
     if foot:
         fig.text(0.5, 0.005, foot, ha="center", va="bottom", fontsize=7, color="0.3")
@@ -165,8 +190,7 @@ def plot_bands(bands: pd.DataFrame, by: Sequence[str], runs: dict, path: Path, *
     # every tick label and costs more than drawing the figure.
     height = fig.get_figheight()
     bottom = (0.55 + 0.27 * rows + (0.15 if foot else 0.0)) / height
-    fig.subplots_adjust(left=0.04, right=0.99, top=1 - 0.85 / height, bottom=bottom,
-                        wspace=0.14)
+    fig.subplots_adjust(left=0.04, right=0.99, top=1 - 0.85 / height, bottom=bottom, wspace=0.14)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)

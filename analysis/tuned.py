@@ -35,14 +35,19 @@ def rank_test(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
     if np.array_equal(np.sort(a), np.sort(b)):
         return {"U": len(a) * len(b) / 2, "p": 1.0, "A12": 0.5}
     res = mannwhitneyu(a, b, alternative="two-sided")
-    return {"U": float(res.statistic), "p": float(res.pvalue),
-            "A12": float(res.statistic) / (len(a) * len(b))}
+    return {
+        "U": float(res.statistic),
+        "p": float(res.pvalue),
+        "A12": float(res.statistic) / (len(a) * len(b)),
+    }
 
 
 def environment(row: pd.Series) -> str:
     """A short label of a run's world."""
-    return (f"{row['cfg.distribution']} Λ={row['cfg.size']} p={row['cfg.density']} "
-            f"r={row['cfg.ratio']} τ0={row['cfg.tau']} {row['cfg.steps']} steps")
+    return (
+        f"{row['cfg.distribution']} Λ={row['cfg.size']} p={row['cfg.density']} "
+        f"r={row['cfg.ratio']} τ0={row['cfg.tau']} {row['cfg.steps']} steps"
+    )
 
 
 def load_study_dir(path: Path) -> dict[str, Any] | None:
@@ -57,15 +62,19 @@ def load_study_dir(path: Path) -> dict[str, Any] | None:
     best = done.loc[done["value"].idxmax()]  # type: ignore[call-overload]
     start = done[done["start"] == "defaults"]
     first = fresh["tuned"].iloc[0]
-    return {"dir": path.name, "algorithm": first["algorithm"], "environment": environment(first),
-            "trials": len(done), "best_trial": int(best["number"]),
-            "tuning_best": float(best["value"]),
-            "best_params": {k: best[k] for k in trials.columns
-                            if k == "tau" or k.startswith("param.")},
-            "tuning_default": float(start["value"].iloc[0]) if len(start) else float("nan"),
-            "tuned": fresh["tuned"]["E_P"].to_numpy(float),
-            "default": fresh["default"]["E_P"].to_numpy(float),
-            "fresh_seeds": sorted(fresh["tuned"]["seed"].tolist())}
+    return {
+        "dir": path.name,
+        "algorithm": first["algorithm"],
+        "environment": environment(first),
+        "trials": len(done),
+        "best_trial": int(best["number"]),
+        "tuning_best": float(best["value"]),
+        "best_params": {k: best[k] for k in trials.columns if k == "tau" or k.startswith("param.")},
+        "tuning_default": float(start["value"].iloc[0]) if len(start) else float("nan"),
+        "tuned": fresh["tuned"]["E_P"].to_numpy(float),
+        "default": fresh["default"]["E_P"].to_numpy(float),
+        "fresh_seeds": sorted(fresh["tuned"]["seed"].tolist()),
+    }
 
 
 def comparisons(records: list[dict[str, Any]]) -> pd.DataFrame:
@@ -73,26 +82,43 @@ def comparisons(records: list[dict[str, Any]]) -> pd.DataFrame:
     rows = []
     for r in records:
         test = rank_test(r["tuned"], r["default"])
-        rows.append({"environment": r["environment"], "algorithm": r["algorithm"],
-                     "trials": r["trials"], "tuning default": r["tuning_default"],
-                     "tuning best": r["tuning_best"], "n fresh": len(r["tuned"]),
-                     "default E_P": r["default"].mean(), "default sd": r["default"].std(ddof=1),
-                     "tuned E_P": r["tuned"].mean(), "tuned sd": r["tuned"].std(ddof=1),
-                     **test})
+        rows.append(
+            {
+                "environment": r["environment"],
+                "algorithm": r["algorithm"],
+                "trials": r["trials"],
+                "tuning default": r["tuning_default"],
+                "tuning best": r["tuning_best"],
+                "n fresh": len(r["tuned"]),
+                "default E_P": r["default"].mean(),
+                "default sd": r["default"].std(ddof=1),
+                "tuned E_P": r["tuned"].mean(),
+                "tuned sd": r["tuned"].std(ddof=1),
+                **test,
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def best_parameters(records: list[dict[str, Any]]) -> pd.DataFrame:
     """The best trial's tuned values, one row per study (``param.`` prefixes dropped)."""
+
     def fmt(v: Any) -> str:
         return f"{v:.3g}" if isinstance(v, float | np.floating) else str(v)
 
-    return pd.DataFrame([{
-        "environment": r["environment"], "algorithm": r["algorithm"],
-        "best trial": r["best_trial"],
-        "best parameters": ", ".join(f"{k.removeprefix('param.')} = {fmt(v)}"
-                                     for k, v in r["best_params"].items())}
-        for r in records])
+    return pd.DataFrame(
+        [
+            {
+                "environment": r["environment"],
+                "algorithm": r["algorithm"],
+                "best trial": r["best_trial"],
+                "best parameters": ", ".join(
+                    f"{k.removeprefix('param.')} = {fmt(v)}" for k, v in r["best_params"].items()
+                ),
+            }
+            for r in records
+        ]
+    )
 
 
 def rankings(records: list[dict[str, Any]]) -> pd.DataFrame:
@@ -112,10 +138,15 @@ def rankings(records: list[dict[str, Any]]) -> pd.DataFrame:
                 if a in algs and b in algs:
                     t = rank_test(algs[a][arm], algs[b][arm])
                     pairs.append(f"{a} vs {b}: A12 {t['A12']:.2f}, p {t['p']:.3g}")
-            rows.append({"environment": env, "arm": arm, "ranking": " > ".join(order),
-                         "thesis order": tuple(order) == tuple(
-                             a for a in THESIS_RANKING if a in algs),
-                         "pairs": "; ".join(pairs)})
+            rows.append(
+                {
+                    "environment": env,
+                    "arm": arm,
+                    "ranking": " > ".join(order),
+                    "thesis order": tuple(order) == tuple(a for a in THESIS_RANKING if a in algs),
+                    "pairs": "; ".join(pairs),
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -125,6 +156,7 @@ def markdown(frame: pd.DataFrame, digits: int = 3) -> str:
     Numbers below 0.01 keep ``digits`` significant digits, not decimals, so that a p-value
     of 0.0027 is not printed as 0.003.
     """
+
     def cell(v: Any) -> str:
         if isinstance(v, float | np.floating):
             return f"{v:.{digits}g}" if abs(float(v)) < 1e-2 and v else f"{v:.{digits}f}"
@@ -140,8 +172,11 @@ def main(argv: list[str] | None = None) -> int:
     """Print the tables for the study directories under ``argv[0]``."""
     argv = sys.argv[1:] if argv is None else argv
     root = Path(argv[0] if argv else "out/tuning")
-    records = [r for d in sorted(p for p in root.iterdir() if p.is_dir())
-               if (r := load_study_dir(d)) is not None]
+    records = [
+        r
+        for d in sorted(p for p in root.iterdir() if p.is_dir())
+        if (r := load_study_dir(d)) is not None
+    ]
     if not records:
         print(f"no study directory with fresh runs under {root}", file=sys.stderr)
         return 2

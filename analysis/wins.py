@@ -56,8 +56,9 @@ class WinsLosses:
     notes: tuple[str, ...]
 
 
-def wins_losses(df: pd.DataFrame, alpha: float = 0.05, measure: str = "E_P",
-                by: str = "variant") -> WinsLosses:
+def wins_losses(
+    df: pd.DataFrame, alpha: float = 0.05, measure: str = "E_P", by: str = "variant"
+) -> WinsLosses:
     """Wins and losses of every variant over every cell and rival (SPEC 7, table 7.1).
 
     A comparison needs at least one finite sample on each side; cells where a side has none
@@ -87,10 +88,18 @@ def wins_losses(df: pd.DataFrame, alpha: float = 0.05, measure: str = "E_P",
                 counts[v]["comparisons"] += 1
                 counts[v]["wins"] += o == 1
                 counts[v]["losses"] += o == -1
-            records.append({**dict(zip(keys, cell, strict=True)), "A": a, "B": b,
-                            "n_A": len(sa), "n_B": len(sb), "p": float(res.pvalue),
-                            "A12": float(res.statistic) / (len(sa) * len(sb)),
-                            "outcome": outcome})
+            records.append(
+                {
+                    **dict(zip(keys, cell, strict=True)),
+                    "A": a,
+                    "B": b,
+                    "n_A": len(sa),
+                    "n_B": len(sb),
+                    "p": float(res.pvalue),
+                    "A12": float(res.statistic) / (len(sa) * len(sb)),
+                    "outcome": outcome,
+                }
+            )
     table = pd.DataFrame([{by: v, **c} for v, c in counts.items()])
     if len(table):
         n = table["comparisons"].replace(0, np.nan)
@@ -98,9 +107,13 @@ def wins_losses(df: pd.DataFrame, alpha: float = 0.05, measure: str = "E_P",
         table["losses_pct"] = 100 * table["losses"] / n
     notes = []
     if skipped_nan:
-        notes.append(f"{skipped_nan} pair comparisons skipped: no finite {measure} on a side "
-                     f"(r = 0 worlds have no P item, so E_P is undefined)")
+        notes.append(
+            f"{skipped_nan} pair comparisons skipped: no finite {measure} on a side "
+            f"(r = 0 worlds have no P item, so E_P is undefined)"
+        )
     if skipped_missing:
-        notes.append(f"{skipped_missing} pair comparisons skipped: a variant has no runs in "
-                     "the cell (missing cells)")
+        notes.append(
+            f"{skipped_missing} pair comparisons skipped: a variant has no runs in "
+            "the cell (missing cells)"
+        )
     return WinsLosses(table=table, pairs=pd.DataFrame(records), notes=tuple(notes))

@@ -214,12 +214,18 @@ DesertAnt.bind_handlers(_STATES)
 CONTINUOUS_DEFAULTS = {"home_by": "beacon"}
 
 
-def build_swarm(params: DesertAntParams, item_types: list[Kind],
-                rngs: list[np.random.Generator]) -> list[Controller]:
+def build_swarm(
+    params: DesertAntParams, item_types: list[Kind], rngs: list[np.random.Generator]
+) -> list[Controller]:
     """A desert-ant swarm: every robot explores from next to the sinks."""
     return [DesertAnt(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
 
 
-SPEC = ControllerSpec(SECTION, DesertAntParams, build_swarm, states=tuple(s.value for s in State),
-                      roles=(DesertAnt.role,),
-                      backend_defaults={"continuous": CONTINUOUS_DEFAULTS})
+SPEC = ControllerSpec(
+    SECTION,
+    DesertAntParams,
+    build_swarm,
+    states=tuple(s.value for s in State),
+    roles=(DesertAnt.role,),
+    backend_defaults={"continuous": CONTINUOUS_DEFAULTS},
+)

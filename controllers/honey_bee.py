@@ -49,6 +49,7 @@ _P = Kind.P
 
 SECTION = "honey_bee"
 
+
 class Dance(NamedTuple):
     """What a dancing scout advertises: a site, its quality and the item type found there.
 
@@ -177,17 +178,20 @@ class HoneyBeeParams(WalkParams):
 
     def __post_init__(self):
         self.check_walk(SECTION)
-        checks.steps(SECTION, self, "t_wait", "f_max", "t_explore", "t_dance", "t_ls",
-                     "t_forage", "t_load")
-        checks.unit(SECTION, self, "phi", "rho", "alpha", "scout_share", "make_way_touch",
-                    "quality_reading")
+        checks.steps(
+            SECTION, self, "t_wait", "f_max", "t_explore", "t_dance", "t_ls", "t_forage", "t_load"
+        )
+        checks.unit(
+            SECTION, self, "phi", "rho", "alpha", "scout_share", "make_way_touch", "quality_reading"
+        )
         checks.positive(SECTION, self, "search_max_length", "arrival_radius", "quality_fov")
         checks.choice(SECTION, self, "quality_model", QUALITY_MODELS)
         checks.choice(SECTION, self, "empty_scout_role", EMPTY_SCOUT_ROLES)
         checks.flag(SECTION, self, "empty_scout_p", "refresh_site", "rule2_site", "make_way")
         if self.quality_fov > 2 * math.pi:
-            checks.fail(SECTION, "quality_fov", self.quality_fov, "a number of radians in "
-                        "(0, 2 pi]")
+            checks.fail(
+                SECTION, "quality_fov", self.quality_fov, "a number of radians in (0, 2 pi]"
+            )
 
 
 class Role(Enum):
@@ -199,6 +203,7 @@ class Role(Enum):
 
 
 _EMPLOYED = Role.EMPLOYED  # read by every robot every step (see _NOTHING above)
+
 
 class State(Enum):
     """The honey bee's states; ``load``, ``homing`` and ``offload`` serve two roles."""
@@ -231,8 +236,9 @@ class HoneyBee(StateMachine):
         qualities: the P site qualities it measured as a P scout, one per P item it gripped.
     """
 
-    def __init__(self, params: HoneyBeeParams, rng: np.random.Generator, item_type: Kind,
-                 role: Role):
+    def __init__(
+        self, params: HoneyBeeParams, rng: np.random.Generator, item_type: Kind, role: Role
+    ):
         self.params = params
         self.draw = UniformDraws(rng)  # every draw of this robot, in one stream
         self.item_type = item_type
@@ -309,8 +315,11 @@ class HoneyBee(StateMachine):
             self.dances += 1
         assert self.site is not None  # a scout dances after gripping, which set its site
         x, y = p.position
-        dance = Dance(site_offset=(self.site[0] - x, self.site[1] - y), quality=self.quality,
-                      kind=self.item_type)
+        dance = Dance(
+            site_offset=(self.site[0] - x, self.site[1] - y),
+            quality=self.quality,
+            kind=self.item_type,
+        )
         return self._stand(p)._replace(broadcast=dance)
 
     def _stand(self, p: Perception) -> Action:
@@ -342,9 +351,13 @@ class HoneyBee(StateMachine):
         """Grip, remembering the site: a scout measures it, a forager may move omega here."""
         if self._role is Role.SCOUT:
             prm = self.params
-            self.quality = (moves.site_quality(p, self.item_type, prm.quality_model,
-                                               prm.quality_reading, prm.quality_fov)
-                            if self.faulty_quality is None else self.faulty_quality)
+            self.quality = (
+                moves.site_quality(
+                    p, self.item_type, prm.quality_model, prm.quality_reading, prm.quality_fov
+                )
+                if self.faulty_quality is None
+                else self.faulty_quality
+            )
             self.site = p.position
         elif self.params.refresh_site:
             self.site = p.position
@@ -452,16 +465,23 @@ def initial_roles(n: int, scout_share: float) -> list[Role]:
     Spreading (rather than taking the first robots) keeps the roles independent of however
     a backend orders its start cells, and needs no random draw.
     """
-    return [Role.SCOUT if math.floor((i + 1) * scout_share) > math.floor(i * scout_share)
-            else Role.UNEMPLOYED for i in range(n)]
+    return [
+        Role.SCOUT
+        if math.floor((i + 1) * scout_share) > math.floor(i * scout_share)
+        else Role.UNEMPLOYED
+        for i in range(n)
+    ]
 
 
-def build_swarm(params: HoneyBeeParams, item_types: list[Kind],
-                rngs: list[np.random.Generator]) -> list[Controller]:
+def build_swarm(
+    params: HoneyBeeParams, item_types: list[Kind], rngs: list[np.random.Generator]
+) -> list[Controller]:
     """A honey-bee swarm: X scouts exploring, the rest waiting; nobody is employed yet."""
     roles = initial_roles(len(item_types), params.scout_share)
-    return [HoneyBee(params, rng, kind, role)
-            for kind, rng, role in zip(item_types, rngs, roles, strict=True)]
+    return [
+        HoneyBee(params, rng, kind, role)
+        for kind, rng, role in zip(item_types, rngs, roles, strict=True)
+    ]
 
 
 def swarm_measures(swarm: Sequence[HoneyBee]) -> dict[str, float]:
@@ -472,12 +492,15 @@ def swarm_measures(swarm: Sequence[HoneyBee]) -> dict[str, float]:
     """
     qualities = [q for b in swarm for q in b.qualities]
     phi = swarm[0].params.phi if swarm else 0.0
-    return {"dances": sum(b.dances for b in swarm),
-            "recruits": sum(b.recruited for b in swarm),
-            "quality_P_measurements": len(qualities),
-            "quality_P_mean": float(np.mean(qualities)) if qualities else float("nan"),
-            "quality_P_over_phi": (float(np.mean(np.array(qualities) > phi)) if qualities
-                                   else float("nan"))}
+    return {
+        "dances": sum(b.dances for b in swarm),
+        "recruits": sum(b.recruited for b in swarm),
+        "quality_P_measurements": len(qualities),
+        "quality_P_mean": float(np.mean(qualities)) if qualities else float("nan"),
+        "quality_P_over_phi": (
+            float(np.mean(np.array(qualities) > phi)) if qualities else float("nan")
+        ),
+    }
 
 
 def make_faulty(bee: HoneyBee) -> None:
@@ -486,15 +509,21 @@ def make_faulty(bee: HoneyBee) -> None:
 
 
 SPEC = ControllerSpec(
-    SECTION, HoneyBeeParams, build_swarm, swarm_measures,
+    SECTION,
+    HoneyBeeParams,
+    build_swarm,
+    swarm_measures,
     states=tuple(s.value for s in State),
     roles=tuple(r.value for r in Role),
     # an unemployed forager waits at the sink: its item type is not being acted on
     waiting=(State.WAIT.value,),
     # the dancer recruits; so does a recruit walking to the danced site (SPEC 7)
-    recruitment=Recruitment(recruiting=(State.DANCE.value,), walk=State.LOCATE.value,
-                            recruited_from=Role.UNEMPLOYED.value,
-                            recruited_to=Role.EMPLOYED.value),
+    recruitment=Recruitment(
+        recruiting=(State.DANCE.value,),
+        walk=State.LOCATE.value,
+        recruited_from=Role.UNEMPLOYED.value,
+        recruited_to=Role.EMPLOYED.value,
+    ),
     faults=FaultHooks(targets=tuple(r.value for r in Role), make_faulty=make_faulty),
     message_type=Dance,
 )

@@ -85,8 +85,9 @@ def make_way(p: Perception, touch: float) -> Action:
     return STOP
 
 
-def site_quality(p: Perception, kind: Kind, model: str = "linear", reading: float = 0.8,
-                 fov: float = 2 * math.pi) -> float:
+def site_quality(
+    p: Perception, kind: Kind, model: str = "linear", reading: float = 0.8, fov: float = 2 * math.pi
+) -> float:
     """mu_kind = (1/n) sum_j k_j^kind over n distance sensors (SPEC 4.3), by ``model``.
 
     ``linear``: all 8 sensors, ``k_j^kind`` sensor j's reading when it sees an item of
@@ -96,13 +97,11 @@ def site_quality(p: Perception, kind: Kind, model: str = "linear", reading: floa
     ``reading`` and 0 otherwise (a step response: near items count, far ones do not).
     """
     if model == "linear":
-        seen = [k for k, what in zip(p.proximity, p.proximity_kinds, strict=True)
-                if what == kind]
+        seen = [k for k, what in zip(p.proximity, p.proximity_kinds, strict=True) if what == kind]
         return sum(seen) / len(p.proximity)
     half = fov / 2.0 + 1e-9
     n = hits = 0
-    for bearing, k, what in zip(PROXIMITY_BEARINGS, p.proximity, p.proximity_kinds,
-                                strict=True):
+    for bearing, k, what in zip(PROXIMITY_BEARINGS, p.proximity, p.proximity_kinds, strict=True):
         if abs(wrap(bearing)) <= half:
             n += 1
             hits += what == kind and k >= reading

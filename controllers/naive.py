@@ -120,11 +120,13 @@ _STATES = {State.EXPLORE: Naive._explore, State.APPROACH: Naive._approach, State
 Naive.bind_handlers(_STATES)
 
 
-def build_swarm(params: NaiveParams, item_types: list[Kind],
-                rngs: list[np.random.Generator]) -> list[Controller]:
+def build_swarm(
+    params: NaiveParams, item_types: list[Kind], rngs: list[np.random.Generator]
+) -> list[Controller]:
     """A naive swarm: every robot explores from the start."""
     return [Naive(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
 
 
-SPEC = ControllerSpec(SECTION, NaiveParams, build_swarm, states=tuple(s.value for s in State),
-                      roles=(Naive.role,))
+SPEC = ControllerSpec(
+    SECTION, NaiveParams, build_swarm, states=tuple(s.value for s in State), roles=(Naive.role,)
+)

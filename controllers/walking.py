@@ -44,10 +44,15 @@ class WalkParams:
         checks.positive(section, self, "walk_max_length", "walk_wall_window")
         checks.unit(section, self, "walk_wall_clarity")
         if self.walk_wall_window > math.pi:
-            checks.fail(section, "walk_wall_window", self.walk_wall_window,
-                        "a number of radians in (0, pi]")
+            checks.fail(
+                section, "walk_wall_window", self.walk_wall_window, "a number of radians in (0, pi]"
+            )
 
     def random_walk(self, draw: UniformDraws, max_length: float | None = None) -> RandomWalk:
         """A random walk with these parameters (``max_length`` overrides M)."""
-        return RandomWalk(self.walk_max_length if max_length is None else max_length, draw,
-                          wall_clarity=self.walk_wall_clarity, wall_window=self.walk_wall_window)
+        return RandomWalk(
+            self.walk_max_length if max_length is None else max_length,
+            draw,
+            wall_clarity=self.walk_wall_clarity,
+            wall_window=self.walk_wall_window,
+        )

@@ -95,14 +95,20 @@ def bench_world(p: Point, seed: int) -> World:
     block = {tuple(c) for c in world.start_cells.tolist()}
     sink = {(x, y) for s in world.sinks for x in range(s.x0, s.x1) for y in range(s.y0, s.y1)}
     centre = np.mean([s.centre for s in world.sinks], axis=0)
-    extra = [c for c in free[np.argsort(np.hypot(*(free + 0.5 - centre).T), kind="stable")]
-             .tolist() if tuple(c) not in block and tuple(c) not in sink]
+    extra = [
+        c
+        for c in free[np.argsort(np.hypot(*(free + 0.5 - centre).T), kind="stable")].tolist()
+        if tuple(c) not in block and tuple(c) not in sink
+    ]
     need = p.robots - len(block)
     if len(extra) < need:
         from .errors import ConfigError
 
-        raise ConfigError("--robots", p.robots, f"at most {len(block) + len(extra)} in this "
-                          "world (its free cells)")
+        raise ConfigError(
+            "--robots",
+            p.robots,
+            f"at most {len(block) + len(extra)} in this world (its free cells)",
+        )
     start = np.concatenate([world.start_cells, np.array(extra[:need], dtype=np.int32)])
     return World(items=world.items, sinks=world.sinks, start_cells=start, meta=world.meta)
 
@@ -111,8 +117,9 @@ def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
     """Time one point and return its row."""
     t0 = time.perf_counter()
     world = bench_world(p, seed)
-    spec = RunSpec(algorithm=p.algorithm, backend=p.backend, size=p.size, density=p.density,
-                   steps=10**9)
+    spec = RunSpec(
+        algorithm=p.algorithm, backend=p.backend, size=p.size, density=p.density, steps=10**9
+    )
     recorder = Recorder(spec.record_every)
     trial = Trial.build(spec, seed, world=world, observers=[recorder], n_robots=p.robots)
     setup = time.perf_counter() - t0
@@ -120,8 +127,11 @@ def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
     for _ in range(p.warmup):
         trial.step()
     backend = trial.backend
-    per_step = (cast("ContinuousBackend", backend).engine.physics.ticks_per_step
-                if p.backend == "continuous" else 1)
+    per_step = (
+        cast("ContinuousBackend", backend).engine.physics.ticks_per_step
+        if p.backend == "continuous"
+        else 1
+    )
     timing0 = dict(getattr(backend, "timing", {}))
     ctrl0, obs0 = trial.controller_seconds, trial.observer_seconds
     t1 = time.perf_counter()

@@ -94,8 +94,15 @@ class Sensors:
     camera_occluder: float = 1.0
 
     def __post_init__(self):
-        _positive("sensors", self, "proximity_range", "camera_range", "camera_fov", "comm_radius",
-                  "camera_occluder")
+        _positive(
+            "sensors",
+            self,
+            "proximity_range",
+            "camera_range",
+            "camera_fov",
+            "comm_radius",
+            "camera_occluder",
+        )
         _require(
             "sensors",
             "camera_fov",
@@ -184,20 +191,43 @@ class Navigation:
     def __post_init__(self):
         _unit("navigation", self, "avoid_weight", "stop_clarity")
         _positive("navigation", self, "field_of_view", "depth")
-        _require("navigation", "avoid_robots", self.avoid_robots,
-                 self.avoid_robots in ("stopped", "all"), "stopped or all")
-        _require("navigation", "still_distance", self.still_distance,
-                 _is_number(self.still_distance) and 0 < self.still_distance <= 1,
-                 "a number of cells in (0, 1]")
+        _require(
+            "navigation",
+            "avoid_robots",
+            self.avoid_robots,
+            self.avoid_robots in ("stopped", "all"),
+            "stopped or all",
+        )
+        _require(
+            "navigation",
+            "still_distance",
+            self.still_distance,
+            _is_number(self.still_distance) and 0 < self.still_distance <= 1,
+            "a number of cells in (0, 1]",
+        )
         for name in ("backoff_after", "backoff_steps"):
             v = getattr(self, name)
-            _require("navigation", name, v, _is_number(v) and isinstance(v, int) and 0 <= v <= 1000,
-                     "a whole number of steps in [0, 1000]")
-        _require("navigation", "escape", self.escape, self.escape in ("attractor", "clearest"),
-                 "attractor or clearest")
-        _require("navigation", "approach_margin", self.approach_margin,
-                 _is_number(self.approach_margin) and 0 <= self.approach_margin <= 5,
-                 "a number of cells in [0, 5]")
+            _require(
+                "navigation",
+                name,
+                v,
+                _is_number(v) and isinstance(v, int) and 0 <= v <= 1000,
+                "a whole number of steps in [0, 1000]",
+            )
+        _require(
+            "navigation",
+            "escape",
+            self.escape,
+            self.escape in ("attractor", "clearest"),
+            "attractor or clearest",
+        )
+        _require(
+            "navigation",
+            "approach_margin",
+            self.approach_margin,
+            _is_number(self.approach_margin) and 0 <= self.approach_margin <= 5,
+            "a number of cells in [0, 5]",
+        )
         _require(
             "navigation",
             "field_of_view",
@@ -289,8 +319,13 @@ class Physics:
     step_cells: float = (1.0 + math.sqrt(2.0)) / 2.0
 
     def __post_init__(self):
-        _require("physics", "reverse", self.reverse, self.reverse in ("confined", "never"),
-                 "confined or never")
+        _require(
+            "physics",
+            "reverse",
+            self.reverse,
+            self.reverse in ("confined", "never"),
+            "confined or never",
+        )
         for n in ("carry_offset", "turn_margin"):
             v = getattr(self, n)
             _require("physics", n, v, _is_number(v) and 0 <= v <= 1, "a number of cells in [0, 1]")
@@ -363,16 +398,35 @@ class GridOptions:
 
     def __post_init__(self):
         _require("grid", "swap", self.swap, isinstance(self.swap, bool), "true or false")
-        _require("grid", "cut_corners", self.cut_corners, isinstance(self.cut_corners, bool),
-                 "true or false")
-        _require("grid", "skip_blocked", self.skip_blocked, isinstance(self.skip_blocked, bool),
-                 "true or false")
-        _require("grid", "tie_break", self.tie_break,
-                 isinstance(self.tie_break, int | float) and 0 <= self.tie_break <= 1e-3,
-                 "[0, 0.001] (a tie-break must never outweigh a real difference of d_q)")
+        _require(
+            "grid",
+            "cut_corners",
+            self.cut_corners,
+            isinstance(self.cut_corners, bool),
+            "true or false",
+        )
+        _require(
+            "grid",
+            "skip_blocked",
+            self.skip_blocked,
+            isinstance(self.skip_blocked, bool),
+            "true or false",
+        )
+        _require(
+            "grid",
+            "tie_break",
+            self.tie_break,
+            isinstance(self.tie_break, int | float) and 0 <= self.tie_break <= 1e-3,
+            "[0, 0.001] (a tie-break must never outweigh a real difference of d_q)",
+        )
         v = self.beacon_cache
-        _require("grid", "beacon_cache", v, isinstance(v, int) and not isinstance(v, bool)
-                 and v >= 1, "an integer >= 1")
+        _require(
+            "grid",
+            "beacon_cache",
+            v,
+            isinstance(v, int) and not isinstance(v, bool) and v >= 1,
+            "an integer >= 1",
+        )
 
 
 @dataclass(frozen=True)

@@ -257,8 +257,31 @@ class Controller(Protocol):
         ...
 
 
-def new_perception(proximity, proximity_kinds, camera, loadable, sink_p, sink_np, carrying,
-                   position, heading, messages=()) -> Perception:
+def new_perception(
+    proximity,
+    proximity_kinds,
+    camera,
+    loadable,
+    sink_p,
+    sink_np,
+    carrying,
+    position,
+    heading,
+    messages=(),
+) -> Perception:
     """A Perception from its fields in order, for backends' hot loops (no keyword handling)."""
-    return _new_tuple(Perception, (proximity, proximity_kinds, camera, loadable, sink_p, sink_np,
-                                   carrying, position, heading, messages))
+    return _new_tuple(
+        Perception,
+        (
+            proximity,
+            proximity_kinds,
+            camera,
+            loadable,
+            sink_p,
+            sink_np,
+            carrying,
+            position,
+            heading,
+            messages,
+        ),
+    )

@@ -37,8 +37,10 @@ def write_report(error: BaseException, context: dict[str, Any], stem: str = "cra
     Never raises: if the folder is unwritable the report goes to the temp folder instead.
     """
     text = "".join(traceback.format_exception(error))
-    body = (f"epuck-swarm crash report, {time.strftime('%Y-%m-%d %H:%M:%S %Z')}\n\n"
-            f"context:\n{json.dumps(context, indent=2, default=str)}\n\ntraceback:\n{text}")
+    body = (
+        f"epuck-swarm crash report, {time.strftime('%Y-%m-%d %H:%M:%S %Z')}\n\n"
+        f"context:\n{json.dumps(context, indent=2, default=str)}\n\ntraceback:\n{text}"
+    )
     name = f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.txt"
     for folder in (crash_dir(), Path(tempfile.gettempdir())):
         try:
@@ -66,15 +68,25 @@ class TrialCrashed(Exception):
         self.summary = summary
         self.report = report
         self.error = error
-        super().__init__(f"the run with seed {seed} ({summary}) failed with {one_line(error)}; "
-                         f"full traceback in {report}")
+        super().__init__(
+            f"the run with seed {seed} ({summary}) failed with {one_line(error)}; "
+            f"full traceback in {report}"
+        )
 
 
 def describe(spec) -> str:
     """A one-line description of a RunSpec, enough to recognise and repeat the run."""
-    where = f"world {spec.world}" if spec.world else (
-        f"{spec.distribution} Lambda={spec.size} p={spec.density} r={spec.ratio}")
-    params = "".join(f" --param {s}.{k}={v}" for s, kv in sorted(spec.params.items())
-                     for k, v in sorted(kv.items()))
-    return (f"{spec.algorithm} on {spec.backend}, {where} tau0={spec.tau} "
-            f"c={spec.swarm_density}, {spec.steps} steps{params}")
+    where = (
+        f"world {spec.world}"
+        if spec.world
+        else (f"{spec.distribution} Lambda={spec.size} p={spec.density} r={spec.ratio}")
+    )
+    params = "".join(
+        f" --param {s}.{k}={v}"
+        for s, kv in sorted(spec.params.items())
+        for k, v in sorted(kv.items())
+    )
+    return (
+        f"{spec.algorithm} on {spec.backend}, {where} tau0={spec.tau} "
+        f"c={spec.swarm_density}, {spec.steps} steps{params}"
+    )

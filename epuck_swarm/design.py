@@ -38,8 +38,16 @@ from .seeding import check_seed
 
 #: The SPEC 6 factors: always part of a configuration's identity (defaults filled in), so a
 #: design that leaves one out and one that lists its default describe the same runs.
-CORE_FACTORS = ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
-                "swarm_density")
+CORE_FACTORS = (
+    "algorithm",
+    "backend",
+    "distribution",
+    "size",
+    "density",
+    "ratio",
+    "tau",
+    "swarm_density",
+)
 
 #: RunSpec fields that are not factors (``steps`` and ``record_every`` are top-level keys).
 _NOT_FACTORS = ("params", "steps", "record_every")
@@ -52,8 +60,11 @@ _HINTS = typing.get_type_hints(RunSpec)
 @functools.cache
 def factor_keys() -> tuple[str, ...]:
     """Every RunSpec field usable as a factor, core factors first (new fields join freely)."""
-    extra = [f.name for f in dataclasses.fields(RunSpec)
-             if f.name not in CORE_FACTORS and f.name not in _NOT_FACTORS]
+    extra = [
+        f.name
+        for f in dataclasses.fields(RunSpec)
+        if f.name not in CORE_FACTORS and f.name not in _NOT_FACTORS
+    ]
     return CORE_FACTORS + tuple(extra)
 
 
@@ -167,14 +178,14 @@ class Run:
 
 
 def _prefix(base_seed: int, config: Configuration, tag: str = "") -> Any:
-    return hashlib.sha256(f"epuck-swarm/run/v1|{base_seed}|{config.canonical()}|{tag}"
-                          .encode())
+    return hashlib.sha256(f"epuck-swarm/run/v1|{base_seed}|{config.canonical()}|{tag}".encode())
 
 
 def without(config: Configuration, keys: tuple[str, ...]) -> Configuration:
     """``config`` with the factors ``keys`` left out: what a paired run's seed hashes."""
-    return Configuration(tuple(kv for kv in config.values if kv[0] not in keys),
-                         config.steps, config.record_every)
+    return Configuration(
+        tuple(kv for kv in config.values if kv[0] not in keys), config.steps, config.record_every
+    )
 
 
 def _paired_tag(keys: tuple[str, ...]) -> str:
@@ -235,16 +246,18 @@ class Design:
         keys = [k for k, _ in self.factors]
         defaults = {k: getattr(RunSpec, k) for k in CORE_FACTORS if k not in keys}
         order = sorted([*keys, *defaults], key=_order)
-        owner = {k: k.split(".")[1] for k in keys
-                 if _is_param(k) and k.split(".")[1] not in SHARED_SECTIONS}
+        owner = {
+            k: k.split(".")[1]
+            for k in keys
+            if _is_param(k) and k.split(".")[1] not in SHARED_SECTIONS
+        }
         seen: set[tuple] = set()
         out = []
         for combo in itertools.product(*(v for _, v in self.factors)):
             values = dict(defaults)
             values.update(zip(keys, combo, strict=True))
             algorithm = values["algorithm"]
-            items = tuple((k, values[k]) for k in order
-                          if k not in owner or owner[k] == algorithm)
+            items = tuple((k, values[k]) for k in order if k not in owner or owner[k] == algorithm)
             if items not in seen:
                 seen.add(items)
                 out.append(Configuration(items, self.steps, self.record_every))
@@ -269,7 +282,8 @@ class Design:
         factors = dict(self.factors)
         factors[key] = tuple(values)
         return dataclasses.replace(
-            self, factors=tuple(sorted(factors.items(), key=lambda kv: _order(kv[0]))))
+            self, factors=tuple(sorted(factors.items(), key=lambda kv: _order(kv[0])))
+        )
 
     def check(self) -> None:
         """Validate every factor value against RunSpec, one factor at a time.
@@ -284,8 +298,9 @@ class Design:
                 try:
                     if _is_param(key):
                         _, section, name = key.split(".")
-                        kw: dict[str, Any] = ({} if section in SHARED_SECTIONS
-                                              else {"algorithm": section})
+                        kw: dict[str, Any] = (
+                            {} if section in SHARED_SECTIONS else {"algorithm": section}
+                        )
                         RunSpec(**kw, params={section: {name: value}})
                     else:
                         RunSpec(**{key: value})
@@ -294,9 +309,13 @@ class Design:
 
     def to_toml(self) -> str:
         """The design as canonical TOML (what a sweep directory keeps as ``design.toml``)."""
-        lines = [f"runs = {self.runs}", f"steps = {self.steps}", f"seed = {self.seed}",
-                 f"record_every = {self.record_every}",
-                 f"description = {json.dumps(self.description)}"]
+        lines = [
+            f"runs = {self.runs}",
+            f"steps = {self.steps}",
+            f"seed = {self.seed}",
+            f"record_every = {self.record_every}",
+            f"description = {json.dumps(self.description)}",
+        ]
         if self.same_seeds:
             lines.append("same_seeds = [" + ", ".join(map(json.dumps, self.same_seeds)) + "]")
         lines += ["", "[factors]"]
@@ -323,8 +342,7 @@ def _positive_int(data: dict, key: str, default: int | None, where: str) -> int:
     return value
 
 
-def parse_design(data: dict[str, Any], where: str = "design",
-                 root: Path | None = None) -> Design:
+def parse_design(data: dict[str, Any], where: str = "design", root: Path | None = None) -> Design:
     """A Design from parsed TOML data; one-line ConfigErrors for every problem.
 
     Args:
@@ -347,32 +365,50 @@ def parse_design(data: dict[str, Any], where: str = "design",
     for key, values in factors.items():
         field = f"{where}: factors.{key}"
         if key not in allowed and not _is_param(key):
-            raise ConfigError(field, values, "a factor among " + ", ".join(allowed)
-                              + ' or "param.<section>.<name>"')
+            raise ConfigError(
+                field,
+                values,
+                "a factor among " + ", ".join(allowed) + ' or "param.<section>.<name>"',
+            )
         if not isinstance(values, list) or not values:
             raise ConfigError(field, values, "a non-empty list of values")
         values = [_normalise(key, v, field) for v in values]
         if key == "world":
-            values = [str(Path(str(v)) if Path(str(v)).is_absolute() or root is None
-                          else (root / str(v)).resolve()) for v in values]
+            values = [
+                str(
+                    Path(str(v))
+                    if Path(str(v)).is_absolute() or root is None
+                    else (root / str(v)).resolve()
+                )
+                for v in values
+            ]
         if len(set(map(repr, values))) != len(values):
             raise ConfigError(field, values, "a list without repeated values")
         parsed.append((key, tuple(values)))
     parsed.sort(key=lambda kv: _order(kv[0]))
-    return Design(factors=tuple(parsed), runs=runs, steps=steps, seed=seed,
-                  record_every=record_every, description=str(data.get("description", "")),
-                  same_seeds=_same_seeds(data.get("same_seeds", []), f"{where}: same_seeds"))
+    return Design(
+        factors=tuple(parsed),
+        runs=runs,
+        steps=steps,
+        seed=seed,
+        record_every=record_every,
+        description=str(data.get("description", "")),
+        same_seeds=_same_seeds(data.get("same_seeds", []), f"{where}: same_seeds"),
+    )
 
 
 def _same_seeds(value: Any, where: str) -> tuple[str, ...]:
     """The ``same_seeds`` keys: a list of factor names (core factors or ``param.*``)."""
     allowed = factor_keys()
     if not isinstance(value, list) or not all(isinstance(k, str) for k in value):
-        raise ConfigError(where, value, "a list of factor names, e.g. [\"backend\"]")
+        raise ConfigError(where, value, 'a list of factor names, e.g. ["backend"]')
     for key in value:
         if key not in allowed and not _is_param(key):
-            raise ConfigError(where, key, "factor names among " + ", ".join(allowed)
-                              + ' or "param.<section>.<name>"')
+            raise ConfigError(
+                where,
+                key,
+                "factor names among " + ", ".join(allowed) + ' or "param.<section>.<name>"',
+            )
     return tuple(sorted(set(value)))
 
 

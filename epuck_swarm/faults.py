@@ -170,8 +170,11 @@ class FaultInjector:
         k = int(round(f.destroy_fraction * n))
         if not k:
             return
-        pool = [i for i, c in enumerate(trial.controllers)
-                if not isinstance(c, Destroyed) and _matches(c, f.destroy_target)]
+        pool = [
+            i
+            for i, c in enumerate(trial.controllers)
+            if not isinstance(c, Destroyed) and _matches(c, f.destroy_target)
+        ]
         k = min(k, len(pool))
         if not k:
             return
@@ -182,5 +185,9 @@ class FaultInjector:
 
     def log(self) -> dict[str, Any]:
         """What was injected, for the result row."""
-        return {"destroyed": sorted(self.destroyed), "destroyed_count": len(self.destroyed),
-                "faulty_scouts": list(self.faulty), "faulty_scout_count": len(self.faulty)}
+        return {
+            "destroyed": sorted(self.destroyed),
+            "destroyed_count": len(self.destroyed),
+            "faulty_scouts": list(self.faulty),
+            "faulty_scout_count": len(self.faulty),
+        }

@@ -89,9 +89,11 @@ class MotionMeter:
         actions = getattr(trial, "actions", ())
         if len(actions) == n:
             headings, speeds, _, grip_kinds = list(zip(*actions, strict=True))[:4]
-            asked = np.fromiter((h is not None and s > 0 for h, s in zip(headings, speeds,
-                                                                           strict=True)),
-                                dtype=bool, count=n)
+            asked = np.fromiter(
+                (h is not None and s > 0 for h, s in zip(headings, speeds, strict=True)),
+                dtype=bool,
+                count=n,
+            )
             moved = np.hypot(xy[:, 0] - self._xy[:, 0], xy[:, 1] - self._xy[:, 1])
             stuck = asked & (moved < STUCK_DISTANCE)
             n_asked, n_stuck = int(asked.sum()), int(stuck.sum())
@@ -104,8 +106,15 @@ class MotionMeter:
                 self.stuck_by_state.update(compress(states, stuck.tolist()))
                 cells = np.floor(xy[stuck]).astype(np.int64)
                 self.stuck_cells.update((cells[:, 0] * self._size + cells[:, 1]).tolist())
-            gripping = [] if grip_kinds.count(_NO_GRIP) == n else [
-                i for i, k in enumerate(grip_kinds) if k is not _NO_GRIP and not self._carried[i]]
+            gripping = (
+                []
+                if grip_kinds.count(_NO_GRIP) == n
+                else [
+                    i
+                    for i, k in enumerate(grip_kinds)
+                    if k is not _NO_GRIP and not self._carried[i]
+                ]
+            )
             if gripping:
                 self.grips += len(gripping)
                 self.failed_grips += int(np.count_nonzero(carried[gripping] == Kind.NOTHING))
@@ -121,8 +130,7 @@ class MotionMeter:
         if picked.size:
             self.pickups += int(picked.size)
             self._picked_at[picked] = t
-        dropped = np.flatnonzero((before != Kind.NOTHING) & (carried == Kind.NOTHING)
-                                 & ~disabled)
+        dropped = np.flatnonzero((before != Kind.NOTHING) & (carried == Kind.NOTHING) & ~disabled)
         for i in dropped.tolist():  # a drop by a working robot is a delivery
             if self._picked_at[i] >= 0:
                 self.trips_out.append(int(self._picked_at[i] - self._trip_start[i]))
@@ -142,10 +150,12 @@ class MotionMeter:
         cells = sorted(self.stuck_cells.items())
         return {
             "stuck_share": _share(self.stuck, self.asked),
-            "stuck_share_by_state": {s: _share(self.stuck_by_state[s], a)
-                                     for s, a in sorted(self.asked_by_state.items())},
-            "moving_share_by_state": {s: _share(a, self.asked)
-                                      for s, a in sorted(self.asked_by_state.items())},
+            "stuck_share_by_state": {
+                s: _share(self.stuck_by_state[s], a) for s, a in sorted(self.asked_by_state.items())
+            },
+            "moving_share_by_state": {
+                s: _share(a, self.asked) for s, a in sorted(self.asked_by_state.items())
+            },
             "pickups": self.pickups,
             "pickups_per_robot_step": _share(self.pickups, self.robot_steps),
             "grips": self.grips,

@@ -53,8 +53,9 @@ def candidate_offsets(field_of_view: float, candidates: int) -> np.ndarray:
     return np.linspace(-half, half, candidates)
 
 
-def local_attractor(clarity: np.ndarray, offsets: np.ndarray, field_of_view: float,
-                    avoid_weight: float) -> np.ndarray:
+def local_attractor(
+    clarity: np.ndarray, offsets: np.ndarray, field_of_view: float, avoid_weight: float
+) -> np.ndarray:
     """Index of the local attractor for each robot: the candidate with the smallest d_q.
 
     Args:
@@ -112,8 +113,9 @@ class RandomWalk:
         if _WALL not in perception.proximity_kinds:  # the common case, in one C-level scan
             return False
         ahead = wrap(self.direction - perception.heading)
-        for b, k, kind in zip(PROXIMITY_BEARINGS, perception.proximity,
-                              perception.proximity_kinds, strict=True):
+        for b, k, kind in zip(
+            PROXIMITY_BEARINGS, perception.proximity, perception.proximity_kinds, strict=True
+        ):
             if kind == _WALL and k >= self.wall_clarity and abs(wrap(b - ahead)) < self.wall_window:
                 return True
         return False

@@ -68,8 +68,14 @@ class Recorder:
 
     def __init__(self, every: int = 200):
         self.every = every
-        self.series: dict[str, list] = {"t": [], "E_P": [], "E_NP": [], "tau": [],
-                                        "tau_active": [], "stuck_share": []}
+        self.series: dict[str, list] = {
+            "t": [],
+            "E_P": [],
+            "E_NP": [],
+            "tau": [],
+            "tau_active": [],
+            "stuck_share": [],
+        }
         #: Stuck robots, grips and round trips over the whole run.
         self.motion = MotionMeter()
         self.series.update({k: [] for k in PICKUP_KEYS})
@@ -161,16 +167,21 @@ class Recorder:
         # The accessible environment (SPEC 5): what robots can reach without removing an
         # item, as it changes while items are taken (6 ms at Lambda = 500, once per sample).
         acc = accessible(trial.backend.lattice(), trial.world.sinks)
-        for key, value in (("accessible_P", acc.P), ("accessible_NP", acc.NP),
-                           ("accessible_ratio", acc.ratio)):
+        for key, value in (
+            ("accessible_P", acc.P),
+            ("accessible_NP", acc.NP),
+            ("accessible_ratio", acc.ratio),
+        ):
             s.setdefault(key, []).append(value)
-        for prefix, counts in (("state:", Counter(c.state for c in controllers)),
-                               ("role:", Counter(c.role for c in controllers))):
+        for prefix, counts in (
+            ("state:", Counter(c.state for c in controllers)),
+            ("role:", Counter(c.role for c in controllers)),
+        ):
             for name in counts:
                 s.setdefault(f"{prefix}{name}", [0.0] * n_before)
             for key in s:
                 if key.startswith(prefix):
-                    s[key].append(counts.get(key[len(prefix):], 0) / n if n else 0.0)
+                    s[key].append(counts.get(key[len(prefix) :], 0) / n if n else 0.0)
         if self._budgets is not None:
             robot_steps = n * trial.t
             delivered = sum(led.delivered[k] for k in ITEM_KINDS)
@@ -179,4 +190,3 @@ class Recorder:
             s["t_wait_per_item"].append(_share(self._waited, delivered))
             s["t_recruitment_per_item"].append(_share(self._recruiting, delivered))
         self._last = trial.t
-

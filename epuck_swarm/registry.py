@@ -112,13 +112,17 @@ class ControllerSpec:
         names = {f.name for f in dataclasses.fields(self.params_type)}
         for backend, values in self.backend_defaults.items():
             if backend not in BACKENDS:
-                raise TypeError(f"{self.name}: backend_defaults names backend {backend!r}, "
-                                f"not one of {', '.join(BACKENDS)}")
+                raise TypeError(
+                    f"{self.name}: backend_defaults names backend {backend!r}, "
+                    f"not one of {', '.join(BACKENDS)}"
+                )
             unknown = sorted(set(values) - names)
             if unknown:
-                raise TypeError(f"{self.name}: backend_defaults[{backend!r}] sets "
-                                f"{', '.join(unknown)}, not fields of "
-                                f"{self.params_type.__name__}")
+                raise TypeError(
+                    f"{self.name}: backend_defaults[{backend!r}] sets "
+                    f"{', '.join(unknown)}, not fields of "
+                    f"{self.params_type.__name__}"
+                )
 
 
 _REGISTRY: dict[str, ControllerSpec] = {}
@@ -160,8 +164,9 @@ def _load(name: str) -> ControllerSpec | None:
     if spec is None and name in catalogue.CONTROLLERS:
         spec = _spec_of(importlib.import_module(catalogue.CONTROLLERS[name]), name)
         if spec.name != name:
-            raise TypeError(f"{catalogue.CONTROLLERS[name]}.SPEC is named {spec.name!r}, "
-                            f"listed as {name!r}")
+            raise TypeError(
+                f"{catalogue.CONTROLLERS[name]}.SPEC is named {spec.name!r}, listed as {name!r}"
+            )
         _REGISTRY[name] = spec
     return spec
 

@@ -66,4 +66,5 @@ class ItemLedger:
                 raise AssertionError(
                     f"item accounting broken for {k.name}: world {world_counts[k]} "
                     f"(ledger {self.in_world[k]}) + carried {self.carried[k]} + delivered "
-                    f"{self.delivered[k]} != initial {self.initial[k]}")
+                    f"{self.delivered[k]} != initial {self.initial[k]}"
+                )

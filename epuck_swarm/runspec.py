@@ -16,16 +16,23 @@ from .world import World, load_world
 
 
 def _number(name: str, value: object, lo: float, hi: float, lo_open: bool = False) -> float:
-    if (not isinstance(value, int | float) or isinstance(value, bool)
-            or not ((lo < value if lo_open else lo <= value) and value <= hi)):
+    if (
+        not isinstance(value, int | float)
+        or isinstance(value, bool)
+        or not ((lo < value if lo_open else lo <= value) and value <= hi)
+    ):
         bracket = "(" if lo_open else "["
         raise ConfigError(f"--{name}", value, f"a number in {bracket}{lo}, {hi}]")
     return float(value)
 
 
 def _integer(name: str, value: object, lo: int, hi: int | None = None) -> int:
-    if (not isinstance(value, int) or isinstance(value, bool) or not value >= lo
-            or not (hi is None or value <= hi)):
+    if (
+        not isinstance(value, int)
+        or isinstance(value, bool)
+        or not value >= lo
+        or not (hi is None or value <= hi)
+    ):
         raise ConfigError(
             f"--{name}",
             value,
@@ -88,9 +95,12 @@ class RunSpec:
         self.controller_params()
         faults = self.faults()
         if faults.destroy_fraction > 0 and faults.destroy_step >= self.steps:
-            raise ConfigError(f"{FAULTS_SECTION}.destroy_step", faults.destroy_step,
-                              f"an integer below --steps ({self.steps}) when "
-                              f"{FAULTS_SECTION}.destroy_fraction > 0")
+            raise ConfigError(
+                f"{FAULTS_SECTION}.destroy_step",
+                faults.destroy_step,
+                f"an integer below --steps ({self.steps}) when "
+                f"{FAULTS_SECTION}.destroy_fraction > 0",
+            )
 
     def faults(self) -> Faults:
         """The faults to inject in this run (none by default)."""
@@ -142,8 +152,9 @@ class RunSpec:
             out[section] = dataclasses.asdict(getattr(engine, section))
         out[FAULTS_SECTION] = dataclasses.asdict(self.faults())
         out[self.algorithm] = dataclasses.asdict(self.controller_params())
-        out["backend_defaults"] = {f"{self.algorithm}.{k}": v
-                                   for k, v in self.backend_defaults().items()}
+        out["backend_defaults"] = {
+            f"{self.algorithm}.{k}": v for k, v in self.backend_defaults().items()
+        }
         return out
 
     def replace(self, **changes: Any) -> RunSpec:

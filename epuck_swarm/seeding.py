@@ -22,8 +22,11 @@ MAX_SEED = 2**63 - 1
 
 def check_seed(seed: object, field: str = "--seed") -> int:
     """Validate a seed: a non-negative integer below 2**63."""
-    if (not isinstance(seed, int | np.integer) or isinstance(seed, bool)
-            or not 0 <= seed <= MAX_SEED):
+    if (
+        not isinstance(seed, int | np.integer)
+        or isinstance(seed, bool)
+        or not 0 <= seed <= MAX_SEED
+    ):
         raise ConfigError(field, seed, f"an integer in [0, {MAX_SEED}]")
     return int(seed)
 

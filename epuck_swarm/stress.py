@@ -48,8 +48,11 @@ def _violations(backend) -> tuple[int, int]:
     outside = int(((x < 0) | (y < 0) | (x > backend.size) | (y > backend.size)).sum())
     cx = np.clip(np.floor(x).astype(int), 0, backend.size - 1)
     cy = np.clip(np.floor(y).astype(int), 0, backend.size - 1)
-    inside_item = (backend.lattice()[cx, cy] != 0) & (np.abs(x - cx - 0.5) < backend.half) \
+    inside_item = (
+        (backend.lattice()[cx, cy] != 0)
+        & (np.abs(x - cx - 0.5) < backend.half)
         & (np.abs(y - cy - 0.5) < backend.half)
+    )
     return outside, int(inside_item.sum())
 
 
@@ -84,8 +87,7 @@ class TickCheck:
         b = self.b
         pose = b.poses()
         x, y, r, size = pose[:, 0], pose[:, 1], b.radius, b.size
-        worst = np.maximum.reduce([r - x, r - y, x + r - size, y + r - size,
-                                   np.zeros_like(x)])
+        worst = np.maximum.reduce([r - x, r - y, x + r - size, y + r - size, np.zeros_like(x)])
         cx, cy = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
         nx, ny = cx[:, None] + self._dx[None, :], cy[:, None] + self._dy[None, :]
         inside = (nx >= 0) & (ny >= 0) & (nx < size) & (ny < size)
@@ -102,15 +104,25 @@ class TickCheck:
         self.worst = max(self.worst, float(worst.max() / r) if b.n_robots else 0.0)
         outside = (x < 0) | (y < 0) | (x > size) | (y > size)
         self.escaped += int(outside.sum())
-        centre = item & (np.abs(x[:, None] - nx - 0.5) < b.half) \
+        centre = (
+            item
+            & (np.abs(x[:, None] - nx - 0.5) < b.half)
             & (np.abs(y[:, None] - ny - 0.5) < b.half)
+        )
         self.tunnelled += int(centre.any(axis=1).sum())
         self.ticks += 1
         self.seconds += time.perf_counter() - t0
 
 
-def stress(robots: int = 500, density: float = 0.9, size: int = 500, ticks: int = 70_000,
-           check_every: int = 700, algorithm: str = "naive", seed: int = 0) -> dict:
+def stress(
+    robots: int = 500,
+    density: float = 0.9,
+    size: int = 500,
+    ticks: int = 70_000,
+    check_every: int = 700,
+    algorithm: str = "naive",
+    seed: int = 0,
+) -> dict:
     """Run the stress trial and return its measurements.
 
     Args:
@@ -123,8 +135,14 @@ def stress(robots: int = 500, density: float = 0.9, size: int = 500, ticks: int 
         algorithm: the controller.
         seed: the run's seed.
     """
-    spec = RunSpec(algorithm=algorithm, backend="continuous", size=size, density=density,
-                   swarm_density=robots / size, steps=10**9)
+    spec = RunSpec(
+        algorithm=algorithm,
+        backend="continuous",
+        size=size,
+        density=density,
+        swarm_density=robots / size,
+        steps=10**9,
+    )
     trial = Trial.build(spec, seed)
     backend = cast("ContinuousBackend", trial.backend)  # backend="continuous" above
     tick_check = backend.after_tick = TickCheck(backend)
@@ -142,21 +160,38 @@ def stress(robots: int = 500, density: float = 0.9, size: int = 500, ticks: int 
             pen = backend.penetration()
             out, inside = _violations(backend)
             worst, escaped, tunnelled = max(worst, pen), escaped + out, tunnelled + inside
-            samples.append({"tick": s * per_step, "rss_mb": round(rss_mb(), 1),
-                            "penetration": round(pen, 5), "outside": out, "in_item": inside,
-                            "seconds": round(time.perf_counter() - t0, 1)})
+            samples.append(
+                {
+                    "tick": s * per_step,
+                    "rss_mb": round(rss_mb(), 1),
+                    "penetration": round(pen, 5),
+                    "outside": out,
+                    "in_item": inside,
+                    "seconds": round(time.perf_counter() - t0, 1),
+                }
+            )
     rss = [p["rss_mb"] for p in samples]
     half = len(rss) // 2
     wall = time.perf_counter() - t0
     # every tick, the sampled ones included: robot-ticks outside the arena or in an item
     escaped, tunnelled = max(escaped, tick_check.escaped), max(tunnelled, tick_check.tunnelled)
     return {
-        "robots": backend.n_robots, "size": size, "density": density, "ticks": steps * per_step,
-        "algorithm": algorithm, "seed": seed, "wall_seconds": wall,
-        "worst_penetration": worst, "escaped": escaped, "tunnelled": tunnelled,
-        "worst_overlap_every_tick": tick_check.worst, "ticks_checked": tick_check.ticks,
+        "robots": backend.n_robots,
+        "size": size,
+        "density": density,
+        "ticks": steps * per_step,
+        "algorithm": algorithm,
+        "seed": seed,
+        "wall_seconds": wall,
+        "worst_penetration": worst,
+        "escaped": escaped,
+        "tunnelled": tunnelled,
+        "worst_overlap_every_tick": tick_check.worst,
+        "ticks_checked": tick_check.ticks,
         "tick_check_share": tick_check.seconds / wall if wall else 0.0,
-        "rss_first_mb": rss[0], "rss_last_mb": rss[-1], "rss_max_mb": max(rss),
+        "rss_first_mb": rss[0],
+        "rss_last_mb": rss[-1],
+        "rss_max_mb": max(rss),
         "rss_growth_second_half_mb": rss[-1] - rss[half] if half else 0.0,
         "delivered": {k.name: v for k, v in backend.ledger.delivered.items()},
         "samples": samples,
@@ -169,16 +204,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--robots", type=int, default=500, help="swarm size (default 500)")
     p.add_argument("--density", type=float, default=0.9, help="item density p (default 0.9)")
     p.add_argument("--size", type=int, default=500, help="arena side Lambda (default 500)")
-    p.add_argument("--ticks", type=int, default=70_000, help="ticks to run (default 70000: "
-                   "a whole 10,000-step trial)")
-    p.add_argument("--check-every", type=int, default=700, help="ticks between checks "
-                   "(default 700 = 100 steps)")
+    p.add_argument(
+        "--ticks",
+        type=int,
+        default=70_000,
+        help="ticks to run (default 70000: a whole 10,000-step trial)",
+    )
+    p.add_argument(
+        "--check-every",
+        type=int,
+        default=700,
+        help="ticks between checks (default 700 = 100 steps)",
+    )
     p.add_argument("--algorithm", default="naive", help="controller (default naive)")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     a = p.parse_args(argv)
     try:
-        result = stress(a.robots, a.density, a.size, a.ticks, a.check_every, a.algorithm,
-                        a.seed)
+        result = stress(a.robots, a.density, a.size, a.ticks, a.check_every, a.algorithm, a.seed)
         print(json.dumps(result))
     except ConfigError as e:  # a bad flag: one line and exit 2, as the epuck-swarm command
         print(f"{p.prog}: error: {e}", file=sys.stderr)

@@ -48,15 +48,18 @@ def finished_ids(out: Path, kind: str = "parts") -> set[str]:
 
 def identity(run: Run) -> dict[str, Any]:
     """The columns that tie a result row to its place in the design."""
-    row: dict[str, Any] = {"run_id": run.run_id, "config_id": run.config.config_id,
-                           "run_index": run.index, "design_config": run.config.canonical()}
+    row: dict[str, Any] = {
+        "run_id": run.run_id,
+        "config_id": run.config.config_id,
+        "run_index": run.index,
+        "design_config": run.config.canonical(),
+    }
     for key, value in run.config.values:
         row[f"factor.{key}"] = value
     return row
 
 
-def design_rows(design: Design, out: Path | str, kind: str = "parts"
-                ) -> tuple[pd.DataFrame, int]:
+def design_rows(design: Design, out: Path | str, kind: str = "parts") -> tuple[pd.DataFrame, int]:
     """The rows of ``out`` (parts or errors) that runs of ``design`` wrote, and how many not.
 
     A directory keeps the parts of an earlier design it held (their runs are skipped, not
@@ -86,10 +89,17 @@ def execute(run: Run) -> dict[str, Any]:
 
 def error_row(run: Run, error: BaseException, tb: str = "", worker: str = "") -> dict[str, Any]:
     """The row recorded for a run that raised."""
-    message = f"{type(error).__name__}: {error}".splitlines()[0] if str(error) else \
-        type(error).__name__
-    return {**identity(run), "seed": run.seed, "status": "error", "error": message,
-            "traceback": tb, "worker": worker}
+    message = (
+        f"{type(error).__name__}: {error}".splitlines()[0] if str(error) else type(error).__name__
+    )
+    return {
+        **identity(run),
+        "seed": run.seed,
+        "status": "error",
+        "error": message,
+        "traceback": tb,
+        "worker": worker,
+    }
 
 
 def schedule(design: Design, done: set[str]) -> tuple[int, int, Iterator[Run]]:
@@ -99,6 +109,7 @@ def schedule(design: Design, done: set[str]) -> tuple[int, int, Iterator[Run]]:
     the end; the order never changes a result. Runs are generated lazily: the full design
     has 3.6 million of them.
     """
+
     def cost(cfg) -> float:
         v = cfg.as_dict()
         return float(v.get("size", 50)) * float(v.get("swarm_density", 0.5))
@@ -136,8 +147,9 @@ def _watch_parent(parent: int) -> None:
 
 
 def _executor(workers: int, ctx) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_watch_parent,
-                               initargs=(os.getpid(),))
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_watch_parent, initargs=(os.getpid(),)
+    )
 
 
 def _isolated(run: Run, fn: Callable[[Run], dict], ctx) -> tuple[Run, dict]:
@@ -151,8 +163,9 @@ def _isolated(run: Run, fn: Callable[[Run], dict], ctx) -> tuple[Run, dict]:
             return run, error_row(run, e, traceback.format_exc())
 
 
-def _pool(runs: Iterable[Run], fn: Callable[[Run], dict], workers: int
-          ) -> Iterator[tuple[Run, dict]]:
+def _pool(
+    runs: Iterable[Run], fn: Callable[[Run], dict], workers: int
+) -> Iterator[tuple[Run, dict]]:
     """A spawn-context process pool with a bounded number of runs in flight.
 
     A worker that dies mid-run (a crash in C code, ``os._exit``, the OOM killer) breaks
@@ -195,8 +208,14 @@ def _pool(runs: Iterable[Run], fn: Callable[[Run], dict], workers: int
                     inflight[pool.submit(fn, nxt)] = nxt
 
 
-def _dask(runs: Iterable[Run], fn: Callable[[Run], dict], address: str, workers: int,
-          per_thread: int = 4, least: int = 64) -> Iterator[tuple[Run, dict]]:
+def _dask(
+    runs: Iterable[Run],
+    fn: Callable[[Run], dict],
+    address: str,
+    workers: int,
+    per_thread: int = 4,
+    least: int = 64,
+) -> Iterator[tuple[Run, dict]]:
     """Runs on a Dask cluster (or a LocalCluster for ``local``).
 
     ``per_thread`` runs per worker thread are in flight (at least ``least``), re-read every
@@ -209,12 +228,16 @@ def _dask(runs: Iterable[Run], fn: Callable[[Run], dict], address: str, workers:
     except ImportError:  # pragma: no cover - the dist extra is missing
         from .errors import ConfigError
 
-        raise ConfigError("--scheduler", address, "an address, after installing the dist "
-                          "extra: pip install 'epuck-swarm[dist]'") from None
+        raise ConfigError(
+            "--scheduler",
+            address,
+            "an address, after installing the dist extra: pip install 'epuck-swarm[dist]'",
+        ) from None
     cluster = None
     if address == LOCAL_DASK:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
         client = Client(cluster)
     else:
         client = Client(address)
@@ -301,10 +324,15 @@ def prepare(design: Design, out: Path, source: Path | None = None) -> list[str]:
     notes = []
     copy = out / "design.toml"
     if copy.is_file() and load_design(copy) != design:
-        notes.append(f"{out} held a different design; it is replaced (finished runs that the "
-                     "new design shares are kept and skipped)")
-    _write_text(copy, "# The design of this sweep, canonical form (written by epuck-swarm "
-                "sweep).\n" + design.to_toml())
+        notes.append(
+            f"{out} held a different design; it is replaced (finished runs that the "
+            "new design shares are kept and skipped)"
+        )
+    _write_text(
+        copy,
+        "# The design of this sweep, canonical form (written by epuck-swarm "
+        "sweep).\n" + design.to_toml(),
+    )
     if source is not None:
         _write_text(out / "design.source.toml", Path(source).read_text(encoding="utf-8"))
     for tmp in out.glob("*/*/.*.tmp"):  # left by a killed sweep mid-write
@@ -312,9 +340,15 @@ def prepare(design: Design, out: Path, source: Path | None = None) -> list[str]:
     return notes
 
 
-def executor(runs: Iterable[Run], *, workers: int, scheduler: str | None = None,
-             n_todo: int | None = None, fn: Callable[[Run], dict] = execute,
-             tuning: bool = False) -> tuple[str, Iterator[tuple[Run, dict]]]:
+def executor(
+    runs: Iterable[Run],
+    *,
+    workers: int,
+    scheduler: str | None = None,
+    n_todo: int | None = None,
+    fn: Callable[[Run], dict] = execute,
+    tuning: bool = False,
+) -> tuple[str, Iterator[tuple[Run, dict]]]:
     """Where the runs go: this process, a local process pool, or a Dask cluster.
 
     Args:
@@ -350,11 +384,17 @@ def store(out: Path, run: Run, row: dict[str, Any]) -> bool:
     return False
 
 
-def run_sweep(design: Design, out: str | os.PathLike, *, workers: int | None = None,
-              scheduler: str | None = None, source: Path | None = None,
-              on_result: Callable[[Run, dict], None] | None = None,
-              on_start: Callable[[int, int], None] | None = None,
-              fn: Callable[[Run], dict] = execute) -> SweepSummary:
+def run_sweep(
+    design: Design,
+    out: str | os.PathLike,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    source: Path | None = None,
+    on_result: Callable[[Run, dict], None] | None = None,
+    on_start: Callable[[int, int], None] | None = None,
+    fn: Callable[[Run], dict] = execute,
+) -> SweepSummary:
     """Run every unfinished run of ``design``, writing each part as soon as it lands.
 
     Args:
@@ -384,7 +424,14 @@ def run_sweep(design: Design, out: str | os.PathLike, *, workers: int | None = N
             failed += 1
         if on_result:
             on_result(run, row)
-    return SweepSummary(planned=planned, skipped=skipped, executed=ok + failed, ok=ok,
-                        failed=failed, wall_seconds=time.perf_counter() - t0, mode=mode,
-                        workers=None if scheduler and scheduler != LOCAL_DASK else workers,
-                        notes=tuple(notes))
+    return SweepSummary(
+        planned=planned,
+        skipped=skipped,
+        executed=ok + failed,
+        ok=ok,
+        failed=failed,
+        wall_seconds=time.perf_counter() - t0,
+        mode=mode,
+        workers=None if scheduler and scheduler != LOCAL_DASK else workers,
+        notes=tuple(notes),
+    )

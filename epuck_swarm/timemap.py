@@ -44,8 +44,15 @@ NEST_WINDOW = (100, 400)
 
 
 #: The half-full world of ``dense``: the cross-validation design's (designs/crossval.toml).
-DENSE: dict[str, Any] = {"algorithm": "desert_ant", "size": 50, "density": 0.5, "ratio": 0.5,
-         "distribution": "uniform", "tau": 0.8, "swarm_density": 0.5}
+DENSE: dict[str, Any] = {
+    "algorithm": "desert_ant",
+    "size": 50,
+    "density": 0.5,
+    "ratio": 0.5,
+    "distribution": "uniform",
+    "tau": 0.8,
+    "swarm_density": 0.5,
+}
 #: The steps of ``dense``: after the start block has emptied, before the near ground is bare.
 DENSE_WINDOW = (100, 600)
 #: ``dense`` counts loaded robots farther than this from their sink (cells): the way home,
@@ -107,13 +114,15 @@ def corridor(backend: str, length: int = 30) -> float:
     x = sinks[0].x0  # the corridor runs north from the P sink's first column
     items = np.full((size, size), Kind.NP, dtype=np.int8)
     items[:, :3] = 0  # the nest row and the start block stay free
-    items[x, :length + 3] = 0
+    items[x, : length + 3] = 0
     items[x, length + 3] = Kind.P  # the item the robot picks up at the corridor's end
     keep_start = {tuple(c) for c in start.tolist() if items[c[0], c[1]] == 0}
-    world = World(items=items, sinks=sinks,
-                  start_cells=np.array(sorted(keep_start), dtype=np.int32))
-    spec = RunSpec(algorithm="naive", backend=backend, size=size, swarm_density=1 / size,
-                   steps=10_000)
+    world = World(
+        items=items, sinks=sinks, start_cells=np.array(sorted(keep_start), dtype=np.int32)
+    )
+    spec = RunSpec(
+        algorithm="naive", backend=backend, size=size, swarm_density=1 / size, steps=10_000
+    )
     trial = Trial.build(spec, 0, world=world)
     _place_at(trial, x, length + 2)
     trial.backend.step([Action(heading=None, grip=Kind.P)])
@@ -190,16 +199,27 @@ def measure(backends=("grid", "continuous")) -> list[dict]:
     rows = []
     for backend in backends:
         spec = RunSpec(backend=backend)
-        rows.append({
-            "backend": backend,
-            "step_seconds": spec.engine().step_seconds(0.07) if backend == "continuous" else None,
-            "open": open_floor(backend),
-            "corridor": corridor(backend),
-            "nest": nest(backend),
-            "dense": dense(backend),
-        })
+        rows.append(
+            {
+                "backend": backend,
+                "step_seconds": spec.engine().step_seconds(0.07)
+                if backend == "continuous"
+                else None,
+                "open": open_floor(backend),
+                "corridor": corridor(backend),
+                "nest": nest(backend),
+                "dense": dense(backend),
+            }
+        )
     if "grid" in backends:
-        rows.append({"backend": GRID_NO_CORNER_CUTS, "step_seconds": None,
-                     "open": None, "corridor": None, "nest": None,
-                     "dense": dense("grid", params={"grid": {"cut_corners": False}})})
+        rows.append(
+            {
+                "backend": GRID_NO_CORNER_CUTS,
+                "step_seconds": None,
+                "open": None,
+                "corridor": None,
+                "nest": None,
+                "dense": dense("grid", params={"grid": {"cut_corners": False}}),
+            }
+        )
     return rows

@@ -51,8 +51,14 @@ class Trial:
     observer_seconds: float = 0.0
 
     @classmethod
-    def build(cls, spec: RunSpec, seed: int, world: World | None = None,
-              observers: Sequence[Observer] = (), n_robots: int | None = None) -> Trial:
+    def build(
+        cls,
+        spec: RunSpec,
+        seed: int,
+        world: World | None = None,
+        observers: Sequence[Observer] = (),
+        n_robots: int | None = None,
+    ) -> Trial:
         """Everything a run needs, derived from ``spec`` and ``seed`` alone.
 
         ``n_robots`` overrides the swarm size round(c Lambda) (benchmarks beyond c = 1).
@@ -62,7 +68,8 @@ class Trial:
         backend = make_backend(spec.backend, world, spec.engine(), n, seed)
         item_types = registry.initial_item_types(n, spec.tau, stream(seed, SWARM))
         controllers = registry.get(spec.algorithm).build_swarm(
-            spec.controller_params(), item_types, robot_streams(seed, n))
+            spec.controller_params(), item_types, robot_streams(seed, n)
+        )
         observers = list(observers)
         faults = spec.faults()
         if faults.active and not any(isinstance(o, FaultInjector) for o in observers):
@@ -73,8 +80,10 @@ class Trial:
         """One source step: sense, decide, act."""
         perceptions = self.backend.sense()
         t0 = time.perf_counter()
-        self.actions = [STOP if p is None else c.act(p)  # None: a destroyed robot
-                        for c, p in zip(self.controllers, perceptions, strict=True)]
+        self.actions = [
+            STOP if p is None else c.act(p)  # None: a destroyed robot
+            for c, p in zip(self.controllers, perceptions, strict=True)
+        ]
         self.controller_seconds += time.perf_counter() - t0
         self.backend.step(self.actions)
         self.t += 1
@@ -121,8 +130,10 @@ class Trial:
         for k in ITEM_KINDS:
             held = int(np.count_nonzero(carried == k))
             if held != b.ledger.carried[k]:
-                raise AssertionError(f"item accounting broken for {k.name}: robots carry "
-                                     f"{held}, the ledger says {b.ledger.carried[k]}")
+                raise AssertionError(
+                    f"item accounting broken for {k.name}: robots carry "
+                    f"{held}, the ledger says {b.ledger.carried[k]}"
+                )
 
     def disable(self, ids: Sequence[int]) -> None:
         """Destroy robots (fault injection): the backend stops sensing and moving them.
@@ -171,30 +182,45 @@ class TrialResult:
     def of(cls, trial: Trial, recorder: Recorder, wall: float) -> TrialResult:
         """Collect a finished trial's result."""
         led = trial.backend.ledger
-        extra: dict[str, Any] = {"world_meta": trial.world.meta,
-                                 "cell_size": trial.world.cell_size}
+        extra: dict[str, Any] = {"world_meta": trial.world.meta, "cell_size": trial.world.cell_size}
         injector = next((o for o in trial.observers if isinstance(o, FaultInjector)), None)
         if injector is not None:
             extra["fault_log"] = injector.log()
         return cls(
-            algorithm=trial.spec.algorithm, backend=trial.spec.backend, seed=trial.seed,
-            E_P=led.efficiency(Kind.P), E_NP=led.efficiency(Kind.NP),
+            algorithm=trial.spec.algorithm,
+            backend=trial.spec.backend,
+            seed=trial.seed,
+            E_P=led.efficiency(Kind.P),
+            E_NP=led.efficiency(Kind.NP),
             n_robots=trial.backend.n_robots,
-            items_P=led.initial[Kind.P], items_NP=led.initial[Kind.NP],
-            delivered_P=led.delivered[Kind.P], delivered_NP=led.delivered[Kind.NP],
-            step_seconds=trial.backend.step_seconds, wall_seconds=wall,
-            series=recorder.series, config=trial.spec.resolved() | extra,
-            motion=recorder.motion.summary(), measures=_measures(trial),
+            items_P=led.initial[Kind.P],
+            items_NP=led.initial[Kind.NP],
+            delivered_P=led.delivered[Kind.P],
+            delivered_NP=led.delivered[Kind.NP],
+            step_seconds=trial.backend.step_seconds,
+            wall_seconds=wall,
+            series=recorder.series,
+            config=trial.spec.resolved() | extra,
+            motion=recorder.motion.summary(),
+            measures=_measures(trial),
         )
 
     def final(self) -> dict[str, Any]:
         """The per-run summary used in JSON output (the stuck map is left to result rows)."""
         motion = {k: v for k, v in self.motion.items() if k not in MAP_KEYS}
-        return {"seed": self.seed, "E_P": self.E_P, "E_NP": self.E_NP,
-                "delivered_P": self.delivered_P, "delivered_NP": self.delivered_NP,
-                "items_P": self.items_P, "items_NP": self.items_NP,
-                "n_robots": self.n_robots, "wall_seconds": self.wall_seconds, **motion,
-                **self.measures}
+        return {
+            "seed": self.seed,
+            "E_P": self.E_P,
+            "E_NP": self.E_NP,
+            "delivered_P": self.delivered_P,
+            "delivered_NP": self.delivered_NP,
+            "items_P": self.items_P,
+            "items_NP": self.items_NP,
+            "n_robots": self.n_robots,
+            "wall_seconds": self.wall_seconds,
+            **motion,
+            **self.measures,
+        }
 
 
 def _measures(trial: Trial) -> dict[str, Any]:
@@ -205,7 +231,8 @@ def _measures(trial: Trial) -> dict[str, Any]:
     return dict(spec.measures([getattr(c, "was", c) for c in trial.controllers]))
 
 
-def run_one(spec: RunSpec, seed: int, observers: Sequence[Observer] = (),
-            progress=None) -> TrialResult:
+def run_one(
+    spec: RunSpec, seed: int, observers: Sequence[Observer] = (), progress=None
+) -> TrialResult:
     """Build and run one trial."""
     return Trial.build(spec, seed, observers=observers).run(progress)

@@ -185,8 +185,15 @@ def load_world(path: str | os.PathLike, field_name: str = "world file") -> World
             header = json.loads(bytes(z["header"]).decode())
             items = np.array(z["items"], dtype=np.int8)
             start = np.array(z["start_cells"], dtype=np.int32)
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, zlib.error, UnicodeDecodeError,
-            EOFError):
+    except (
+        OSError,
+        ValueError,
+        KeyError,
+        zipfile.BadZipFile,
+        zlib.error,
+        UnicodeDecodeError,
+        EOFError,
+    ):
         raise ConfigError(field_name, str(path), "a readable epuck-swarm world file") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise ConfigError(field_name, str(path), "a file written by epuck-swarm world generate")

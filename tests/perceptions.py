@@ -23,19 +23,29 @@ def seen(kind: Kind, bearing: float = 0.0, distance: float = 3.0) -> Detection:
     return Detection(kind=kind, bearing=bearing, distance=distance)
 
 
-def dance_heard(offset=(10.0, 0.0), quality=0.9, kind=Kind.P, bearing=0.0,
-                distance=2.0) -> Message:
+def dance_heard(offset=(10.0, 0.0), quality=0.9, kind=Kind.P, bearing=0.0, distance=2.0) -> Message:
     """A dance broadcast heard from a sender at (bearing, distance)."""
     return Message(Dance(site_offset=offset, quality=quality, kind=kind), bearing, distance)
 
 
-def perceive(*, camera=(), loadable=(), carrying=Kind.NOTHING, position=(0.0, 0.0),
-             heading=0.0, sink_p=FAR_SINK, sink_np=FAR_SINK, proximity=None,
-             proximity_kinds=None, messages=()) -> Perception:
+def perceive(
+    *,
+    camera=(),
+    loadable=(),
+    carrying=Kind.NOTHING,
+    position=(0.0, 0.0),
+    heading=0.0,
+    sink_p=FAR_SINK,
+    sink_np=FAR_SINK,
+    proximity=None,
+    proximity_kinds=None,
+    messages=(),
+) -> Perception:
     """A Perception with quiet defaults: nothing seen, nothing near, far from both sinks."""
     return Perception(
         proximity=tuple(proximity) if proximity is not None else (0.0,) * 8,
-        proximity_kinds=tuple(proximity_kinds) if proximity_kinds is not None
+        proximity_kinds=tuple(proximity_kinds)
+        if proximity_kinds is not None
         else (Kind.NOTHING,) * 8,
         camera=tuple(camera),
         loadable=frozenset(loadable),

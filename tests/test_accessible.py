@@ -66,7 +66,7 @@ def test_blocked_sinks_reach_only_their_neighbours():
     items, sinks = blank()
     items[:, :] = Kind.NP
     for s in sinks:
-        items[s.x0:s.x1, s.y0:s.y1] = Kind.NOTHING
+        items[s.x0 : s.x1, s.y0 : s.y1] = Kind.NOTHING
     items[sinks[0].x0 - 1, 0] = Kind.P
     acc = accessible(items, sinks)
     width = sum(s.x1 - s.x0 for s in sinks)

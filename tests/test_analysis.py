@@ -17,13 +17,22 @@ from analysis.wins import compare, wins_losses
 
 def rows(**cols):
     n = max(len(v) for v in cols.values() if isinstance(v, list))
-    base = {"variant": "a", "size": 500, "density": 0.2, "ratio": 0.5,
-            "distribution": "uniform", "tau": 0.5, "swarm_density": 0.5, "E_NP": 0.5}
+    base = {
+        "variant": "a",
+        "size": 500,
+        "density": 0.2,
+        "ratio": 0.5,
+        "distribution": "uniform",
+        "tau": 0.5,
+        "swarm_density": 0.5,
+        "E_NP": 0.5,
+    }
     base.update(cols)
     return pd.DataFrame({k: v if isinstance(v, list) else [v] * n for k, v in base.items()})
 
 
 # --- efficiency -----------------------------------------------------------------------------
+
 
 def test_efficiency_means_skip_nan():
     df = rows(variant=["a", "a", "a", "b"], E_P=[0.2, 0.4, np.nan, 1.0])
@@ -35,6 +44,7 @@ def test_efficiency_means_skip_nan():
 
 # --- wins and losses ------------------------------------------------------------------------
 
+
 def test_compare_decides_by_one_sided_tests():
     lo, hi = [0.1, 0.2, 0.3, 0.4, 0.5], [0.6, 0.7, 0.8, 0.9, 1.0]
     assert compare(hi, lo) == 1
@@ -43,14 +53,17 @@ def test_compare_decides_by_one_sided_tests():
 
 
 def test_compare_ties_and_zero_efficiency_give_no_decision():
-    assert compare([0.0] * 5, [0.0] * 5) == 0          # all tied: p = 1
+    assert compare([0.0] * 5, [0.0] * 5) == 0  # all tied: p = 1
     assert compare([0.5] * 5, [0.5, 0.5, 0.5, 0.5, 0.6]) == 0
     assert compare([np.nan, np.nan], [0.1, 0.2]) == 0  # nothing finite on one side
 
 
 def test_wins_losses_percentages_by_hand():
-    lo, mid, hi = [0.1, 0.2, 0.3, 0.4, 0.5], [0.3, 0.35, 0.4, 0.45, 0.5], [0.9, 0.91, 0.92,
-                                                                             0.93, 0.94]
+    lo, mid, hi = (
+        [0.1, 0.2, 0.3, 0.4, 0.5],
+        [0.3, 0.35, 0.4, 0.45, 0.5],
+        [0.9, 0.91, 0.92, 0.93, 0.94],
+    )
     # cell 1: c beats a and b; a vs b undecided.  cell 2: a and c beat b; c ties with a.
     cell1 = rows(variant=["a"] * 5 + ["b"] * 5 + ["c"] * 5, E_P=lo + mid + hi, density=0.2)
     cell2 = rows(variant=["a"] * 5 + ["b"] * 5 + ["c"] * 5, E_P=hi + lo + hi, density=0.5)
@@ -63,7 +76,8 @@ def test_wins_losses_percentages_by_hand():
     assert t.loc["c", "wins_pct"] == 75.0 and t.loc["b", "losses_pct"] == 75.0
     assert len(res.pairs) == 6
     assert res.pairs.loc[0, "A12"] == pytest.approx(
-        sum((x > y) + 0.5 * (x == y) for x in lo for y in mid) / 25)
+        sum((x > y) + 0.5 * (x == y) for x in lo for y in mid) / 25
+    )
 
 
 def test_wins_losses_skip_r0_and_missing_cells():
@@ -76,6 +90,7 @@ def test_wins_losses_skip_r0_and_missing_cells():
 
 
 # --- flexibility ----------------------------------------------------------------------------
+
 
 def test_flexibility_formula_by_hand():
     # Z: rows tau 0.2, 0.8; columns r 0.25, 0.75
@@ -90,9 +105,11 @@ def test_flexibility_formula_by_hand():
 
 
 def test_flexibility_from_runs_skips_r0_and_averages_runs():
-    df = rows(tau=[0.2, 0.2, 0.2, 0.8, 0.8, 0.2, 0.2],
-              ratio=[0.25, 0.25, 0.75, 0.25, 0.75, 0.0, 0.0],
-              E_P=[0.7, 0.9, 0.2, 0.4, 0.5, np.nan, np.nan])
+    df = rows(
+        tau=[0.2, 0.2, 0.2, 0.8, 0.8, 0.2, 0.2],
+        ratio=[0.25, 0.25, 0.75, 0.25, 0.75, 0.0, 0.0],
+        E_P=[0.7, 0.9, 0.2, 0.4, 0.5, np.nan, np.nan],
+    )
     res = flexibility(df, "ratio")
     assert list(res.matrix.columns) == [0.25, 0.75]  # r = 0 gone
     assert res.value == pytest.approx((0.75 + 0.2) / 2)
@@ -110,7 +127,7 @@ def test_flexibility_zero_best_efficiency_is_undefined_and_left_out():
     z = pd.DataFrame([[0.0, 0.4], [0.0, 0.2]], index=[0.2, 0.8], columns=[0.25, 0.75])
     res = flexibility_from_matrix(z)
     assert math.isnan(res.per_level[0.25])
-    assert res.per_level[0.75] == pytest.approx(0.4 / 0.4)   # (0 + |0.4 - 0|)/0.4
+    assert res.per_level[0.75] == pytest.approx(0.4 / 0.4)  # (0 + |0.4 - 0|)/0.4
     assert res.value == pytest.approx(1.0)
     assert any("division by zero" in n for n in res.notes)
 
@@ -118,15 +135,17 @@ def test_flexibility_zero_best_efficiency_is_undefined_and_left_out():
 def test_flexibility_missing_cells_are_skipped_and_listed():
     z = pd.DataFrame([[0.8, np.nan], [0.4, 0.5]], index=[0.2, 0.8], columns=[0.25, 0.75])
     res = flexibility_from_matrix(z)
-    assert res.per_level[0.25] == pytest.approx(0.0)   # |0.8 - NaN| skipped
+    assert res.per_level[0.25] == pytest.approx(0.0)  # |0.8 - NaN| skipped
     assert res.per_level[0.75] == pytest.approx(0.1 / 0.5)
     assert any("1 missing cells" in n for n in res.notes)
-    planned = flexibility(rows(tau=[0.2], ratio=[0.25], E_P=[0.5]), "ratio",
-                          taus=[0.2, 0.8], levels=[0.25, 0.75])
+    planned = flexibility(
+        rows(tau=[0.2], ratio=[0.25], E_P=[0.5]), "ratio", taus=[0.2, 0.8], levels=[0.25, 0.75]
+    )
     assert planned.matrix.shape == (2, 2) and math.isnan(planned.per_level[0.75])
 
 
 # --- scalability ----------------------------------------------------------------------------
+
 
 def test_swarm_scalability_formula_and_ratio():
     df = rows(swarm_density=[0.1, 0.1, 0.5, 1.0], E_P=[0.1, 0.3, 0.4, 0.6])
@@ -145,7 +164,7 @@ def test_problem_scalability_expected_line_and_size_choice():
     res = scalability(df, "density")
     t = res.table.set_index("density")
     assert t["reference"].tolist() == pytest.approx([1.0, 0.4])
-    assert res.value == pytest.approx(-0.5)          # only Lambda = 500 rows used
+    assert res.value == pytest.approx(-0.5)  # only Lambda = 500 rows used
     small = rows(size=[50, 100], E_P=[0.1, 0.2])
     assert choose_size(small)[0] == 100 and "largest" in choose_size(small)[1][0]
 
@@ -154,16 +173,17 @@ def test_scalability_zero_reference_and_missing_levels():
     zero = scalability(rows(swarm_density=[0.1, 0.5], E_P=[0.0, 0.3]), "swarm_density")
     assert math.isnan(zero.value) and zero.table["S_i"].isna().all()
     assert any("division by zero" in n for n in zero.notes)
-    gap = scalability(rows(swarm_density=[0.5, 1.0], E_P=[0.2, 0.4]), "swarm_density",
-                      levels=[0.1, 0.5, 1.0])
+    gap = scalability(
+        rows(swarm_density=[0.5, 1.0], E_P=[0.2, 0.4]), "swarm_density", levels=[0.1, 0.5, 1.0]
+    )
     assert gap.value == pytest.approx(1.0)
     assert any("0.1 has no runs" in n for n in gap.notes)
-    r0 = scalability(rows(swarm_density=[0.1, 0.5, 0.5], E_P=[0.2, 0.4, np.nan]),
-                     "swarm_density")
+    r0 = scalability(rows(swarm_density=[0.1, 0.5, 0.5], E_P=[0.2, 0.4, np.nan]), "swarm_density")
     assert r0.value == pytest.approx(1.0) and any("r = 0" in n for n in r0.notes)
 
 
 # --- behaviour ------------------------------------------------------------------------------
+
 
 def series_rows(budgets=True):
     df = rows(variant=["hb", "hb"], E_P=[0.5, 0.7])
@@ -195,18 +215,27 @@ def test_budgets_present_and_absent():
 
 # --- frames, missing cells, the report ------------------------------------------------------
 
+
 def test_tidy_from_result_columns_and_variants():
-    raw = pd.DataFrame({"algorithm": ["honey_bee", "naive"], "factor.size": [50, 50],
-                        "cfg.density": [0.2, 0.2], "factor.param.honey_bee.t_wait": [300, None],
-                        "E_P": [0.1, 0.2]})
+    raw = pd.DataFrame(
+        {
+            "algorithm": ["honey_bee", "naive"],
+            "factor.size": [50, 50],
+            "cfg.density": [0.2, 0.2],
+            "factor.param.honey_bee.t_wait": [300, None],
+            "E_P": [0.1, 0.2],
+        }
+    )
     df = tidy(raw)
     assert df["size"].tolist() == [50, 50] and df["density"].tolist() == [0.2, 0.2]
     assert df["variant"].tolist() == ["honey_bee (t_wait=300)", "naive"]
 
 
 def test_missing_cells_lists_short_configurations():
-    canon = ['{"factors":{"size":50},"record_every":200,"steps":10}',
-             '{"factors":{"size":100},"record_every":200,"steps":10}']
+    canon = [
+        '{"factors":{"size":50},"record_every":200,"steps":10}',
+        '{"factors":{"size":100},"record_every":200,"steps":10}',
+    ]
     done = pd.DataFrame({"design_config": [canon[0], canon[0], canon[1]]})
     miss = missing_cells(planned_cells(canon), done, runs=2)
     assert miss["size"].tolist() == [100] and miss["runs_done"].tolist() == [1]
@@ -214,9 +243,13 @@ def test_missing_cells_lists_short_configurations():
 
 def test_report_on_partial_results(tmp_path):
     lo, hi = [0.1, 0.2, 0.3, 0.4, 0.5], [0.6, 0.7, 0.8, 0.9, 1.0]
-    df = pd.concat([rows(variant=["a"] * 5 + ["b"] * 5, E_P=lo + hi, algorithm="x"),
-                    rows(variant=["a"], E_P=[np.nan], ratio=0.0, algorithm="x")],
-                   ignore_index=True)
+    df = pd.concat(
+        [
+            rows(variant=["a"] * 5 + ["b"] * 5, E_P=lo + hi, algorithm="x"),
+            rows(variant=["a"], E_P=[np.nan], ratio=0.0, algorithm="x"),
+        ],
+        ignore_index=True,
+    )
     canon = ['{"factors":{"size":50},"record_every":200,"steps":10}']
     path = build_report(df, tmp_path, planned=canon, runs=5)
     text = path.read_text()

@@ -12,7 +12,8 @@ def test_a_continuous_point_has_the_window_split_and_floor():
     row = run_point(Point("continuous", "honey_bee", 20, 0.3, 10, steps=3, warmup=2))
     assert row["window_steps"] == [2, 5] and row["ticks"] == 21
     assert row["floor_seconds"] > 0 and row["floor_ratio"] == pytest.approx(
-        row["seconds_per_tick"] / row["floor_seconds"])
+        row["seconds_per_tick"] / row["floor_seconds"]
+    )
     shares = [v for k, v in row.items() if k.endswith("_share")]
     assert sum(shares) == pytest.approx(1.0, abs=1e-6)
     assert row["observers_share"] > 0  # the Recorder is timed with the rest
@@ -32,8 +33,27 @@ def test_more_robots_than_the_start_block_start_near_the_nest():
 
 
 def test_bench_json_and_bad_backend(capsys):
-    assert main(["bench", "--backend", "grid", "--size", "16", "--density", "0.2",
-                 "--robots", "8", "--ticks", "5", "--warmup", "1", "--json"]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--backend",
+                "grid",
+                "--size",
+                "16",
+                "--density",
+                "0.2",
+                "--robots",
+                "8",
+                "--ticks",
+                "5",
+                "--warmup",
+                "1",
+                "--json",
+            ]
+        )
+        == 0
+    )
     rows = json.loads(capsys.readouterr().out)
     assert rows[0]["window_steps"] == [1, 6] and "floor_ratio" in rows[0]
     assert main(["bench", "--backend", "quantum"]) == 2

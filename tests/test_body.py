@@ -15,13 +15,16 @@ from tests.helpers import hand_world, place
 
 SIZE = 20
 #: A straight dead end one cell wide: items fill y >= 4 except column 10 up to y = 12.
-TUNNEL = {(x, y): Kind.NP for x in range(SIZE) for y in range(4, SIZE)
-          if not (x == 10 and y <= 12)}
+TUNNEL = {(x, y): Kind.NP for x in range(SIZE) for y in range(4, SIZE) if not (x == 10 and y <= 12)}
 #: The same with a bend: up column 10 to y = 8, then west along row 8 to x = 6. (A pocket
 #: whose way out leads away from home by more than 90 degrees is a local minimum of beacon
 #: homing with local avoidance, on both backends: the robot cannot know it must go away.)
-BENT = {(x, y): Kind.NP for x in range(SIZE) for y in range(4, SIZE)
-        if not ((x == 10 and y <= 8) or (y == 8 and 6 <= x <= 10))}
+BENT = {
+    (x, y): Kind.NP
+    for x in range(SIZE)
+    for y in range(4, SIZE)
+    if not ((x == 10 and y <= 8) or (y == 8 and 6 <= x <= 10))
+}
 #: Steps allowed to back out of the straight 9-cell tunnel and deliver 3 cells further.
 TUNNEL_STEPS = 20
 
@@ -178,8 +181,12 @@ def _head_on(backoff_after: int, steps: int) -> np.ndarray:
         pose = b.poses()
         # each keeps heading for a point beyond the other, in world terms
         goals = ((14.5, 10.5), (1.5, 10.5))
-        b.step([Action(heading=math.atan2(gy - pose[i, 1], gx - pose[i, 0]) - pose[i, 2])
-                for i, (gx, gy) in enumerate(goals)])
+        b.step(
+            [
+                Action(heading=math.atan2(gy - pose[i, 1], gx - pose[i, 0]) - pose[i, 2])
+                for i, (gx, gy) in enumerate(goals)
+            ]
+        )
     return b.poses()
 
 
@@ -196,11 +203,18 @@ def test_robots_pressed_head_on_back_off_and_pass_each_other():
     assert passed[0, 0] > 9.5 and passed[1, 0] < 6.5, passed  # each beyond the other's start
 
 
-@pytest.mark.parametrize("name, value", [
-    ("backoff_after", -1), ("backoff_after", 2.0), ("backoff_after", True),
-    ("backoff_steps", 1001), ("still_distance", 0), ("still_distance", 1.5),
-    ("still_distance", True),
-])
+@pytest.mark.parametrize(
+    "name, value",
+    [
+        ("backoff_after", -1),
+        ("backoff_after", 2.0),
+        ("backoff_after", True),
+        ("backoff_steps", 1001),
+        ("still_distance", 0),
+        ("still_distance", 1.5),
+        ("still_distance", True),
+    ],
+)
 def test_the_back_off_parameters_are_validated(name, value):
     with pytest.raises(ConfigError, match=f"navigation.{name}"):
         engine_with({"navigation": {name: value}})

@@ -41,16 +41,26 @@ from epuck_swarm.viz.scene import KIND_COLORS, WEB_PORT
 
 CHROMIUM = Path(os.environ.get("EPUCK_CHROMIUM", "/usr/bin/chromium"))
 CHROMEDRIVER = Path(os.environ.get("EPUCK_CHROMEDRIVER", "/usr/bin/chromedriver"))
-ARTIFACTS = Path(os.environ.get("EPUCK_TEST_ARTIFACTS",
-                                Path(__file__).resolve().parents[1] / "test-artifacts"))
+ARTIFACTS = Path(
+    os.environ.get("EPUCK_TEST_ARTIFACTS", Path(__file__).resolve().parents[1] / "test-artifacts")
+)
 #: rerun's default gRPC port, which ``serve`` uses.
 GRPC_PORT = 9876
 #: Headless Chromium on a machine with no GPU, no display and no network: no sandbox (root),
 #: software WebGL allowed for this trusted local page, nothing fetched in the background.
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-         "--disable-dev-shm-usage", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--window-size=800,500")
+FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-dev-shm-usage",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--window-size=800,500",
+)
 #: Seconds to wait for: the run to be served, the page to load, data and a drawn arena.
 SERVE_TIMEOUT, LOAD_TIMEOUT, DATA_TIMEOUT, DRAW_TIMEOUT = 120, 60, 90, 150
 #: The recording of the run below is about 140 kB; a stream that only opened sends far less.
@@ -60,8 +70,10 @@ COLOR_TOLERANCE, MIN_ITEM_PIXELS = 40, 300
 
 
 def _missing(what: str) -> None:
-    pytest.fail(f"{what} is missing: the web viewer cannot be checked in a browser "
-                "(apt-get install chromium chromium-driver; pip install -e '.[test,viz]')")
+    pytest.fail(
+        f"{what} is missing: the web viewer cannot be checked in a browser "
+        "(apt-get install chromium chromium-driver; pip install -e '.[test,viz]')"
+    )
 
 
 def _require():
@@ -92,8 +104,12 @@ class Served:
     def __init__(self, *args: str):
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "epuck_swarm", "run", *args, "--rerun", "serve"],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-            text=True, preexec_fn=_default_sigint)
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            preexec_fn=_default_sigint,
+        )
         self.lines: queue.Queue[str] = queue.Queue()
         self.err: list[str] = []
         threading.Thread(target=self._read, daemon=True).start()
@@ -116,8 +132,10 @@ class Served:
             m = re.search(r"web viewer at (\S+)", line)
             if m:
                 return m.group(1)
-        pytest.fail(f"no viewer URL from the served run (exit {self.proc.poll()}): "
-                    f"{''.join(self.err)[-800:]}")
+        pytest.fail(
+            f"no viewer URL from the served run (exit {self.proc.poll()}): "
+            f"{''.join(self.err)[-800:]}"
+        )
 
     def stop(self) -> int:
         """Ctrl-C, as a user stops ``serve``; the exit code."""
@@ -168,9 +186,12 @@ class Network:
                 r["failed"] = p.get("errorText")
 
     def to(self, port: int, path: str = "") -> list[dict]:
-        return [r for r in self.requests.values()
-                if re.match(rf"https?://(127\.0\.0\.1|localhost):{port}/", r["url"])
-                and path in r["url"]]
+        return [
+            r
+            for r in self.requests.values()
+            if re.match(rf"https?://(127\.0\.0\.1|localhost):{port}/", r["url"])
+            and path in r["url"]
+        ]
 
 
 def _wait(cond, timeout: float, every: float = 0.5):
@@ -218,8 +239,7 @@ def test_web_viewer_loads_and_streams_the_run(tmp_path):
     def lap(name):
         found["seconds"][name] = round(time.monotonic() - t0, 1)
 
-    served = Served("--backend", "grid", "--size", "20", "--steps", "30", "--seed", "3",
-                    "--quiet")
+    served = Served("--backend", "grid", "--size", "20", "--steps", "30", "--seed", "3", "--quiet")
     driver = None
     try:
         # The browser starts while the run runs: both take seconds.
@@ -236,9 +256,12 @@ def test_web_viewer_loads_and_streams_the_run(tmp_path):
         assert url.startswith(f"http://localhost:{WEB_PORT}/?url=")
         driver.get(url)
         assert driver.title == "Rerun Viewer"
-        canvas = _wait(lambda: driver.execute_script(
-            "return document.readyState === 'complete' && !!document.querySelector('canvas')"),
-            LOAD_TIMEOUT)
+        canvas = _wait(
+            lambda: driver.execute_script(
+                "return document.readyState === 'complete' && !!document.querySelector('canvas')"
+            ),
+            LOAD_TIMEOUT,
+        )
         assert canvas, "the viewer page has no canvas"
         lap("page")
 
@@ -272,14 +295,19 @@ def test_web_viewer_loads_and_streams_the_run(tmp_path):
             assert drawn, f"WebGL works but the arena was not drawn: {found['item_pixels']}"
         else:
             (ARTIFACTS / "web_viewer.png").write_bytes(driver.get_screenshot_as_png())
-            warnings.warn("WebGL cannot render in this browser: the web viewer's page and "
-                          "its data stream were checked, not the drawing", stacklevel=1)
+            warnings.warn(
+                "WebGL cannot render in this browser: the web viewer's page and "
+                "its data stream were checked, not the drawing",
+                stacklevel=1,
+            )
     finally:
         (ARTIFACTS / "web_viewer.json").write_text(json.dumps(found, indent=1, default=str))
         if driver is not None:
             driver.quit()
         code = served.stop()
     assert code == 0, f"serve did not stop cleanly on Ctrl-C: {''.join(served.err)[-800:]}"
-    print(f"web viewer: WebGL {found.get('renderer') or found.get('webgl')}; "
-          f"{sum(r['bytes'] for r in found['stream'])} bytes streamed; "
-          f"screenshot {ARTIFACTS / 'web_viewer.png'}")
+    print(
+        f"web viewer: WebGL {found.get('renderer') or found.get('webgl')}; "
+        f"{sum(r['bytes'] for r in found['stream'])} bytes streamed; "
+        f"screenshot {ARTIFACTS / 'web_viewer.png'}"
+    )

@@ -11,20 +11,24 @@ from epuck_swarm.cli import main
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "epuck_swarm", *args], capture_output=True,
-                          text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "epuck_swarm", *args], capture_output=True, text=True, timeout=120
+    )
 
 
-@pytest.mark.parametrize("args,field", [
-    (["--density", "1.5"], "--density"),
-    (["--algorithm", "foo"], "--algorithm"),
-    (["--size", "0"], "--size"),
-    (["--ratio", "-0.1"], "--ratio"),
-    (["--backend", "quantum"], "--backend"),
-    (["--param", "navigation.depth=-1"], "navigation.depth"),
-    (["--param", "nonsense"], "--param"),
-    (["/nonexistent/world.npz"], "SOURCE"),
-])
+@pytest.mark.parametrize(
+    "args,field",
+    [
+        (["--density", "1.5"], "--density"),
+        (["--algorithm", "foo"], "--algorithm"),
+        (["--size", "0"], "--size"),
+        (["--ratio", "-0.1"], "--ratio"),
+        (["--backend", "quantum"], "--backend"),
+        (["--param", "navigation.depth=-1"], "navigation.depth"),
+        (["--param", "nonsense"], "--param"),
+        (["/nonexistent/world.npz"], "SOURCE"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(args, field, capsys):
     assert main(["run", "--steps", "5", "--quiet", *args]) == 2
     err = capsys.readouterr().err.strip()
@@ -50,18 +54,46 @@ def test_argparse_errors_are_one_line(capsys):
 
 def test_json_output_and_parquet(tmp_path, capsys):
     out = tmp_path / "runs.parquet"
-    code = main(["run", "--size", "12", "--density", "0.2", "--steps", "60", "--record-every",
-                 "20", "--runs", "2", "--seed", "7", "--json", "--out", str(out)])
+    code = main(
+        [
+            "run",
+            "--size",
+            "12",
+            "--density",
+            "0.2",
+            "--steps",
+            "60",
+            "--record-every",
+            "20",
+            "--runs",
+            "2",
+            "--seed",
+            "7",
+            "--json",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     captured = capsys.readouterr()
     doc = json.loads(captured.out)
-    for key in ("algorithm", "backend", "seeds", "E_P", "E_NP", "runs", "series", "config",
-                "step_seconds", "wall_seconds"):
+    for key in (
+        "algorithm",
+        "backend",
+        "seeds",
+        "E_P",
+        "E_NP",
+        "runs",
+        "series",
+        "config",
+        "step_seconds",
+        "wall_seconds",
+    ):
         assert key in doc
     assert doc["seeds"] == [7, 8]
     assert doc["series"]["t"] == [0, 20, 40, 60]
     assert set(doc["series"]) >= {"t", "E_P", "E_NP", "tau"}
-    assert doc["step_seconds"] == pytest.approx((1 + 2 ** 0.5) / 2 * 0.07 / 0.1)
+    assert doc["step_seconds"] == pytest.approx((1 + 2**0.5) / 2 * 0.07 / 0.1)
     for key in ("stuck_share", "pickups_per_robot_step", "failed_grips", "round_trip_steps"):
         assert key in doc and all(key in r for r in doc["runs"])
     assert 0 <= doc["stuck_share"] <= 1 and doc["failed_grips"] >= 0
@@ -69,8 +101,14 @@ def test_json_output_and_parquet(tmp_path, capsys):
     assert captured.err == ""  # no progress bar with --json
     frame = pd.read_parquet(out)
     assert len(frame) == 2 and list(frame["seed"]) == [7, 8]
-    assert {"stuck_share", "pickups_per_robot_step", "failed_grips", "round_trip_steps",
-            "stuck_cells", "stuck_counts"} <= set(frame.columns)
+    assert {
+        "stuck_share",
+        "pickups_per_robot_step",
+        "failed_grips",
+        "round_trip_steps",
+        "stuck_cells",
+        "stuck_counts",
+    } <= set(frame.columns)
     assert list(frame["series.t"].iloc[0]) == [0, 20, 40, 60]
 
 
@@ -104,11 +142,30 @@ def test_a_crashing_trial_is_one_line_naming_seed_and_report(tmp_path, monkeypat
                 raise ZeroDivisionError("a bug in the controller")
             return STOP
 
-    monkeypatch.setitem(registry._REGISTRY, "buggy", registry.ControllerSpec(
-        "buggy", Params, lambda prm, kinds, rngs: [Buggy(k) for k in kinds]))
+    monkeypatch.setitem(
+        registry._REGISTRY,
+        "buggy",
+        registry.ControllerSpec(
+            "buggy", Params, lambda prm, kinds, rngs: [Buggy(k) for k in kinds]
+        ),
+    )
     monkeypatch.setenv("EPUCK_SWARM_CRASH_DIR", str(tmp_path))
-    code = main(["run", "--algorithm", "buggy", "--backend", "grid", "--size", "12",
-                 "--steps", "10", "--seed", "41", "--quiet"])
+    code = main(
+        [
+            "run",
+            "--algorithm",
+            "buggy",
+            "--backend",
+            "grid",
+            "--size",
+            "12",
+            "--steps",
+            "10",
+            "--seed",
+            "41",
+            "--quiet",
+        ]
+    )
     assert code == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err

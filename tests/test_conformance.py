@@ -86,8 +86,13 @@ def test_grip_in_reach_takes_the_item(backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize("item,grip", [((11, 10), Kind.P),  # a free cell between: no reach
-                                       ((10, 10), Kind.NP)])  # in reach, the other kind
+@pytest.mark.parametrize(
+    "item,grip",
+    [
+        ((11, 10), Kind.P),  # a free cell between: no reach
+        ((10, 10), Kind.NP),
+    ],
+)  # in reach, the other kind
 def test_a_failed_grip_takes_nothing(backend, item, grip):
     b = scene(backend, [(9, 10, 0)], {item: Kind.P})
     p = b.sense()[0]
@@ -99,8 +104,7 @@ def test_a_failed_grip_takes_nothing(backend, item, grip):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("where", ["behind", "diagonal"])
-def test_the_gripper_reaches_round_on_the_grid_and_ahead_in_the_continuous_world(backend,
-                                                                                   where):
+def test_the_gripper_reaches_round_on_the_grid_and_ahead_in_the_continuous_world(backend, where):
     """contract.py, Perception.loadable: any neighbour on the grid, the front one otherwise."""
     item = {"behind": (8, 10), "diagonal": (10, 11)}[where]
     b = scene(backend, [(9, 10, 0)], {item: Kind.NP})
@@ -132,8 +136,13 @@ def test_offload_at_its_own_sink_counts(backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize("kind,y", [(Kind.NP, 1),  # at the P sink with an NP item
-                                    (Kind.P, 2)])  # two rows away from the P sink
+@pytest.mark.parametrize(
+    "kind,y",
+    [
+        (Kind.NP, 1),  # at the P sink with an NP item
+        (Kind.P, 2),
+    ],
+)  # two rows away from the P sink
 def test_offload_elsewhere_is_refused(backend, kind, y):
     b = _carrying(backend, kind, y)
     p = b.sense()[0]
@@ -185,8 +194,7 @@ def test_a_destroyed_robot_neither_hears_nor_sends(backend):
     b = scene(backend, [(10, 10, 0), (10, 12, 0), (10, 14, 0)])
     b.disable([1])
     b.sense()
-    b.step([Action(heading=None, broadcast=Token()), Action(heading=None, broadcast=Token()),
-            STOP])
+    b.step([Action(heading=None, broadcast=Token()), Action(heading=None, broadcast=Token()), STOP])
     ps = b.sense()
     assert ps[1] is None
     (m,) = ps[2].messages  # only robot 0's: robot 1's broadcast was ignored
@@ -195,8 +203,13 @@ def test_a_destroyed_robot_neither_hears_nor_sends(backend):
 
 # --------------------------------------------------------------------- motion
 @pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize("robot,items", [((9, 10, 0), {(10, 10): Kind.NP}),  # an item ahead
-                                         ((0, 10, 4), {})])  # the west wall ahead
+@pytest.mark.parametrize(
+    "robot,items",
+    [
+        ((9, 10, 0), {(10, 10): Kind.NP}),  # an item ahead
+        ((0, 10, 4), {}),
+    ],
+)  # the west wall ahead
 def test_a_blocked_move_never_enters_the_obstacle(backend, robot, items):
     """contract.py, Action.heading: the grid refuses the move; the body stops at contact."""
     b = scene(backend, [robot], items)
@@ -265,8 +278,10 @@ def test_camera_occlusion_and_range(backend):
     b = scene(backend, [(5, 10, 0)], items)
     cam = b.sense()[0].camera
     seen = [(d.kind, round(d.distance, 6), round(d.bearing, 6)) for d in cam]
-    assert seen == [(Kind.P, 2.0, 0.0),  # in line, nearest
-                    (Kind.NP, round(math.hypot(2, 3), 6), round(math.atan2(3, 2), 6))]
+    assert seen == [
+        (Kind.P, 2.0, 0.0),  # in line, nearest
+        (Kind.NP, round(math.hypot(2, 3), 6), round(math.atan2(3, 2), 6)),
+    ]
     # not seen: the NP item straight behind the P one, and the P item 6 cells north (range 5)
 
 

@@ -134,8 +134,9 @@ def test_camera_occlusion():
 
 def test_camera_range_and_cone():
     items = {(11, 10): Kind.P, (4, 10): Kind.NP}
-    b = ContinuousBackend(hand_world(20, items), engine_with({"sensors": {"camera_fov": 1.0}}),
-                          1, seed=1)
+    b = ContinuousBackend(
+        hand_world(20, items), engine_with({"sensors": {"camera_fov": 1.0}}), 1, seed=1
+    )
     place(b, 0, 5.5, 10.5, 0.0)
     kinds = {d.kind for d in b.sense()[0].camera}
     assert Kind.NP not in kinds  # behind, outside the forward cone
@@ -208,8 +209,13 @@ def test_naive_swarm_delivers_both_kinds():
 
 
 def test_odometry_noise_makes_pi_drift():
-    spec = RunSpec(size=30, density=0.02, swarm_density=0.1, steps=200,
-                   params={"physics": {"odometry_noise": 0.05}})
+    spec = RunSpec(
+        size=30,
+        density=0.02,
+        swarm_density=0.1,
+        steps=200,
+        params={"physics": {"odometry_noise": 0.05}},
+    )
     trial = Trial.build(spec, 5)
     start = trial.backend.poses()[:, :2].copy()
     for _ in range(spec.steps):

@@ -79,8 +79,9 @@ def test_both_backends_run_the_same_seeds(compared):
     out, _ = compared
     df = read_results(out)
     assert set(df["backend"]) == {"grid", "continuous"} and df["run_id"].is_unique
-    seeds = df.pivot_table(index=["factor.algorithm", "factor.tau"], columns="backend",
-                           values="seed", aggfunc="first")
+    seeds = df.pivot_table(
+        index=["factor.algorithm", "factor.tau"], columns="backend", values="seed", aggfunc="first"
+    )
     assert (seeds["grid"] == seeds["continuous"]).all()
     assert seeds["grid"].nunique() == len(seeds)  # configurations still differ
     assert 'same_seeds = ["backend"]' in (out / "design.toml").read_text()
@@ -115,12 +116,15 @@ def test_the_report_adds_the_comparison(compared, tmp_path):
     assert (tmp_path / "disagreeing_configurations.csv").is_file()
 
 
-@pytest.mark.parametrize("extra, field", [
-    ([], "--out"),
-    (["--out", "X", "--runs", "3"], "--runs"),
-    (["--out", "X", "--param", "naive.t_load=5"], "--param"),
-    (["--out", "X", "--workers", "0"], "--workers"),
-])
+@pytest.mark.parametrize(
+    "extra, field",
+    [
+        ([], "--out"),
+        (["--out", "X", "--runs", "3"], "--runs"),
+        (["--out", "X", "--param", "naive.t_load=5"], "--param"),
+        (["--out", "X", "--workers", "0"], "--workers"),
+    ],
+)
 def test_bad_design_flags_are_one_line_errors(tiny, tmp_path, extra, field, capsys):
     extra = [str(tmp_path / "o") if a == "X" else a for a in extra]
     assert main(["compare", str(tiny), *extra]) == 2
@@ -144,26 +148,37 @@ def _frame(means: dict[tuple[str, str, str], list[float]]) -> pd.DataFrame:
     rows = []
     for (backend, algorithm, dist), values in means.items():
         for v in values:
-            rows.append({"backend": backend, "algorithm": algorithm, "distribution": dist,
-                         "tau": 0.5, "E_P": v, "E_NP": 0.1, "step_seconds": 1.0,
-                         "config_json": json.dumps({"physics": {"step_cells": 1.2,
-                                                                "cruise_speed": 0.1},
-                                                    "cell_size": 0.07})})
+            rows.append(
+                {
+                    "backend": backend,
+                    "algorithm": algorithm,
+                    "distribution": dist,
+                    "tau": 0.5,
+                    "E_P": v,
+                    "E_NP": 0.1,
+                    "step_seconds": 1.0,
+                    "config_json": json.dumps(
+                        {"physics": {"step_cells": 1.2, "cruise_speed": 0.1}, "cell_size": 0.07}
+                    ),
+                }
+            )
     return tidy(pd.DataFrame(rows))
 
 
 def test_order_agreement_and_rank_correlation_on_known_numbers():
     # uniform: both backends say honey bee > naive; gaussian: the continuous reverses it.
-    df = _frame({
-        ("grid", "honey_bee", "uniform"): [0.8, 0.9, 0.85, 0.88],
-        ("grid", "naive", "uniform"): [0.3, 0.35, 0.32, 0.31],
-        ("grid", "honey_bee", "gaussian"): [0.7, 0.72, 0.71, 0.69],
-        ("grid", "naive", "gaussian"): [0.2, 0.22, 0.21, 0.19],
-        ("continuous", "honey_bee", "uniform"): [0.6, 0.62, 0.61, 0.63],
-        ("continuous", "naive", "uniform"): [0.3, 0.31, 0.29, 0.3],
-        ("continuous", "honey_bee", "gaussian"): [0.1, 0.12, 0.11, 0.09],
-        ("continuous", "naive", "gaussian"): [0.2, 0.21, 0.19, 0.2],
-    })
+    df = _frame(
+        {
+            ("grid", "honey_bee", "uniform"): [0.8, 0.9, 0.85, 0.88],
+            ("grid", "naive", "uniform"): [0.3, 0.35, 0.32, 0.31],
+            ("grid", "honey_bee", "gaussian"): [0.7, 0.72, 0.71, 0.69],
+            ("grid", "naive", "gaussian"): [0.2, 0.22, 0.21, 0.19],
+            ("continuous", "honey_bee", "uniform"): [0.6, 0.62, 0.61, 0.63],
+            ("continuous", "naive", "uniform"): [0.3, 0.31, 0.29, 0.3],
+            ("continuous", "honey_bee", "gaussian"): [0.1, 0.12, 0.11, 0.09],
+            ("continuous", "naive", "gaussian"): [0.2, 0.21, 0.19, 0.2],
+        }
+    )
     cv = cross_validation(df)
     assert cv.summary["order_cases"] == 2 and cv.summary["order_agreement"] == 0.5
     assert cv.summary["spearman_E_P"] == pytest.approx(0.4)  # ranks 4,2,3,1 against 4,3,1,2

@@ -41,7 +41,9 @@ def homing(kind=Kind.P, site=(12.0, 5.0), **changes) -> DesertAnt:
 def test_starts_exploring_as_a_forager_with_its_type():
     swarm = build_swarm(PARAMS, [Kind.P, Kind.NP], [rng(1), rng(2)])
     assert [(a.state, a.role, a.item_type) for a in swarm] == [
-        ("explore", "forager", Kind.P), ("explore", "forager", Kind.NP)]
+        ("explore", "forager", Kind.P),
+        ("explore", "forager", Kind.NP),
+    ]
 
 
 def test_explore_is_a_random_walk_that_ignores_other_item_types():
@@ -76,8 +78,9 @@ def test_a_state_change_takes_effect_on_the_next_step_only():
 def test_load_grips_and_memorises_the_pi_vector():
     a = ant(Kind.P)
     a.act(perceive(camera=[seen(Kind.P)]))
-    act = a.act(perceive(camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P],
-                         position=(7.0, -3.0)))
+    act = a.act(
+        perceive(camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P], position=(7.0, -3.0))
+    )
     assert act == Action(heading=None, grip=Kind.P)
     assert a.site == (7.0, -3.0)
     assert a.state == "load"
@@ -106,8 +109,7 @@ def test_home_by_pi_heads_for_where_it_last_delivered_that_kind():
     a = _locating(Kind.P, nest=(-4.0, 3.0))
     assert a.nest[Kind.P] == (-4.0, 3.0) and a.nest[Kind.NP] == pytest.approx(NEST)
     a.act(perceive(position=(12.0, 5.0), camera=[seen(Kind.P, distance=1.0)]))  # load next
-    a.act(perceive(position=(12.0, 5.0), camera=[seen(Kind.P, distance=1.0)],
-                   loadable=[Kind.P]))
+    a.act(perceive(position=(12.0, 5.0), camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P]))
     a.act(perceive(carrying=Kind.P, position=(12.0, 5.0)))
     assert a.state == "home"
     act = a.act(perceive(carrying=Kind.P, position=(12.0, 3.0), sink_p=sink(0.5)))
@@ -158,8 +160,7 @@ def test_home_to_offload_at_the_sink_then_locate():
 
 def test_home_ignores_the_other_sink():
     a = homing(Kind.P, site=(0.0, 0.0))
-    act = a.act(perceive(carrying=Kind.P, sink_np=sink(here=True), sink_p=sink(1.0),
-                         position=NEST))
+    act = a.act(perceive(carrying=Kind.P, sink_np=sink(here=True), sink_p=sink(1.0), position=NEST))
     assert (a.state, act) == ("home", Action(heading=1.0))
 
 
@@ -169,8 +170,7 @@ def test_offload_refused_goes_home_again():
     assert a.act(perceive(carrying=Kind.P, sink_p=sink(here=True))).release
     assert a.act(perceive(carrying=Kind.P, sink_p=sink(0.5))) == STOP  # still carrying
     assert a.state == "home"
-    assert a.act(perceive(carrying=Kind.P, sink_p=sink(0.5), position=NEST)) == Action(
-        heading=0.5)
+    assert a.act(perceive(carrying=Kind.P, sink_p=sink(0.5), position=NEST)) == Action(heading=0.5)
 
 
 def _locating(kind=Kind.P, site=(12.0, 5.0), nest=(0.0, 0.0), **changes) -> DesertAnt:
@@ -230,10 +230,18 @@ def test_item_type_never_changes():
     assert a.item_type == Kind.NP
 
 
-@pytest.mark.parametrize("change", [{"t_load": 0}, {"arrival_radius": -1.0},
-                                    {"walk_max_length": float("nan")}, {"t_forage": 2.5},
-                                    {"home_by": "compass"}, {"pi_handover": 0.0},
-                                    {"walk_wall_clarity": 1.5}])
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"t_load": 0},
+        {"arrival_radius": -1.0},
+        {"walk_max_length": float("nan")},
+        {"t_forage": 2.5},
+        {"home_by": "compass"},
+        {"pi_handover": 0.0},
+        {"walk_wall_clarity": 1.5},
+    ],
+)
 def test_bad_parameters_are_config_errors(change):
     from dataclasses import replace
 
@@ -252,11 +260,27 @@ def test_the_continuous_backend_homes_by_beacon_unless_the_run_says_otherwise(ca
     assert grid.controller_params().home_by == "pi" and grid.resolved()["backend_defaults"] == {}
     assert body.controller_params().home_by == "beacon"
     assert body.resolved()["backend_defaults"] == {"desert_ant.home_by": "beacon"}
-    mine = RunSpec(algorithm="desert_ant", backend="continuous",
-                   params={"desert_ant": {"home_by": "pi"}})
+    mine = RunSpec(
+        algorithm="desert_ant", backend="continuous", params={"desert_ant": {"home_by": "pi"}}
+    )
     assert mine.controller_params().home_by == "pi" and mine.resolved()["backend_defaults"] == {}
-    assert main(["run", "--algorithm", "desert_ant", "--backend", "continuous", "--size", "12",
-                 "--steps", "3", "--json"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--algorithm",
+                "desert_ant",
+                "--backend",
+                "continuous",
+                "--size",
+                "12",
+                "--steps",
+                "3",
+                "--json",
+            ]
+        )
+        == 0
+    )
     config = json.loads(capsys.readouterr().out)["config"]
     assert config["backend_defaults"] == {"desert_ant.home_by": "beacon"}
     assert config["desert_ant"]["home_by"] == "beacon"

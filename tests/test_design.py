@@ -45,7 +45,11 @@ def test_omitted_factors_take_defaults_and_values_are_typed():
 def test_cross_product_order_is_deterministic():
     d = design({"size": [20, 30], "tau": [0.1, 0.9]})
     assert [(c.as_dict()["size"], c.as_dict()["tau"]) for c in d.configurations()] == [
-        (20, 0.1), (20, 0.9), (30, 0.1), (30, 0.9)]
+        (20, 0.1),
+        (20, 0.9),
+        (30, 0.1),
+        (30, 0.9),
+    ]
 
 
 def test_controller_params_apply_to_their_algorithm_only():
@@ -57,17 +61,20 @@ def test_controller_params_apply_to_their_algorithm_only():
     assert len(engine) == 2 and engine[0].spec().engine().navigation.depth == 4.0
 
 
-@pytest.mark.parametrize("data,field", [
-    ({"runs": 2, "steps": 5, "factors": {"colour": ["red"]}}, "factors.colour"),
-    ({"runs": 2, "steps": 5, "factors": {"size": []}}, "factors.size"),
-    ({"runs": 2, "steps": 5, "factors": {"size": 50}}, "factors.size"),
-    ({"runs": 2, "steps": 5, "factors": {"size": [50, 50]}}, "factors.size"),
-    ({"runs": 2, "steps": 5, "speed": 3}, "speed"),
-    ({"steps": 5}, "runs"),
-    ({"runs": 0, "steps": 5}, "runs"),
-    ({"runs": 2, "steps": 5, "seed": -1}, "seed"),
-    ({"runs": 2, "steps": 5, "factors": {"param.honey_bee": [1]}}, "factors.param.honey_bee"),
-])
+@pytest.mark.parametrize(
+    "data,field",
+    [
+        ({"runs": 2, "steps": 5, "factors": {"colour": ["red"]}}, "factors.colour"),
+        ({"runs": 2, "steps": 5, "factors": {"size": []}}, "factors.size"),
+        ({"runs": 2, "steps": 5, "factors": {"size": 50}}, "factors.size"),
+        ({"runs": 2, "steps": 5, "factors": {"size": [50, 50]}}, "factors.size"),
+        ({"runs": 2, "steps": 5, "speed": 3}, "speed"),
+        ({"steps": 5}, "runs"),
+        ({"runs": 0, "steps": 5}, "runs"),
+        ({"runs": 2, "steps": 5, "seed": -1}, "seed"),
+        ({"runs": 2, "steps": 5, "factors": {"param.honey_bee": [1]}}, "factors.param.honey_bee"),
+    ],
+)
 def test_bad_designs_are_one_line_errors(data, field):
     with pytest.raises(ConfigError) as e:
         parse_design(data)
@@ -85,7 +92,7 @@ def test_check_rejects_bad_values_naming_the_factor():
 
 def test_cli_reports_a_bad_design_on_one_line(tmp_path, capsys):
     f = tmp_path / "bad.toml"
-    f.write_text('runs = 2\nsteps = 10\n[factors]\nsize = []\n')
+    f.write_text("runs = 2\nsteps = 10\n[factors]\nsize = []\n")
     assert main(["sweep", str(f), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "factors.size" in err
@@ -107,13 +114,23 @@ def test_seeds_do_not_depend_on_order_or_other_configurations():
 
 
 def test_listing_a_default_is_the_same_configuration_as_omitting_it():
-    assert design({}).configurations()[0].config_id == \
-        design({"tau": [0.5], "algorithm": ["naive"]}).configurations()[0].config_id
+    assert (
+        design({}).configurations()[0].config_id
+        == design({"tau": [0.5], "algorithm": ["naive"]}).configurations()[0].config_id
+    )
 
 
 def test_canonical_copy_round_trips(tmp_path):
-    d = design({"size": [20, 30], "param.honey_bee.t_wait": [200], "algorithm": ["honey_bee"],
-                "distribution": ["uniform"]}, seed=9, description='say "hi"')
+    d = design(
+        {
+            "size": [20, 30],
+            "param.honey_bee.t_wait": [200],
+            "algorithm": ["honey_bee"],
+            "distribution": ["uniform"],
+        },
+        seed=9,
+        description='say "hi"',
+    )
     f = tmp_path / "copy.toml"
     f.write_text(d.to_toml())
     assert load_design(f) == d
@@ -121,8 +138,9 @@ def test_canonical_copy_round_trips(tmp_path):
 
 def test_same_seeds_pairs_levels_and_keeps_ids_apart():
     plain = design({"algorithm": ["naive"], "backend": ["grid", "continuous"]})
-    paired = design({"algorithm": ["naive"], "backend": ["grid", "continuous"]},
-                    same_seeds=["backend"])
+    paired = design(
+        {"algorithm": ["naive"], "backend": ["grid", "continuous"]}, same_seeds=["backend"]
+    )
     by = {}
     for r in paired.runs_of():
         by.setdefault(r.index, {})[r.config.as_dict()["backend"]] = r

@@ -18,9 +18,15 @@ def fingerprint(seed: int) -> dict:
     r = trial.run()
     # NaN (no sample yet, e.g. the stuck share at t = 0) as None, so that equal runs compare
     # equal.
-    return clean_json({"series": r.series, "poses": trial.backend.poses().round(12).tolist(),
-                       "delivered": [r.delivered_P, r.delivered_NP], "motion": r.motion,
-                       "states": [c.state for c in trial.controllers]})
+    return clean_json(
+        {
+            "series": r.series,
+            "poses": trial.backend.poses().round(12).tolist(),
+            "delivered": [r.delivered_P, r.delivered_NP],
+            "motion": r.motion,
+            "states": [c.state for c in trial.controllers],
+        }
+    )
 
 
 def test_same_seed_identical_and_other_seed_differs():
@@ -30,10 +36,13 @@ def test_same_seed_identical_and_other_seed_differs():
 
 
 def test_identical_in_another_process():
-    code = ("import json; from tests.test_determinism import fingerprint; "
-            "print(json.dumps(fingerprint(4)))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, cwd=".")
+    code = (
+        "import json; from tests.test_determinism import fingerprint; "
+        "print(json.dumps(fingerprint(4)))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd="."
+    )
     other = json.loads(out.stdout)
     here = json.loads(json.dumps(fingerprint(4)))
     assert other == here
@@ -50,4 +59,3 @@ def test_perceptions_identical_step_by_step():
         t1.backend.step(a1)
         t2.backend.step(a2)
     assert np.array_equal(t1.backend.poses(), t2.backend.poses())
-

@@ -17,11 +17,18 @@ from tests.perceptions import perceive, rng
 SMALL = dict(size=14, density=0.3, swarm_density=0.6, steps=200, record_every=50)
 
 
-@pytest.mark.parametrize("faults", [
-    {"destroy_fraction": 1.5}, {"destroy_fraction": "lots"}, {"destroy_step": -1},
-    {"destroy_target": "queen"}, {"faulty_scout_fraction": -0.1}, {"broken": 1},
-    {"destroy_fraction": 0.2, "destroy_step": 200},  # never reached in 200 steps
-])
+@pytest.mark.parametrize(
+    "faults",
+    [
+        {"destroy_fraction": 1.5},
+        {"destroy_fraction": "lots"},
+        {"destroy_step": -1},
+        {"destroy_target": "queen"},
+        {"faulty_scout_fraction": -0.1},
+        {"broken": 1},
+        {"destroy_fraction": 0.2, "destroy_step": 200},  # never reached in 200 steps
+    ],
+)
 def test_bad_faults_are_config_errors(faults):
     with pytest.raises(ConfigError):
         RunSpec(**SMALL, params={"faults": faults})
@@ -29,16 +36,27 @@ def test_bad_faults_are_config_errors(faults):
 
 def test_faults_recorded_in_resolved_config_and_off_by_default():
     assert RunSpec().resolved()["faults"] == {
-        "destroy_fraction": 0.0, "destroy_step": 5000, "destroy_target": "any",
-        "faulty_scout_fraction": 0.0}
+        "destroy_fraction": 0.0,
+        "destroy_step": 5000,
+        "destroy_target": "any",
+        "faulty_scout_fraction": 0.0,
+    }
     trial = Trial.build(RunSpec(**SMALL), 0)
     assert not any(isinstance(o, FaultInjector) for o in trial.observers)
 
 
 def test_design_keeps_fault_factors_for_every_algorithm():
-    d = parse_design({"runs": 1, "steps": 50, "factors": {
-        "algorithm": ["naive", "honey_bee"],
-        "param.faults.destroy_fraction": [0.0, 0.3], "param.faults.destroy_step": [10]}})
+    d = parse_design(
+        {
+            "runs": 1,
+            "steps": 50,
+            "factors": {
+                "algorithm": ["naive", "honey_bee"],
+                "param.faults.destroy_fraction": [0.0, 0.3],
+                "param.faults.destroy_step": [10],
+            },
+        }
+    )
     d.check()
     configs = d.configurations()
     assert len(configs) == 4
@@ -87,10 +105,33 @@ def test_destroyed_robot_returns_its_item_and_never_moves(backend):
 
 @pytest.mark.parametrize("backend", ["continuous", "grid"])
 def test_destroy_fraction_through_the_cli(backend, capsys):
-    code = main(["run", "--algorithm", "honey_bee", "--backend", backend, "--size", "14",
-                 "--density", "0.3", "--swarm-density", "0.6", "--steps", "60", "--seed", "2",
-                 "--param", "faults.destroy_fraction=0.5", "--param", "faults.destroy_step=30",
-                 "--param", "faults.destroy_target=any", "--json", "--quiet"])
+    code = main(
+        [
+            "run",
+            "--algorithm",
+            "honey_bee",
+            "--backend",
+            backend,
+            "--size",
+            "14",
+            "--density",
+            "0.3",
+            "--swarm-density",
+            "0.6",
+            "--steps",
+            "60",
+            "--seed",
+            "2",
+            "--param",
+            "faults.destroy_fraction=0.5",
+            "--param",
+            "faults.destroy_step=30",
+            "--param",
+            "faults.destroy_target=any",
+            "--json",
+            "--quiet",
+        ]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     cfg = out["config"]
@@ -101,9 +142,12 @@ def test_destroy_fraction_through_the_cli(backend, capsys):
 
 
 def test_destroy_target_item_type_and_fault_draws_are_seeded():
-    spec = RunSpec(algorithm="naive", backend="grid", **SMALL,
-                   params={"faults": {"destroy_fraction": 0.25, "destroy_step": 5,
-                                      "destroy_target": "NP"}})
+    spec = RunSpec(
+        algorithm="naive",
+        backend="grid",
+        **SMALL,
+        params={"faults": {"destroy_fraction": 0.25, "destroy_step": 5, "destroy_target": "NP"}},
+    )
     a, b = Trial.build(spec, 4), Trial.build(spec, 4)
     a.run()
     b.run()
@@ -124,8 +168,12 @@ def test_faulty_scout_measures_quality_one_and_dances_it():
 
 def test_faulty_scouts_chosen_only_among_honey_bees():
     for algorithm, expected in (("honey_bee", 4), ("naive", 0)):
-        spec = RunSpec(algorithm=algorithm, backend="grid", **SMALL,
-                       params={"faults": {"faulty_scout_fraction": 0.5}})
+        spec = RunSpec(
+            algorithm=algorithm,
+            backend="grid",
+            **SMALL,
+            params={"faults": {"faulty_scout_fraction": 0.5}},
+        )
         trial = Trial.build(spec, 0)
         result = trial.run()
         assert result.config["fault_log"]["faulty_scout_count"] == expected
@@ -140,8 +188,12 @@ def test_faults_dataclass_defaults_are_inactive():
 
 def test_grid_odometry_noise_makes_path_integration_drift():
     def positions(sigma):
-        spec = RunSpec(algorithm="naive", backend="grid", **SMALL,
-                       params={"physics": {"odometry_noise": sigma}})
+        spec = RunSpec(
+            algorithm="naive",
+            backend="grid",
+            **SMALL,
+            params={"physics": {"odometry_noise": sigma}},
+        )
         trial = Trial.build(spec, 3)
         true_start = trial.backend.cells().copy()
         for _ in range(40):
@@ -149,6 +201,7 @@ def test_grid_odometry_noise_makes_path_integration_drift():
         pi = [p.position for p in trial.backend.sense()]
         true = (trial.backend.cells() - true_start).tolist()
         return pi, true, trial.backend.poses()
+
     exact, true0, _ = positions(0.0)
     noisy, true1, _ = positions(0.2)
     assert [tuple(map(float, t)) for t in true0] == exact

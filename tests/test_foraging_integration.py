@@ -24,8 +24,7 @@ def fidelity(series: dict) -> float:
     """Share of a robot's pick-ups within SAME_SITE of its previous pick-up."""
     last: dict[int, tuple[float, float]] = {}
     near = pairs = 0
-    for r, x, y in zip(series["pickup_robot"], series["pickup_x"], series["pickup_y"],
-                       strict=True):
+    for r, x, y in zip(series["pickup_robot"], series["pickup_x"], series["pickup_y"], strict=True):
         if r in last:
             pairs += 1
             near += np.hypot(x - last[r][0], y - last[r][1]) <= SAME_SITE
@@ -35,8 +34,15 @@ def fidelity(series: dict) -> float:
 
 
 def run(algorithm: str, seed: int, steps: int, world: World | None = None, **spec):
-    spec = RunSpec(algorithm=algorithm, backend="continuous", size=20, swarm_density=0.5,
-                   steps=steps, record_every=25, **spec)
+    spec = RunSpec(
+        algorithm=algorithm,
+        backend="continuous",
+        size=20,
+        swarm_density=0.5,
+        steps=steps,
+        record_every=25,
+        **spec,
+    )
     return Trial.build(spec, seed, world=world).run()
 
 
@@ -80,18 +86,27 @@ class DanceWatch:
 
 # The grid's receiver moves a whole cell (1 or sqrt 2) in the step between reading and
 # delivery when it steps aside; the body a fraction of one.
-@pytest.mark.parametrize("backend, least_recruits, told_within",
-                         [("continuous", 3, 0.5), ("grid", 2, 1.5)])
-def test_honey_bees_dance_and_recruits_reach_the_advertised_site(backend, least_recruits,
-                                                                 told_within):
+@pytest.mark.parametrize(
+    "backend, least_recruits, told_within", [("continuous", 3, 0.5), ("grid", 2, 1.5)]
+)
+def test_honey_bees_dance_and_recruits_reach_the_advertised_site(
+    backend, least_recruits, told_within
+):
     # At the published Phi = 0.8: the default site-quality model (``front``) rates the
     # block's interior above it, which the first model (all eight sensors, the rear ones
     # looking back down the scout's path) never did.
     world = _block_world()
     watch = DanceWatch()
-    spec = RunSpec(algorithm="honey_bee", backend=backend, size=20, swarm_density=0.5,
-                   tau=1.0, steps=250, record_every=50,
-                   params={"honey_bee": {"scout_share": 0.5, "t_wait": 400}})
+    spec = RunSpec(
+        algorithm="honey_bee",
+        backend=backend,
+        size=20,
+        swarm_density=0.5,
+        tau=1.0,
+        steps=250,
+        record_every=50,
+        params={"honey_bee": {"scout_share": 0.5, "t_wait": 400}},
+    )
     # One fixed seed: how many robots a dance recruits is a matter of the draws (seeds 1-3
     # danced 2, 1 and 1 times on both backends and recruited 3, 2 and 1 robots on the body,
     # 2, 1 and 0 on the grid, when this was written).
@@ -109,9 +124,13 @@ def test_honey_bees_dance_and_recruits_reach_the_advertised_site(backend, least_
         assert np.hypot(*(site - sink_centre)) > 8.0  # far from the sink: a real trip
         if t > spec.steps - 100:  # recruited too late to judge the trip
             continue
-        picks = [(pt, x, y) for pt, r, x, y in zip(s["pickup_t"], s["pickup_robot"],
-                                                   s["pickup_x"], s["pickup_y"], strict=True)
-                 if r == robot and pt > t]
+        picks = [
+            (pt, x, y)
+            for pt, r, x, y in zip(
+                s["pickup_t"], s["pickup_robot"], s["pickup_x"], s["pickup_y"], strict=True
+            )
+            if r == robot and pt > t
+        ]
         assert picks, f"recruit {robot} never loaded"
         pt, x, y = picks[0]
         assert pt - t <= 100
@@ -126,8 +145,7 @@ def test_honey_bees_dance_and_recruits_reach_the_advertised_site(backend, least_
 
 
 def test_tau_rises_from_zero_above_half_on_a_uniform_world_with_r_075():
-    result = run("honey_bee", 1, 300, distribution="uniform", density=0.2, ratio=0.75,
-                 tau=0.0)
+    result = run("honey_bee", 1, 300, distribution="uniform", density=0.2, ratio=0.75, tau=0.0)
     tau = result.series["tau"]
     assert tau[0] == 0.0
     assert max(tau) > 0.5
@@ -140,8 +158,22 @@ def test_cli_runs_the_algorithm_with_a_controller_param(algorithm, capsys):
     from epuck_swarm.cli import main
 
     param = "honey_bee.t_wait=300" if algorithm == "honey_bee" else "desert_ant.t_forage=50"
-    code = main(["run", "--algorithm", algorithm, "--size", "12", "--steps", "30",
-                 "--record-every", "10", "--param", param, "--json"])
+    code = main(
+        [
+            "run",
+            "--algorithm",
+            algorithm,
+            "--size",
+            "12",
+            "--steps",
+            "30",
+            "--record-every",
+            "10",
+            "--param",
+            param,
+            "--json",
+        ]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     section, rest = param.split(".")
@@ -152,8 +184,16 @@ def test_cli_runs_the_algorithm_with_a_controller_param(algorithm, capsys):
 
 def test_recorder_pickups_match_the_ledger():
     rec = Recorder(every=50)
-    spec = RunSpec(algorithm="desert_ant", size=20, swarm_density=0.5, steps=150,
-                   distribution="uniform", density=0.2, ratio=0.5, record_every=50)
+    spec = RunSpec(
+        algorithm="desert_ant",
+        size=20,
+        swarm_density=0.5,
+        steps=150,
+        distribution="uniform",
+        density=0.2,
+        ratio=0.5,
+        record_every=50,
+    )
     trial = Trial.build(spec, 3, observers=[rec])
     result = trial.run()
     s = result.series

@@ -23,7 +23,7 @@ def doc_code() -> str:
     """The one Python code block of docs/controllers.md."""
     text = DOC.read_text()
     start = text.index("```python\n") + len("```python\n")
-    return text[start:text.index("\n```", start) + 1]
+    return text[start : text.index("\n```", start) + 1]
 
 
 @pytest.fixture(scope="module")
@@ -46,8 +46,9 @@ def test_registered_by_name_with_its_declarations(caller):
 
 @pytest.mark.parametrize("backend", ["grid", "continuous"])
 def test_runs_on_both_backends_and_reports_its_measures(caller, backend):
-    spec = RunSpec(algorithm="caller", backend=backend, **SMALL,
-                   params={"caller": {"follow_steps": 3}})
+    spec = RunSpec(
+        algorithm="caller", backend=backend, **SMALL, params={"caller": {"follow_steps": 3}}
+    )
     trial = Trial.build(spec, 2)
     sent = []
     heard = []
@@ -77,15 +78,19 @@ def test_runs_on_both_backends_and_reports_its_measures(caller, backend):
     assert result.measures["calls"] == len(sent) > 0
     assert all(isinstance(m, caller.message_type) for m in sent)
     assert heard and all(isinstance(m.payload, caller.message_type) for m in heard)
-    shares = {k[len("state:"):] for k in result.series if k.startswith("state:")}
+    shares = {k[len("state:") :] for k in result.series if k.startswith("state:")}
     assert shares <= set(caller.states)
     assert result.series["role:forager"][-1] == 1.0
     assert "t_wait" not in result.series  # no recruitment declared: no time budgets
 
 
 def test_its_fault_hook_and_destroy_targets(caller):
-    spec = RunSpec(algorithm="caller", backend="grid", **SMALL,
-                   params={"faults": {"faulty_scout_fraction": 1.0}})
+    spec = RunSpec(
+        algorithm="caller",
+        backend="grid",
+        **SMALL,
+        params={"faults": {"faulty_scout_fraction": 1.0}},
+    )
     trial = Trial.build(spec, 2)
     result = trial.run()
     assert result.config["fault_log"]["faulty_scout_count"] == trial.backend.n_robots

@@ -34,8 +34,16 @@ SHORT = {"grid": (20, 40, 10), "continuous": (16, 12, 4)}
 
 def _spec(backend, **kw):
     size, steps, _ = SHORT[backend]
-    return RunSpec(backend=backend, algorithm="honey_bee", size=size, density=0.3,
-                   swarm_density=0.5, steps=steps, record_every=4, **kw)
+    return RunSpec(
+        backend=backend,
+        algorithm="honey_bee",
+        size=size,
+        density=0.3,
+        swarm_density=0.5,
+        steps=steps,
+        record_every=4,
+        **kw,
+    )
 
 
 def _fingerprint(result) -> str:
@@ -54,13 +62,15 @@ def _needs(module: str):
 
 # --- rendering changes nothing --------------------------------------------------------------
 
+
 @pytest.mark.parametrize("backend", ["grid", "continuous"])
 def test_frames_and_movie_do_not_change_the_result(tmp_path, backend):
     spec = _spec(backend)
     _, steps, every = SHORT[backend]
     plain = run_one(spec, 5)
-    options = FrameOptions(frames=tmp_path / "frames", every=every, movie=tmp_path / "run.gif",
-                           width=320, detail=True)
+    options = FrameOptions(
+        frames=tmp_path / "frames", every=every, movie=tmp_path / "run.gif", width=320, detail=True
+    )
     options.check(spec)
     painter = FrameObserver(options)
     drawn = run_one(spec, 5, observers=[painter])
@@ -75,17 +85,27 @@ def test_frames_and_movie_do_not_change_the_result(tmp_path, backend):
 
 # --- what a frame shows ---------------------------------------------------------------------
 
+
 def _scene(size, states=("explore", "homing")):
     sinks, _ = nest_layout(size)
-    return Scene(size=size, sinks=sinks, name="hand-made", states=states, step_seconds=None,
-                 proximity_range=5.0, camera_range=5.0, camera_fov=2 * math.pi)
+    return Scene(
+        size=size,
+        sinks=sinks,
+        name="hand-made",
+        states=states,
+        step_seconds=None,
+        proximity_range=5.0,
+        camera_range=5.0,
+        camera_fov=2 * math.pi,
+    )
 
 
 def _pixels_of(frame, painter, color):
     """Data coordinates (cells) of the frame's pixels of exactly ``color``, inside the arena."""
     ys, xs = np.nonzero(np.all(frame == np.asarray(color, dtype=np.uint8), axis=-1))
     pts = painter.ax.transData.inverted().transform(
-        np.column_stack([xs + 0.5, frame.shape[0] - ys - 0.5]))
+        np.column_stack([xs + 0.5, frame.shape[0] - ys - 0.5])
+    )
     n = painter.scene.size
     inside = (pts[:, 0] > 0) & (pts[:, 0] < n) & (pts[:, 1] > 1.2) & (pts[:, 1] < n)
     return pts[inside]
@@ -103,9 +123,18 @@ def test_items_fill_the_middle_half_of_their_cell():
     for (x, y), k in items.items():
         lattice[x, y] = k
     painter = ArenaPainter(_scene(size), width=640)
-    snap = Snapshot(t=0, steps=10, tau=0.5, E_P=0.0, E_NP=float("nan"), lattice=lattice,
-                    xy=np.zeros((0, 2)), heading=np.zeros(0), carried=np.zeros(0, np.int8),
-                    states=())
+    snap = Snapshot(
+        t=0,
+        steps=10,
+        tau=0.5,
+        E_P=0.0,
+        E_NP=float("nan"),
+        lattice=lattice,
+        xy=np.zeros((0, 2)),
+        heading=np.zeros(0),
+        carried=np.zeros(0, np.int8),
+        states=(),
+    )
     frame = painter.paint(snap)
     assert frame.shape == (*frame_shape(640), 3)
     for kind in (Kind.P, Kind.NP):
@@ -124,10 +153,18 @@ def test_robots_by_state_with_heading_and_carried_item():
     painter = ArenaPainter(_scene(size, states=("explore", "homing")), width=640)
     xy = np.array([[5.5, 8.5], [14.5, 12.5]])
     heading = np.array([0.0, math.pi / 2])
-    snap = Snapshot(t=7, steps=10, tau=1.0, E_P=0.5, E_NP=0.25,
-                    lattice=np.zeros((size, size), dtype=np.int8), xy=xy, heading=heading,
-                    carried=np.array([Kind.P, Kind.NOTHING], dtype=np.int8),
-                    states=("homing", "explore"))
+    snap = Snapshot(
+        t=7,
+        steps=10,
+        tau=1.0,
+        E_P=0.5,
+        E_NP=0.25,
+        lattice=np.zeros((size, size), dtype=np.int8),
+        xy=xy,
+        heading=heading,
+        carried=np.array([Kind.P, Kind.NOTHING], dtype=np.int8),
+        states=("homing", "explore"),
+    )
     frame = painter.paint(snap)
     unit = np.column_stack([np.cos(heading), np.sin(heading)])
     behind = xy - 0.3 * unit
@@ -165,11 +202,30 @@ def test_detail_draws_rays_and_camera_fields(tmp_path):
 
 # --- the command line -----------------------------------------------------------------------
 
+
 def _run(tmp_path, backend, *extra):
     size, steps, every = SHORT[backend]
-    return main(["run", "--backend", backend, "--algorithm", "honey_bee", "--size", str(size),
-                 "--steps", str(steps), "--seed", "2", "--quiet", "--frame-every", str(every),
-                 "--frame-width", "320", *extra])
+    return main(
+        [
+            "run",
+            "--backend",
+            backend,
+            "--algorithm",
+            "honey_bee",
+            "--size",
+            str(size),
+            "--steps",
+            str(steps),
+            "--seed",
+            "2",
+            "--quiet",
+            "--frame-every",
+            str(every),
+            "--frame-width",
+            "320",
+            *extra,
+        ]
+    )
 
 
 @pytest.mark.parametrize("backend", ["grid", "continuous"])
@@ -215,26 +271,53 @@ def test_cli_mp4(tmp_path):
 
 
 def test_cli_runs_get_their_own_files_and_json_lists_them(tmp_path, capsys):
-    rc = main(["run", "--backend", "grid", "--size", "12", "--steps", "6", "--runs", "2",
-               "--seed", "4", "--json", "--frames", str(tmp_path / "f"), "--frame-every", "3",
-               "--movie", str(tmp_path / "m.gif"), "--frame-width", "240"])
+    rc = main(
+        [
+            "run",
+            "--backend",
+            "grid",
+            "--size",
+            "12",
+            "--steps",
+            "6",
+            "--runs",
+            "2",
+            "--seed",
+            "4",
+            "--json",
+            "--frames",
+            str(tmp_path / "f"),
+            "--frame-every",
+            "3",
+            "--movie",
+            str(tmp_path / "m.gif"),
+            "--frame-width",
+            "240",
+        ]
+    )
     assert rc == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["frames"] == [str(tmp_path / "f" / "seed4"), str(tmp_path / "f" / "seed5")]
     assert doc["movies"] == [str(tmp_path / "m-seed4.gif"), str(tmp_path / "m-seed5.gif")]
     assert doc["frame_count"] == doc["frames_painted"] == 6 and doc["render_seconds"] > 0
     assert sorted(p.name for p in (tmp_path / "f" / "seed5").iterdir()) == [
-        "step_00000.png", "step_00003.png", "step_00006.png"]
+        "step_00000.png",
+        "step_00003.png",
+        "step_00006.png",
+    ]
 
 
-@pytest.mark.parametrize("args,field,allowed", [
-    (["--movie", "run.avi"], "--movie", "FILE.gif or FILE.mp4"),
-    (["--movie", ".gif"], "--movie", "FILE.gif or FILE.mp4"),
-    (["--frame-every", "0"], "--frame-every", "integer >= 1"),
-    (["--movie-fps", "0"], "--movie-fps", "> 0"),
-    (["--frame-width", "50"], "--frame-width", "240"),
-    (["--frames", "/proc/epuck-frames"], "--frames", "writable"),
-])
+@pytest.mark.parametrize(
+    "args,field,allowed",
+    [
+        (["--movie", "run.avi"], "--movie", "FILE.gif or FILE.mp4"),
+        (["--movie", ".gif"], "--movie", "FILE.gif or FILE.mp4"),
+        (["--frame-every", "0"], "--frame-every", "integer >= 1"),
+        (["--movie-fps", "0"], "--movie-fps", "> 0"),
+        (["--frame-width", "50"], "--frame-width", "240"),
+        (["--frames", "/proc/epuck-frames"], "--frames", "writable"),
+    ],
+)
 def test_bad_picture_flags_are_one_line_and_exit_2(tmp_path, capsys, args, field, allowed):
     args = [a if not a.endswith((".avi", ".gif")) else str(tmp_path / a) for a in args]
     if "--frame-every" in args or "--movie-fps" in args or "--frame-width" in args:
@@ -249,8 +332,23 @@ def test_bad_picture_flags_are_one_line_and_exit_2(tmp_path, capsys, args, field
 def test_frames_into_a_file_is_an_error(tmp_path, capsys):
     target = tmp_path / "taken"
     target.write_text("a file")
-    assert main(["run", "--backend", "grid", "--size", "12", "--steps", "3", "--quiet",
-                 "--frames", str(target)]) == 2
+    assert (
+        main(
+            [
+                "run",
+                "--backend",
+                "grid",
+                "--size",
+                "12",
+                "--steps",
+                "3",
+                "--quiet",
+                "--frames",
+                str(target),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--frames" in err and "directory" in err
 
@@ -258,25 +356,65 @@ def test_frames_into_a_file_is_an_error(tmp_path, capsys):
 def test_mp4_without_ffmpeg_plugin_says_what_to_install(tmp_path, monkeypatch, capsys):
     _needs("imageio")
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import -> ImportError
-    rc = main(["run", "--backend", "grid", "--size", "12", "--steps", "3", "--quiet",
-               "--movie", str(tmp_path / "run.mp4")])
+    rc = main(
+        [
+            "run",
+            "--backend",
+            "grid",
+            "--size",
+            "12",
+            "--steps",
+            "3",
+            "--quiet",
+            "--movie",
+            str(tmp_path / "run.mp4"),
+        ]
+    )
     assert rc == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "pip install imageio-ffmpeg" in err
     assert not (tmp_path / "run.mp4").exists()
 
 
-def test_mp4_without_imageio_says_what_to_install_and_gif_needs_none(tmp_path, monkeypatch,
-                                                                    capsys):
+def test_mp4_without_imageio_says_what_to_install_and_gif_needs_none(tmp_path, monkeypatch, capsys):
     for name in ("imageio", "imageio.v2", "imageio.v3"):
         monkeypatch.setitem(sys.modules, name, None)
-    rc = main(["run", "--backend", "grid", "--size", "12", "--steps", "3", "--quiet",
-               "--movie", str(tmp_path / "run.mp4")])
+    rc = main(
+        [
+            "run",
+            "--backend",
+            "grid",
+            "--size",
+            "12",
+            "--steps",
+            "3",
+            "--quiet",
+            "--movie",
+            str(tmp_path / "run.mp4"),
+        ]
+    )
     assert rc == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and 'pip install "epuck-swarm[movie]"' in err
-    assert main(["run", "--backend", "grid", "--size", "12", "--steps", "3", "--quiet",
-                 "--movie", str(tmp_path / "run.gif"), "--frame-every", "1"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--backend",
+                "grid",
+                "--size",
+                "12",
+                "--steps",
+                "3",
+                "--quiet",
+                "--movie",
+                str(tmp_path / "run.gif"),
+                "--frame-every",
+                "1",
+            ]
+        )
+        == 0
+    )
     with Image.open(tmp_path / "run.gif") as gif:
         assert sum(1 for _ in ImageSequence.Iterator(gif)) == 4
 

@@ -17,9 +17,12 @@ from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
 from worlds import generate
 
-FUZZ = settings(max_examples=25, deadline=None, derandomize=True,
-                suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                       HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=25,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 
 
 def refused_or_ran(argv, capsys) -> int:
@@ -40,22 +43,41 @@ def refused_or_ran(argv, capsys) -> int:
 
 # --- configurations (run flags) -----------------------------------------------------------
 
-NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 30),
-                    st.sampled_from(["0.5", "abc", "", "1e9", "-0", "nan"]))
+NUMBERS = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-5, 30),
+    st.sampled_from(["0.5", "abc", "", "1e9", "-0", "nan"]),
+)
 FLAG_VALUES = {
     "--algorithm": st.sampled_from(["naive", "desert_ant", "honey_bee", "bee", "", "NAIVE"]),
     "--backend": st.sampled_from(["grid", "continuous", "gird", ""]),
     "--distribution": st.sampled_from(["uniform", "gaussian", "vein", "clustered", "spiral"]),
     "--size": st.one_of(st.integers(-3, 14), st.sampled_from(["x", "1.5"])),
-    "--density": NUMBERS, "--ratio": NUMBERS, "--tau": NUMBERS, "--swarm-density": NUMBERS,
+    "--density": NUMBERS,
+    "--ratio": NUMBERS,
+    "--tau": NUMBERS,
+    "--swarm-density": NUMBERS,
     "--steps": st.one_of(st.integers(-2, 30), st.sampled_from(["ten", "3.5"])),
     "--record-every": st.integers(-1, 20),
-    "--param": st.sampled_from([
-        "faults.destroy_fraction=0.5", "faults.destroy_fraction=2", "faults.destroy_step=3",
-        "faults.destroy_target=NP", "faults.destroy_target=king", "faults.bogus=1",
-        "faults.faulty_scout_fraction=0.5", "sensors.proximity_noise=0.1",
-        "sensors.proximity_noise=-1", "physics.odometry_noise=0.1", "honey_bee.t_wait=oops",
-        "naive=1", "nosuch.x=1", "navigation.candidates=4", "body.radius=0"]),
+    "--param": st.sampled_from(
+        [
+            "faults.destroy_fraction=0.5",
+            "faults.destroy_fraction=2",
+            "faults.destroy_step=3",
+            "faults.destroy_target=NP",
+            "faults.destroy_target=king",
+            "faults.bogus=1",
+            "faults.faulty_scout_fraction=0.5",
+            "sensors.proximity_noise=0.1",
+            "sensors.proximity_noise=-1",
+            "physics.odometry_noise=0.1",
+            "honey_bee.t_wait=oops",
+            "naive=1",
+            "nosuch.x=1",
+            "navigation.candidates=4",
+            "body.radius=0",
+        ]
+    ),
 }
 
 
@@ -82,25 +104,36 @@ def test_run_flags_refused_on_one_line_or_run(argv, capsys):
 
 # --- valid configurations hold the invariants ---------------------------------------------
 
+
 @st.composite
 def valid_specs(draw, backend):
     size = draw(st.integers(8, 12))
     algorithm = draw(st.sampled_from(["naive", "desert_ant", "honey_bee"]))
     faults = {}
     if draw(st.booleans()):
-        faults = {"destroy_fraction": draw(st.sampled_from([0.2, 0.5, 1.0])),
-                  "destroy_step": draw(st.integers(0, 150)),
-                  "destroy_target": draw(st.sampled_from(["any", "P", "NP", "scout"])),
-                  "faulty_scout_fraction": draw(st.sampled_from([0.0, 0.5]))}
-    noise = {"sensors": {"proximity_noise": draw(st.sampled_from([0.0, 0.1]))},
-             "physics": {"odometry_noise": draw(st.sampled_from([0.0, 0.1]))}}
+        faults = {
+            "destroy_fraction": draw(st.sampled_from([0.2, 0.5, 1.0])),
+            "destroy_step": draw(st.integers(0, 150)),
+            "destroy_target": draw(st.sampled_from(["any", "P", "NP", "scout"])),
+            "faulty_scout_fraction": draw(st.sampled_from([0.0, 0.5])),
+        }
+    noise = {
+        "sensors": {"proximity_noise": draw(st.sampled_from([0.0, 0.1]))},
+        "physics": {"odometry_noise": draw(st.sampled_from([0.0, 0.1]))},
+    }
     return RunSpec(
-        algorithm=algorithm, backend=backend, size=size,
+        algorithm=algorithm,
+        backend=backend,
+        size=size,
         distribution=draw(st.sampled_from(["uniform", "gaussian", "vein", "clustered"])),
-        density=draw(st.sampled_from([0.1, 0.5, 0.9])), ratio=draw(st.sampled_from([0, 0.5, 1])),
+        density=draw(st.sampled_from([0.1, 0.5, 0.9])),
+        ratio=draw(st.sampled_from([0, 0.5, 1])),
         tau=draw(st.sampled_from([0.0, 0.5, 1.0])),
-        swarm_density=draw(st.sampled_from([0.2, 0.5, 0.8])), steps=200, record_every=50,
-        params={"faults": faults, **noise} if faults else noise)
+        swarm_density=draw(st.sampled_from([0.2, 0.5, 0.8])),
+        steps=200,
+        record_every=50,
+        params={"faults": faults, **noise} if faults else noise,
+    )
 
 
 def _check_invariants(trial: Trial) -> None:
@@ -162,8 +195,13 @@ destroy_fraction = 0.2
 destroy_step = 5
 """
 
-TOML_VALUES = st.one_of(st.integers(-3, 20), st.floats(allow_nan=False), st.booleans(),
-                        st.text(max_size=6), st.lists(st.integers(0, 3), max_size=2))
+TOML_VALUES = st.one_of(
+    st.integers(-3, 20),
+    st.floats(allow_nan=False),
+    st.booleans(),
+    st.text(max_size=6),
+    st.lists(st.integers(0, 3), max_size=2),
+)
 
 
 @st.composite
@@ -174,8 +212,22 @@ def scenario_texts(draw):
             i = draw(st.integers(0, len(data) - 1))
             data[i] = draw(st.integers(0, 255))
         return bytes(data)
-    keys = ["algorithm", "backend", "size", "density", "ratio", "tau", "swarm_density",
-            "steps", "record_every", "seed", "runs", "colour", "params", "world"]
+    keys = [
+        "algorithm",
+        "backend",
+        "size",
+        "density",
+        "ratio",
+        "tau",
+        "swarm_density",
+        "steps",
+        "record_every",
+        "seed",
+        "runs",
+        "colour",
+        "params",
+        "world",
+    ]
     lines = []
     for key in draw(st.lists(st.sampled_from(keys), unique=True, max_size=5)):
         value = draw(TOML_VALUES)
@@ -184,10 +236,15 @@ def scenario_texts(draw):
         lines.append(f"{key} = {json.dumps(value)}")
     if draw(st.booleans()):
         lines.append(f"[params.{draw(st.sampled_from(['faults', 'naive', 'body', 'x']))}]")
-        lines.append(f"{draw(st.sampled_from(['destroy_fraction', 'radius', 'walk']))} = "
-                     f"{json.dumps(draw(TOML_VALUES))}")
-    return ("size = 10\nbackend = \"grid\"\nsteps = 5\n" if not lines else "") + \
-        "\n".join(lines).encode().decode() + "\n"
+        lines.append(
+            f"{draw(st.sampled_from(['destroy_fraction', 'radius', 'walk']))} = "
+            f"{json.dumps(draw(TOML_VALUES))}"
+        )
+    return (
+        ('size = 10\nbackend = "grid"\nsteps = 5\n' if not lines else "")
+        + "\n".join(lines).encode().decode()
+        + "\n"
+    )
 
 
 @FUZZ
@@ -195,8 +252,21 @@ def scenario_texts(draw):
 def test_scenario_files_refused_on_one_line_or_run(text, tmp_path, capsys):
     path = tmp_path / "fuzz.toml"
     path.write_bytes(text if isinstance(text, bytes) else text.encode())
-    refused_or_ran(["run", str(path), "--json", "--quiet", "--steps", "20", "--size", "10",
-                    "--backend", "grid"], capsys)
+    refused_or_ran(
+        [
+            "run",
+            str(path),
+            "--json",
+            "--quiet",
+            "--steps",
+            "20",
+            "--size",
+            "10",
+            "--backend",
+            "grid",
+        ],
+        capsys,
+    )
 
 
 # --- world files --------------------------------------------------------------------------
@@ -211,8 +281,14 @@ def _npz(**arrays) -> bytes:
 
 
 def _header(**changes) -> np.ndarray:
-    h = {"format": "epuck-swarm-world", "version": 1, "size": 10, "cell_size": 0.07,
-         "sinks": [[1, 3, 0, 5, 1], [2, 5, 0, 7, 1]], "meta": {}}
+    h = {
+        "format": "epuck-swarm-world",
+        "version": 1,
+        "size": 10,
+        "cell_size": 0.07,
+        "sinks": [[1, 3, 0, 5, 1], [2, 5, 0, 7, 1]],
+        "meta": {},
+    }
     h.update(changes)
     return np.frombuffer(json.dumps(h).encode(), dtype=np.uint8)
 
@@ -229,20 +305,37 @@ def world_bytes(draw):
             data[draw(st.integers(0, len(data) - 1))] = draw(st.integers(0, 255))
         return bytes(data)
     if how == "truncate":
-        return BASE_WORLD[:draw(st.integers(0, len(BASE_WORLD) - 1))]
+        return BASE_WORLD[: draw(st.integers(0, len(BASE_WORLD) - 1))]
     if how == "header":
         key = draw(st.sampled_from(["format", "version", "size", "cell_size", "sinks", "meta"]))
-        value = draw(st.one_of(TOML_VALUES, st.none(), st.just([[1, 0, 0, 1, 1]]),
-                               st.just([[1, 3, 0, 5, 1], [1, 5, 0, 7, 1]]),
-                               st.just([[9, 0, 0, 1, 1], [2, 5, 0, 7, 1]]),
-                               st.just([["a"], 2]), st.just({"x": [1, 2]}), st.just([1, 2])))
+        value = draw(
+            st.one_of(
+                TOML_VALUES,
+                st.none(),
+                st.just([[1, 0, 0, 1, 1]]),
+                st.just([[1, 3, 0, 5, 1], [1, 5, 0, 7, 1]]),
+                st.just([[9, 0, 0, 1, 1], [2, 5, 0, 7, 1]]),
+                st.just([["a"], 2]),
+                st.just({"x": [1, 2]}),
+                st.just([1, 2]),
+            )
+        )
         return _npz(header=_header(**{key: value}), **GOOD)
     if how == "arrays":
         items = np.zeros((10, 10), np.int8)
         items[draw(st.integers(0, 9)), draw(st.integers(0, 9))] = draw(st.integers(-1, 5))
-        start = draw(st.sampled_from([np.array([[4, 2]]), np.array([[10, 2]]),
-                                      np.array([[-1, 0]]), np.zeros((0, 2), int),
-                                      np.array([4, 2]), np.array([[4.5, 2.2]])]))
+        start = draw(
+            st.sampled_from(
+                [
+                    np.array([[4, 2]]),
+                    np.array([[10, 2]]),
+                    np.array([[-1, 0]]),
+                    np.zeros((0, 2), int),
+                    np.array([4, 2]),
+                    np.array([[4.5, 2.2]]),
+                ]
+            )
+        )
         size = draw(st.sampled_from([10, 9]))
         return _npz(header=_header(size=size), items=items, start_cells=start)
     arrays = dict(header=_header(), **GOOD)
@@ -255,30 +348,59 @@ def world_bytes(draw):
 def test_world_files_refused_on_one_line_or_run(data, tmp_path, capsys):
     path = tmp_path / "fuzz.world"
     path.write_bytes(data)
-    for argv in (["world", "info", str(path), "--json"],
-                 ["run", str(path), "--backend", "grid", "--steps", "10", "--json", "--quiet",
-                  "--swarm-density", "0.1"]):
+    for argv in (
+        ["world", "info", str(path), "--json"],
+        [
+            "run",
+            str(path),
+            "--backend",
+            "grid",
+            "--steps",
+            "10",
+            "--json",
+            "--quiet",
+            "--swarm-density",
+            "0.1",
+        ],
+    ):
         refused_or_ran(argv, capsys)
 
 
 def test_hand_picked_valid_world_runs(tmp_path, capsys):
     path = tmp_path / "ok.world"
     path.write_bytes(BASE_WORLD)
-    assert refused_or_ran(["run", str(path), "--backend", "grid", "--steps", "10", "--json",
-                           "--quiet"], capsys) == 0
+    assert (
+        refused_or_ran(
+            ["run", str(path), "--backend", "grid", "--steps", "10", "--json", "--quiet"], capsys
+        )
+        == 0
+    )
     assert math.isfinite(json.loads(capsys.readouterr().out or "{}").get("wall_seconds", 0))
 
 
-@pytest.mark.parametrize("argv", [
-    ["run", "--param", "faults.destroy_fraction=0.5"],  # destroy_step 5000 >= steps 20
-    ["run", "--param", "faults"], ["run", "--size", "7"], ["run", "--density", "nan"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "--param", "faults.destroy_fraction=0.5"],  # destroy_step 5000 >= steps 20
+        ["run", "--param", "faults"],
+        ["run", "--size", "7"],
+        ["run", "--density", "nan"],
+    ],
+)
 def test_known_bad_inputs_refused(argv, capsys):
     assert refused_or_ran([*argv, "--steps", "20", "--backend", "grid"], capsys) == 2
 
 
-@pytest.mark.parametrize("header", [{"meta": [1, 2]}, {"meta": 5}, {"cell_size": float("inf")},
-                                    {"sinks": [["a"], 2]}, {"size": "ten"}])
+@pytest.mark.parametrize(
+    "header",
+    [
+        {"meta": [1, 2]},
+        {"meta": 5},
+        {"cell_size": float("inf")},
+        {"sinks": [["a"], 2]},
+        {"size": "ten"},
+    ],
+)
 def test_found_by_fuzzing_bad_headers_refused(header, tmp_path, capsys):
     path = tmp_path / "bad.world"
     path.write_bytes(_npz(header=_header(**header), **GOOD))

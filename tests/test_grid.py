@@ -65,8 +65,16 @@ def check_invariants(b: GridBackend, before: np.ndarray) -> None:
 
 @pytest.mark.parametrize("algorithm", ["naive", "desert_ant", "honey_bee"])
 def test_invariants_every_step(algorithm):
-    spec = RunSpec(algorithm=algorithm, backend="grid", size=30, density=0.5, ratio=0.5,
-                   tau=0.5, swarm_density=0.5, steps=300)
+    spec = RunSpec(
+        algorithm=algorithm,
+        backend="grid",
+        size=30,
+        density=0.5,
+        ratio=0.5,
+        tau=0.5,
+        swarm_density=0.5,
+        steps=300,
+    )
     trial = Trial.build(spec, 3)
     b = trial.backend
     for _ in range(spec.steps):
@@ -78,8 +86,16 @@ def test_invariants_every_step(algorithm):
 
 # ----------------------------------------------------------------------------- determinism
 def _trace(seed: int, steps: int = 150) -> str:
-    spec = RunSpec(algorithm="naive", backend="grid", size=30, density=0.5, ratio=0.5,
-                   tau=0.5, swarm_density=0.5, steps=steps)
+    spec = RunSpec(
+        algorithm="naive",
+        backend="grid",
+        size=30,
+        density=0.5,
+        ratio=0.5,
+        tau=0.5,
+        swarm_density=0.5,
+        steps=steps,
+    )
     trial = Trial.build(spec, seed)
     h = hashlib.sha256()
     for _ in range(steps):
@@ -96,10 +112,17 @@ def test_same_seed_same_run_and_different_seeds_differ():
 
 def test_identical_across_processes():
     here = Path(__file__).resolve().parent
-    code = f"import sys; sys.path.insert(0, {str(here)!r}); from test_grid import _trace; " \
-           "print(_trace(5))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         env={"PYTHONHASHSEED": "123", "PATH": ""})
+    code = (
+        f"import sys; sys.path.insert(0, {str(here)!r}); from test_grid import _trace; "
+        "print(_trace(5))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={"PYTHONHASHSEED": "123", "PATH": ""},
+    )
     assert out.stdout.strip() == _trace(5)
 
 
@@ -109,13 +132,17 @@ def test_lookup_tables_equal_the_direct_computation(steps):
     rng = np.random.default_rng(steps)
     hit = rng.random((400, 8, steps)) < 0.3
     weights, table = first_hit_table(steps)
-    code = hit.view(np.uint8) @ weights if weights.dtype == np.uint8 \
+    code = (
+        hit.view(np.uint8) @ weights
+        if weights.dtype == np.uint8
         else hit.astype(np.uint16) @ weights
+    )
     direct = np.where(hit.any(axis=2), hit.argmax(axis=2) + 1, 0)
     assert (table[code] == direct).all()
     found = rng.integers(0, steps + 1, size=(50, 8))
-    assert (reading_table(3.5, steps)[np.arange(8)[None, :], found]
-            == linear_reading(found, 3.5)).all()
+    assert (
+        reading_table(3.5, steps)[np.arange(8)[None, :], found] == linear_reading(found, 3.5)
+    ).all()
 
 
 def test_proximity_readings_and_kinds():
@@ -307,8 +334,9 @@ def test_unchanged_robot_gets_the_same_perception():
 
 # ----------------------------------------------------------------------------- end to end
 def test_cli_run_grid_backend(capsys):
-    code = main(["run", "--backend", "grid", "--size", "20", "--steps", "50", "--runs", "2",
-                 "--json"])
+    code = main(
+        ["run", "--backend", "grid", "--size", "20", "--steps", "50", "--runs", "2", "--json"]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["backend"] == "grid" and out["step_seconds"] == 1.0
@@ -334,8 +362,21 @@ def test_compare_runs_both_backends(tmp_path, capsys):
     from worlds.scenario import SCENARIO_DIR
 
     png = tmp_path / "cmp.png"
-    code = main(["compare", str(SCENARIO_DIR / "demo.toml"), "--steps", "20", "--runs", "1",
-                 "--record-every", "10", "--json", "--plot", str(png)])
+    code = main(
+        [
+            "compare",
+            str(SCENARIO_DIR / "demo.toml"),
+            "--steps",
+            "20",
+            "--runs",
+            "1",
+            "--record-every",
+            "10",
+            "--json",
+            "--plot",
+            str(png),
+        ]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out["backends"]) == {"grid", "continuous"}
@@ -370,8 +411,9 @@ def test_beacon_cache_evictions_change_nothing(monkeypatch, dense):
 
     if not dense:
         monkeypatch.setattr(grid_perception, "DENSE_BEACON_KEYS", 0)
-    kw = dict(algorithm="desert_ant", backend="grid", size=24, density=0.2, steps=300,
-              record_every=50)
+    kw = dict(
+        algorithm="desert_ant", backend="grid", size=24, density=0.2, steps=300, record_every=50
+    )
     tiny = Trial.build(RunSpec(**kw, params={"grid": {"beacon_cache": 1}}), 5)
     never = Trial.build(RunSpec(**kw, params={"grid": {"beacon_cache": 10**8}}), 5)
     assert (tiny.backend._builder._slot is None) == (not dense)
@@ -408,9 +450,18 @@ def test_swap_is_a_validated_grid_option(capsys):
 def _delivered(swarm_density: float, swap: bool) -> float:
     total = 0
     for seed in (1, 2):
-        spec = RunSpec(backend="grid", algorithm="honey_bee", distribution="uniform", size=40,
-                       density=0.5, ratio=0.5, tau=0.5, swarm_density=swarm_density, steps=600,
-                       params={"grid": {"swap": swap}})
+        spec = RunSpec(
+            backend="grid",
+            algorithm="honey_bee",
+            distribution="uniform",
+            size=40,
+            density=0.5,
+            ratio=0.5,
+            tau=0.5,
+            swarm_density=swarm_density,
+            steps=600,
+            params={"grid": {"swap": swap}},
+        )
         r = Trial.build(spec, seed).run()
         total += r.delivered_P + r.delivered_NP
     return total / 2

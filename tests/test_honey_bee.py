@@ -37,8 +37,7 @@ RELEASE = Action(heading=None, release=True)
 
 #: Proximity readings of a rich P site: seven sensors on P items, the rear one on a robot.
 #: "front" (the default) rates it 1.0 (all three front sensors touch P), "linear" 7/8.
-RICH = {"proximity": (1.0,) * 8,
-        "proximity_kinds": (Kind.P,) * 4 + (Kind.ROBOT,) + (Kind.P,) * 3}
+RICH = {"proximity": (1.0,) * 8, "proximity_kinds": (Kind.P,) * 4 + (Kind.ROBOT,) + (Kind.P,) * 3}
 
 #: Sensor indices by bearing (PROXIMITY_BEARINGS: j * 45 degrees, counter-clockwise).
 FRONT = (0, 1, 7)  # 0 and +-45 degrees: inside the default quality_fov of pi/2
@@ -73,8 +72,7 @@ def scout_loaded(kind=Kind.P, site=(8.0, 6.0), view=RICH, **changes) -> HoneyBee
     b = bee(kind, **changes)
     act = b.act(perceive(camera=[seen(kind)]))  # explore sees it: keeps walking, -> load
     assert b.state == "load" and act.heading is not None and act.grip == Kind.NOTHING
-    act = b.act(perceive(camera=[seen(kind, distance=1.0)], loadable=[kind], position=site,
-                         **view))
+    act = b.act(perceive(camera=[seen(kind, distance=1.0)], loadable=[kind], position=site, **view))
     assert act == Action(heading=None, grip=kind)
     assert b.act(perceive(carrying=kind)) == STOP  # the grip took: -> homing
     assert (b.state, b.role) == ("homing", "scout")
@@ -92,6 +90,7 @@ def deliver(b: HoneyBee, kind: Kind, at: dict, after: dict | None = None) -> Non
 
 # -- initial roles ---------------------------------------------------------------------------
 
+
 def test_swarm_starts_with_x_scouts_exploring_and_the_rest_waiting():
     n = 20
     swarm = build_swarm(PARAMS, [Kind.P] * n, [rng(i) for i in range(n)])
@@ -104,12 +103,14 @@ def test_swarm_starts_with_x_scouts_exploring_and_the_rest_waiting():
 
 @pytest.mark.parametrize(("share", "scouts"), [(0.0, 0), (1.0, 7), (0.5, 3)])
 def test_scout_share_edges(share, scouts):
-    swarm = build_swarm(replace(PARAMS, scout_share=share), [Kind.NP] * 7,
-                        [rng(i) for i in range(7)])
+    swarm = build_swarm(
+        replace(PARAMS, scout_share=share), [Kind.NP] * 7, [rng(i) for i in range(7)]
+    )
     assert [b.role for b in swarm].count("scout") == scouts
 
 
 # -- one state per step ----------------------------------------------------------------------
+
 
 def test_explore_load_grip_homing_takes_one_step_each():
     """Even with the item in reach from the first step, no step chains two states."""
@@ -142,8 +143,7 @@ def _at_arrival():
 
 
 def _at_empty_site():
-    return put(bee(Kind.P), State.LOAD, Role.EMPLOYED, site=(1.0, 0.0)), perceive(), \
-        "local_search"
+    return put(bee(Kind.P), State.LOAD, Role.EMPLOYED, site=(1.0, 0.0)), perceive(), "local_search"
 
 
 def _at_scout_grip_failed():
@@ -151,8 +151,11 @@ def _at_scout_grip_failed():
 
 
 def _at_grip_took():
-    return put(bee(Kind.P), State.LOAD, Role.EMPLOYED, site=(1.0, 0.0)), \
-        perceive(carrying=Kind.P), "homing"
+    return (
+        put(bee(Kind.P), State.LOAD, Role.EMPLOYED, site=(1.0, 0.0)),
+        perceive(carrying=Kind.P),
+        "homing",
+    )
 
 
 def _at_search_timeout():
@@ -162,18 +165,19 @@ def _at_search_timeout():
 
 
 def _at_sink_loaded():
-    return put(bee(Kind.P), State.HOMING, Role.EMPLOYED, site=(1.0, 0.0)), \
-        perceive(carrying=Kind.P, **AT_P), "offload"
+    return (
+        put(bee(Kind.P), State.HOMING, Role.EMPLOYED, site=(1.0, 0.0)),
+        perceive(carrying=Kind.P, **AT_P),
+        "offload",
+    )
 
 
 def _at_sink_empty():
-    return put(bee(Kind.P), State.HOMING, Role.EMPLOYED, site=(1.0, 0.0)), \
-        perceive(**AT_P), "wait"
+    return put(bee(Kind.P), State.HOMING, Role.EMPLOYED, site=(1.0, 0.0)), perceive(**AT_P), "wait"
 
 
 def _at_delivered():
-    return put(bee(Kind.P), State.OFFLOAD, Role.EMPLOYED, site=(5.0, 0.0)), perceive(), \
-        "locate"
+    return put(bee(Kind.P), State.OFFLOAD, Role.EMPLOYED, site=(5.0, 0.0)), perceive(), "locate"
 
 
 def _at_release_refused():
@@ -194,11 +198,25 @@ def _at_t_explore():
     return b, perceive(), "homing"
 
 
-@pytest.mark.parametrize("setup", [
-    _at_wait_timeout, _at_accept, _at_arrival, _at_empty_site, _at_scout_grip_failed,
-    _at_grip_took, _at_search_timeout, _at_sink_loaded, _at_sink_empty, _at_delivered,
-    _at_release_refused, _at_dance_end, _at_t_explore,
-], ids=lambda f: f.__name__[4:])
+@pytest.mark.parametrize(
+    "setup",
+    [
+        _at_wait_timeout,
+        _at_accept,
+        _at_arrival,
+        _at_empty_site,
+        _at_scout_grip_failed,
+        _at_grip_took,
+        _at_search_timeout,
+        _at_sink_loaded,
+        _at_sink_empty,
+        _at_delivered,
+        _at_release_refused,
+        _at_dance_end,
+        _at_t_explore,
+    ],
+    ids=lambda f: f.__name__[4:],
+)
 def test_a_step_that_changes_state_stops_and_the_new_state_starts_next_step(setup):
     b, p, new_state = setup()
     old = b.state
@@ -210,6 +228,7 @@ def test_a_step_that_changes_state_stops_and_the_new_state_starts_next_step(setu
 
 
 # -- scout: explore --------------------------------------------------------------------------
+
 
 def test_scout_explore_random_walk_then_load_on_its_type():
     b = bee(Kind.P)
@@ -242,17 +261,22 @@ def test_np_scout_stays_np_and_homes_after_t_explore_exactly():
     assert b.act(far) == Action(heading=-0.3)
 
 
-@pytest.mark.parametrize(("model", "mu"), [("linear", (1.0 + 0.5 + 0.6) / 8),
-                                           ("front", 1 / 3)])
+@pytest.mark.parametrize(("model", "mu"), [("linear", (1.0 + 0.5 + 0.6) / 8), ("front", 1 / 3)])
 def test_scout_grip_measures_quality_and_memorises_site(model, mu):
     b = bee(Kind.P, quality_model=model)
     b.act(perceive(camera=[seen(Kind.P)]))
     # front sensors: 0 sees P at 1.0 (counts), 1 and 7 see P at 0.5 and 0.6 (< 0.8: too far)
     prox = (1.0, 0.5, 0.0, 0.25, 0.8, 0.0, 0.0, 0.6)
-    kinds = (Kind.P, Kind.P, Kind.NOTHING, Kind.NP, Kind.ROBOT, Kind.NOTHING, Kind.NOTHING,
-             Kind.P)
-    act = b.act(perceive(camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P],
-                         position=(3.0, 4.0), proximity=prox, proximity_kinds=kinds))
+    kinds = (Kind.P, Kind.P, Kind.NOTHING, Kind.NP, Kind.ROBOT, Kind.NOTHING, Kind.NOTHING, Kind.P)
+    act = b.act(
+        perceive(
+            camera=[seen(Kind.P, distance=1.0)],
+            loadable=[Kind.P],
+            position=(3.0, 4.0),
+            proximity=prox,
+            proximity_kinds=kinds,
+        )
+    )
     assert act == Action(heading=None, grip=Kind.P)
     assert b.quality == pytest.approx(mu)
     assert b.site == (3.0, 4.0)
@@ -264,8 +288,9 @@ def test_scout_grip_measures_quality_and_memorises_site(model, mu):
 def test_a_grip_that_did_not_take_is_not_counted_as_a_site_found():
     b = bee(Kind.P)
     b.act(perceive(camera=[seen(Kind.P)]))
-    grip_view = perceive(camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P],
-                         **view_of(Kind.P, FRONT))
+    grip_view = perceive(
+        camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P], **view_of(Kind.P, FRONT)
+    )
     b.act(grip_view)
     b.act(grip_view)  # the first grip did not take (another robot was faster): again
     b.act(perceive(carrying=Kind.P))
@@ -296,6 +321,7 @@ def test_scout_load_unreachable_gives_up_and_walks_away_blind():
 
 
 # -- scout: the trip clock (f_max, t_explore) ------------------------------------------------
+
 
 def _trip_with_failed_grips(kind, steps, **changes):
     """A scout facing an unreachable item of ``kind``: (state, item_type) after each step."""
@@ -339,6 +365,7 @@ def test_a_scout_setting_out_again_after_its_dance_restarts_the_trip_clock():
 
 # -- scout: site quality models --------------------------------------------------------------
 
+
 def _measured(view, **changes) -> float:
     b = bee(Kind.P, **changes)
     b.act(perceive(camera=[seen(Kind.P)]))
@@ -353,13 +380,17 @@ def test_front_quality_of_p_items_touching_the_front_sensors_exceeds_phi(reading
     assert mu == pytest.approx(1.0) and mu > PARAMS.phi
 
 
-@pytest.mark.parametrize("view", [
-    view_of(Kind.P, SIDES_AND_REAR),  # a rich site, but all of it beside or behind
-    view_of(Kind.P, FRONT, 0.79),  # in front, but not touching (below quality_reading)
-    view_of(Kind.P, FRONT[:2]),  # two of the three front sensors: 2/3
-    view_of(Kind.NP, FRONT),  # the wrong type
-    view_of(Kind.ROBOT, FRONT),
-], ids=["sides_and_rear", "far", "two_of_three", "np_items", "robots"])
+@pytest.mark.parametrize(
+    "view",
+    [
+        view_of(Kind.P, SIDES_AND_REAR),  # a rich site, but all of it beside or behind
+        view_of(Kind.P, FRONT, 0.79),  # in front, but not touching (below quality_reading)
+        view_of(Kind.P, FRONT[:2]),  # two of the three front sensors: 2/3
+        view_of(Kind.NP, FRONT),  # the wrong type
+        view_of(Kind.ROBOT, FRONT),
+    ],
+    ids=["sides_and_rear", "far", "two_of_three", "np_items", "robots"],
+)
 def test_front_quality_without_p_items_touching_in_front_stays_below_phi(view):
     assert _measured(view) < PARAMS.phi
 
@@ -379,8 +410,9 @@ _SENSOR = st.tuples(st.floats(0.0, 1.0), st.sampled_from([Kind.NOTHING, Kind.NP,
 
 @pytest.mark.parametrize("model", QUALITY_MODELS)
 @given(ring=st.lists(_SENSOR, min_size=8, max_size=8), order=st.permutations(range(8)))
-def test_quality_is_in_the_unit_interval_and_never_falls_as_p_neighbours_are_added(model, ring,
-                                                                                  order):
+def test_quality_is_in_the_unit_interval_and_never_falls_as_p_neighbours_are_added(
+    model, ring, order
+):
     readings = [r for r, _ in ring]
     kinds = [k for _, k in ring]
     last = -1.0
@@ -404,15 +436,19 @@ def test_linear_quality_is_the_mean_reading_of_the_type_over_all_eight_sensors()
     assert moves.site_quality(perceive(**view), Kind.P) == pytest.approx(old)  # its default
     assert moves.site_quality(perceive(**view), Kind.NP, "linear") == pytest.approx(0.3 / 8)
     assert _measured(RICH, quality_model="linear") == pytest.approx(7 / 8)
-    assert _measured(view_of(Kind.P, SIDES_AND_REAR), quality_model="linear") == \
-        pytest.approx(5 / 8)
+    assert _measured(view_of(Kind.P, SIDES_AND_REAR), quality_model="linear") == pytest.approx(
+        5 / 8
+    )
 
 
 def test_only_p_scout_grips_are_recorded_as_p_qualities():
     b = bee(Kind.NP)
     b.act(perceive(camera=[seen(Kind.NP)]))
-    b.act(perceive(camera=[seen(Kind.NP, distance=1.0)], loadable=[Kind.NP],
-                   **view_of(Kind.NP, FRONT)))
+    b.act(
+        perceive(
+            camera=[seen(Kind.NP, distance=1.0)], loadable=[Kind.NP], **view_of(Kind.NP, FRONT)
+        )
+    )
     assert b.quality == pytest.approx(1.0) and b.qualities == []
     f = put(bee(Kind.P), State.LOAD, Role.EMPLOYED, site=(1.0, 0.0))
     f.act(perceive(loadable=[Kind.P], **RICH))  # a forager does not measure its site
@@ -429,6 +465,7 @@ def test_faulty_scout_quality_overrides_the_measurement():
 
 
 # -- scout: homing, offload, dance -----------------------------------------------------------
+
 
 def test_scout_homing_to_the_carried_items_sink_and_offload():
     b = scout_loaded(Kind.P)
@@ -459,8 +496,9 @@ def test_scout_rich_p_site_dances_for_t_dance_steps():
     assert (b.state, act) == ("explore", STOP) and b.dances == 1
 
 
-@pytest.mark.parametrize(("rho", "state", "role"), [(1.0, "locate", "employed"),
-                                                     (0.0, "explore", "scout")])
+@pytest.mark.parametrize(
+    ("rho", "state", "role"), [(1.0, "locate", "employed"), (0.0, "explore", "scout")]
+)
 def test_after_the_dance_rho_decides_forager_or_scout(rho, state, role):
     b = scout_loaded(Kind.P, t_dance=2, rho=rho)
     deliver(b, Kind.P, AT_P)
@@ -515,6 +553,7 @@ def test_rule3_rich_np_site_is_never_danced():
 
 # -- SPEC 10: the unloaded scout at the sink after t_explore --------------------------------
 
+
 def _empty_scout(**changes) -> HoneyBee:
     b = bee(Kind.P, f_max=2, t_explore=4, **changes)
     run(b, perceive(), 5)
@@ -543,11 +582,13 @@ def test_empty_scout_configurable_to_explore_again_keeping_its_type():
 
 # -- unemployed forager ----------------------------------------------------------------------
 
+
 def test_wait_stays_put_outside_the_sink_and_steps_out_of_it():
     b = bee(Kind.NP, Role.UNEMPLOYED)
     assert b.act(perceive()) == STOP
     assert b.act(perceive(sink_p=sink(bearing=0.5, here=True))).heading == pytest.approx(
-        0.5 - math.pi)
+        0.5 - math.pi
+    )
     assert (b.state, b.role) == ("wait", "unemployed")
 
 
@@ -580,8 +621,7 @@ def test_without_make_way_a_dancing_robot_dances_standing_still_at_the_sink():
     b = put(bee(Kind.P, make_way=False), State.DANCE, Role.SCOUT, site=(5.0, 0.0))
     b.quality = 0.9
     act = b.act(perceive(**AT_P, **_pressed()))
-    assert act == STOP._replace(broadcast=Dance(site_offset=(5.0, 0.0), quality=0.9,
-                                                kind=Kind.P))
+    assert act == STOP._replace(broadcast=Dance(site_offset=(5.0, 0.0), quality=0.9, kind=Kind.P))
     moving = put(bee(Kind.P), State.DANCE, Role.SCOUT, site=(5.0, 0.0))
     assert moving.act(perceive(**AT_P)).heading == pytest.approx(0.0)  # make_way: steps out
 
@@ -600,8 +640,9 @@ def test_wait_accepts_a_dance_and_reexpresses_the_site_in_its_own_frame():
     b = bee(Kind.P, Role.UNEMPLOYED, alpha=1.0)
     # the dancer is 2 cells to the robot's left (heading pi/2: west); the site is 10 cells
     # east of the dancer; so the site is at own position + (-2, 0) + (10, 0).
-    msg = dance_heard(offset=(10.0, 0.0), quality=0.85, kind=Kind.NP, bearing=math.pi / 2,
-                      distance=2.0)
+    msg = dance_heard(
+        offset=(10.0, 0.0), quality=0.85, kind=Kind.NP, bearing=math.pi / 2, distance=2.0
+    )
     act = b.act(perceive(position=(1.0, 3.0), heading=math.pi / 2, messages=[msg]))
     assert act == STOP
     assert (b.state, b.role, b.item_type, b.quality) == ("locate", "employed", Kind.NP, 0.85)
@@ -629,10 +670,12 @@ def test_wait_never_accepts_with_alpha_zero_and_seeded_acceptance_with_alpha():
 
 # -- employed forager: locate, load, local search, homing ------------------------------------
 
+
 def test_locate_walks_along_omega_until_arrived_then_loads():
     b = put(bee(Kind.P), State.LOCATE, Role.EMPLOYED, site=(10.0, 0.0))
     assert b.act(perceive(position=(0.0, 0.0), heading=math.pi / 2)) == Action(
-        heading=pytest.approx(-math.pi / 2))
+        heading=pytest.approx(-math.pi / 2)
+    )
     assert b.state == "locate"
     assert b.act(perceive(position=(9.0, 0.5))) == STOP  # arrived
     assert (b.state, b.role) == ("load", "employed")
@@ -662,8 +705,9 @@ def test_locate_gives_up_after_t_forage():
 
 def test_employed_load_grips_refreshing_omega_to_the_pickup_point():
     b = put(bee(Kind.P), State.LOAD, Role.EMPLOYED, site=(10.0, 0.0))
-    act = b.act(perceive(camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P],
-                         position=(11.0, 2.0)))
+    act = b.act(
+        perceive(camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P], position=(11.0, 2.0))
+    )
     assert act == Action(heading=None, grip=Kind.P) and b.site == (11.0, 2.0)
     assert b.act(perceive(carrying=Kind.P, sink_p=sink(2.0))) == STOP
     assert b.state == "homing"
@@ -720,24 +764,40 @@ def test_rule2_np_forager_seeing_a_p_item_turns_p_and_goes_for_it(state):
     assert act == drive
 
 
-@pytest.mark.parametrize(("rule2_site", "site"), [
-    (True, (4.0, 6.0)),  # the default: omega moves to the sighted P item
-    (False, (30.0, 0.0)),  # omega kept
-])
+@pytest.mark.parametrize(
+    ("rule2_site", "site"),
+    [
+        (True, (4.0, 6.0)),  # the default: omega moves to the sighted P item
+        (False, (30.0, 0.0)),  # omega kept
+    ],
+)
 def test_rule2_site_decides_whether_omega_moves_to_the_sighted_p_item(rule2_site, site):
     assert PARAMS.rule2_site is True
-    b = put(bee(Kind.NP, rule2_site=rule2_site), State.HOMING, Role.EMPLOYED,
-            site=(30.0, 0.0))
-    b.act(perceive(carrying=Kind.NP, camera=[seen(Kind.P, 0.0, 2.0)], position=(4.0, 4.0),
-                   heading=math.pi / 2))
+    b = put(bee(Kind.NP, rule2_site=rule2_site), State.HOMING, Role.EMPLOYED, site=(30.0, 0.0))
+    b.act(
+        perceive(
+            carrying=Kind.NP,
+            camera=[seen(Kind.P, 0.0, 2.0)],
+            position=(4.0, 4.0),
+            heading=math.pi / 2,
+        )
+    )
     assert b.item_type == Kind.P  # it turns P either way
     assert b.site == pytest.approx(site)
 
 
 def test_rule2_while_carrying_np_it_delivers_first_then_returns_to_the_p_item():
     b = put(bee(Kind.NP), State.HOMING, Role.EMPLOYED, site=(30.0, 0.0))
-    act = b.act(perceive(carrying=Kind.NP, camera=[seen(Kind.P, 0.0, 2.0)], position=(4.0, 4.0),
-                         heading=math.pi / 2, sink_p=sink(0.5), sink_np=sink(-0.5)))
+    act = b.act(
+        perceive(
+            carrying=Kind.NP,
+            camera=[seen(Kind.P, 0.0, 2.0)],
+            position=(4.0, 4.0),
+            heading=math.pi / 2,
+            sink_p=sink(0.5),
+            sink_np=sink(-0.5),
+        )
+    )
     assert (b.item_type, b.state, act) == (Kind.P, "homing", Action(heading=-0.5))
     assert b.site == pytest.approx((4.0, 6.0))
     deliver(b, Kind.NP, AT_NP, after={"position": (0.0, 6.0)})
@@ -760,8 +820,11 @@ def test_employed_offload_forages_the_site_again():
     deliver(b, Kind.P, AT_P)
     assert (b.state, b.role) == ("locate", "employed")
     act = b.act(perceive())
-    assert (b.state, b.role, act) == ("locate", "employed",
-                                      Action(heading=pytest.approx(math.atan2(4.0, 3.0))))
+    assert (b.state, b.role, act) == (
+        "locate",
+        "employed",
+        Action(heading=pytest.approx(math.atan2(4.0, 3.0))),
+    )
 
 
 def test_offload_refused_resumes_homing():
@@ -782,6 +845,7 @@ def test_employed_back_empty_becomes_unemployed_and_waits():
 
 # -- the whole cycle -------------------------------------------------------------------------
 
+
 def test_recruited_forager_full_cycle_without_reading_other_robots():
     b = bee(Kind.NP, Role.UNEMPLOYED, alpha=1.0)
     assert b.act(perceive(messages=[dance_heard(offset=(5.0, 0.0), kind=Kind.P)])) == STOP
@@ -796,6 +860,7 @@ def test_recruited_forager_full_cycle_without_reading_other_robots():
 
 
 # -- swarm measures --------------------------------------------------------------------------
+
 
 def _heard(action: Action, bearing=0.0, distance=1.0) -> Message:
     """What a listener hears of a dancer's action (the backend's part, by hand)."""
@@ -813,12 +878,19 @@ def test_swarm_measures_count_a_dance_and_the_recruit_it_makes():
     assert math.isnan(before["quality_P_mean"]) and math.isnan(before["quality_P_over_phi"])
 
     # the scout finds a rich P site (waiting robot waits meanwhile, hearing nothing)
-    for p in (perceive(camera=[seen(Kind.P)]),
-              perceive(camera=[seen(Kind.P, distance=1.0)], loadable=[Kind.P],
-                       position=(8.0, 6.0), **view_of(Kind.P, FRONT)),
-              perceive(carrying=Kind.P),
-              perceive(carrying=Kind.P, **AT_P), perceive(carrying=Kind.P, **AT_P),
-              perceive(**AT_P)):
+    for p in (
+        perceive(camera=[seen(Kind.P)]),
+        perceive(
+            camera=[seen(Kind.P, distance=1.0)],
+            loadable=[Kind.P],
+            position=(8.0, 6.0),
+            **view_of(Kind.P, FRONT),
+        ),
+        perceive(carrying=Kind.P),
+        perceive(carrying=Kind.P, **AT_P),
+        perceive(carrying=Kind.P, **AT_P),
+        perceive(**AT_P),
+    ):
         scout.act(p)
         assert waiter.act(perceive()) == STOP
     assert scout.state == "dance"
@@ -829,16 +901,24 @@ def test_swarm_measures_count_a_dance_and_the_recruit_it_makes():
     scout.act(perceive(position=(0.0, 0.0)))  # still dancing: still one dance
     assert (scout.dances, scout.recruited, waiter.dances, waiter.recruited) == (1, 0, 0, 1)
     assert SPEC.measures([waiter, scout]) == {
-        "dances": 1, "recruits": 1, "quality_P_measurements": 1, "quality_P_mean": 1.0,
-        "quality_P_over_phi": 1.0}
+        "dances": 1,
+        "recruits": 1,
+        "quality_P_measurements": 1,
+        "quality_P_mean": 1.0,
+        "quality_P_over_phi": 1.0,
+    }
 
 
 def test_swarm_measures_pool_the_p_qualities_of_all_scouts():
     good, poor, np_scout = bee(Kind.P), bee(Kind.P, seed=2), bee(Kind.NP, seed=3)
     # a fan of pi: the five sensors at 0, +-45 and +-90 degrees; four of them on P: mu = Phi
     edge = bee(Kind.P, seed=4, quality_fov=math.pi)
-    for b, view in ((good, view_of(Kind.P, FRONT)), (poor, view_of(Kind.P, FRONT[:2])),
-                    (np_scout, view_of(Kind.NP, FRONT)), (edge, view_of(Kind.P, (0, 1, 2, 7)))):
+    for b, view in (
+        (good, view_of(Kind.P, FRONT)),
+        (poor, view_of(Kind.P, FRONT[:2])),
+        (np_scout, view_of(Kind.NP, FRONT)),
+        (edge, view_of(Kind.P, (0, 1, 2, 7))),
+    ):
         b.act(perceive(camera=[seen(b.item_type)]))
         b.act(perceive(loadable=[b.item_type], **view))
         b.act(perceive(carrying=b.item_type))
@@ -853,36 +933,66 @@ def test_swarm_measures_pool_the_p_qualities_of_all_scouts():
 
 # -- the parameters --------------------------------------------------------------------------
 
+
 def test_new_parameter_defaults():
     assert (PARAMS.quality_model, PARAMS.quality_reading, PARAMS.quality_fov) == (
-        "front", 0.8, pytest.approx(math.pi / 2))
+        "front",
+        0.8,
+        pytest.approx(math.pi / 2),
+    )
     assert (PARAMS.make_way, PARAMS.rule2_site) == (True, True)
 
 
 def test_params_reach_the_dataclass_through_runspec_and_bad_ones_fail():
     from epuck_swarm.runspec import RunSpec
 
-    spec = RunSpec(algorithm="honey_bee", params={"honey_bee": {
-        "t_wait": "300", "refresh_site": "false", "quality_model": "linear",
-        "quality_reading": "0.5", "quality_fov": "3.14", "make_way": "false",
-        "rule2_site": "false"}})
+    spec = RunSpec(
+        algorithm="honey_bee",
+        params={
+            "honey_bee": {
+                "t_wait": "300",
+                "refresh_site": "false",
+                "quality_model": "linear",
+                "quality_reading": "0.5",
+                "quality_fov": "3.14",
+                "make_way": "false",
+                "rule2_site": "false",
+            }
+        },
+    )
     prm = spec.controller_params()
     assert (prm.t_wait, prm.refresh_site, prm.f_max) == (300, False, 100)
     assert (prm.quality_model, prm.quality_reading, prm.quality_fov) == ("linear", 0.5, 3.14)
     assert (prm.make_way, prm.rule2_site) == (False, False)
-    for bad in ({"t_wait": "abc"}, {"t_wiat": "3"}, {"alpha": "1.5"},
-                {"empty_scout_role": "employed"}, {"t_dance": "0"}):
+    for bad in (
+        {"t_wait": "abc"},
+        {"t_wiat": "3"},
+        {"alpha": "1.5"},
+        {"empty_scout_role": "employed"},
+        {"t_dance": "0"},
+    ):
         with pytest.raises(ConfigError, match="honey_bee"):
             RunSpec(algorithm="honey_bee", params={"honey_bee": bad})
 
 
-@pytest.mark.parametrize(("name", "value"), [
-    ("quality_model", "back"), ("quality_model", ""), ("quality_model", "Front"),
-    ("quality_fov", "0"), ("quality_fov", "-1"), ("quality_fov", "7"), ("quality_fov", "nan"),
-    ("quality_fov", "inf"),
-    ("quality_reading", "-0.1"), ("quality_reading", "1.5"), ("quality_reading", "nan"),
-    ("make_way", "maybe"), ("rule2_site", "2"),
-])
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("quality_model", "back"),
+        ("quality_model", ""),
+        ("quality_model", "Front"),
+        ("quality_fov", "0"),
+        ("quality_fov", "-1"),
+        ("quality_fov", "7"),
+        ("quality_fov", "nan"),
+        ("quality_fov", "inf"),
+        ("quality_reading", "-0.1"),
+        ("quality_reading", "1.5"),
+        ("quality_reading", "nan"),
+        ("make_way", "maybe"),
+        ("rule2_site", "2"),
+    ],
+)
 def test_bad_new_params_fail_naming_the_field(name, value):
     from epuck_swarm.runspec import RunSpec
 
@@ -890,28 +1000,51 @@ def test_bad_new_params_fail_naming_the_field(name, value):
         RunSpec(algorithm="honey_bee", params={"honey_bee": {name: value}})
 
 
-@pytest.mark.parametrize(("name", "value"), [
-    ("quality_model", "nope"), ("quality_model", None), ("quality_fov", 0.0),
-    ("quality_fov", -0.5), ("quality_fov", 2 * math.pi + 0.01), ("quality_fov", True),
-    ("quality_reading", -0.01), ("quality_reading", 1.01), ("make_way", 1),
-    ("rule2_site", "yes"),
-])
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("quality_model", "nope"),
+        ("quality_model", None),
+        ("quality_fov", 0.0),
+        ("quality_fov", -0.5),
+        ("quality_fov", 2 * math.pi + 0.01),
+        ("quality_fov", True),
+        ("quality_reading", -0.01),
+        ("quality_reading", 1.01),
+        ("make_way", 1),
+        ("rule2_site", "yes"),
+    ],
+)
 def test_bad_new_params_fail_in_the_dataclass_itself(name, value):
     with pytest.raises(ConfigError, match=f"honey_bee.{name}"):
         replace(PARAMS, **{name: value})
 
 
-@pytest.mark.parametrize(("name", "value"), [("quality_fov", 2 * math.pi),
-                                             ("quality_fov", 1e-6), ("quality_reading", 0.0),
-                                             ("quality_reading", 1.0)])
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("quality_fov", 2 * math.pi),
+        ("quality_fov", 1e-6),
+        ("quality_reading", 0.0),
+        ("quality_reading", 1.0),
+    ],
+)
 def test_edge_values_of_the_new_params_are_allowed(name, value):
     assert getattr(replace(PARAMS, **{name: value}), name) == value
 
 
-@pytest.mark.parametrize("arg", ["honey_bee.t_wait=abc", "honey_bee.nope=1",
-                                 "honey_bee.rho=-0.1", "desert_ant.t_load=x",
-                                 "honey_bee.quality_model=back", "honey_bee.quality_fov=0",
-                                 "honey_bee.quality_reading=2"])
+@pytest.mark.parametrize(
+    "arg",
+    [
+        "honey_bee.t_wait=abc",
+        "honey_bee.nope=1",
+        "honey_bee.rho=-0.1",
+        "desert_ant.t_load=x",
+        "honey_bee.quality_model=back",
+        "honey_bee.quality_fov=0",
+        "honey_bee.quality_reading=2",
+    ],
+)
 def test_cli_bad_param_is_one_line_exit_2(arg, capsys):
     from epuck_swarm.cli import main
 

@@ -62,22 +62,31 @@ def test_march_finds_the_nearest_item_square(density):
 
 def test_march_with_no_rays_and_out_of_range():
     lattice = np.ones((4, 4), dtype=np.int8)
-    t, cell = march_lattice(lattice, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), 1.0,
-                            0.25)
+    t, cell = march_lattice(lattice, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), 1.0, 0.25)
     assert t.shape == cell.shape == (0,)
     # a ray outside the arena pointing away never enters it
-    t, cell = march_lattice(lattice, np.array([-2.0]), np.array([1.5]), np.array([-1.0]),
-                            np.array([0.0]), 10.0, 0.25)
+    t, cell = march_lattice(
+        lattice, np.array([-2.0]), np.array([1.5]), np.array([-1.0]), np.array([0.0]), 10.0, 0.25
+    )
     assert t[0] == math.inf and cell[0] == -1
 
 
 def test_circles_first_is_the_nearest_circle_along_each_ray():
     rng = np.random.default_rng(11)
     n, m, k = 30, 90, 7
-    circles = np.column_stack([rng.uniform(0, 10, m), rng.uniform(0, 10, m),
-                               rng.choice([0.5, 0.25], m)])
-    scene = Scene(np.zeros((10, 10), dtype=np.int8), 0.25, circles[:n, 0], circles[:n, 1],
-                  np.zeros(n), 0.5, circles, np.arange(m) % n)
+    circles = np.column_stack(
+        [rng.uniform(0, 10, m), rng.uniform(0, 10, m), rng.choice([0.5, 0.25], m)]
+    )
+    scene = Scene(
+        np.zeros((10, 10), dtype=np.int8),
+        0.25,
+        circles[:n, 0],
+        circles[:n, 1],
+        np.zeros(n),
+        0.5,
+        circles,
+        np.arange(m) % n,
+    )
     j, ok = scene.near(4.0)
     angle = rng.uniform(-math.pi, math.pi, (n, k))
     ux, uy = np.cos(angle), np.sin(angle)

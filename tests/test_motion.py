@@ -29,8 +29,12 @@ class Fixed:
 
 
 def trial_of(backend, world, controllers, steps):
-    spec = RunSpec(backend="grid" if isinstance(backend, GridBackend) else "continuous",
-                   size=world.size, steps=steps, record_every=steps)
+    spec = RunSpec(
+        backend="grid" if isinstance(backend, GridBackend) else "continuous",
+        size=world.size,
+        steps=steps,
+        record_every=steps,
+    )
     return Trial(spec, 0, world, backend, controllers)
 
 
@@ -94,8 +98,9 @@ def test_a_grip_with_nothing_in_reach_is_a_failed_grip(backend_name):
 
 @pytest.mark.parametrize("backend", ["grid", "continuous"])
 def test_round_trips_are_delivery_to_delivery_and_add_up(backend):
-    spec = RunSpec(backend=backend, size=20, density=0.15, swarm_density=0.5, steps=300,
-                   algorithm="naive")
+    spec = RunSpec(
+        backend=backend, size=20, density=0.15, swarm_density=0.5, steps=300, algorithm="naive"
+    )
     r = Trial.build(spec, 4).run()
     m = r.motion
     assert m["round_trips"] == r.delivered_P + r.delivered_NP > 0

@@ -19,7 +19,9 @@ def robot(kind=Kind.P, **changes) -> Naive:
 def test_starts_exploring_as_a_forager_with_its_type():
     swarm = build_swarm(PARAMS, [Kind.P, Kind.NP], [rng(1), rng(2)])
     assert [(r.state, r.role, r.item_type) for r in swarm] == [
-        ("explore", "forager", Kind.P), ("explore", "forager", Kind.NP)]
+        ("explore", "forager", Kind.P),
+        ("explore", "forager", Kind.NP),
+    ]
 
 
 def test_explore_walks_past_other_types_and_keeps_walking_on_the_step_it_sees_its_own():
@@ -30,7 +32,8 @@ def test_explore_walks_past_other_types_and_keeps_walking_on_the_step_it_sees_it
     assert r.state == "approach"
     assert act.avoid and act.heading is not None  # the walk's step, not yet the approach
     assert r.act(perceive(camera=[seen(Kind.P, 0.4, 2.0)])) == Action(
-        heading=0.4, avoid=False, target=2.0)
+        heading=0.4, avoid=False, target=2.0
+    )
 
 
 def test_one_state_per_step_from_sighting_to_delivery():
@@ -43,7 +46,8 @@ def test_one_state_per_step_from_sighting_to_delivery():
     assert r.state == "home"
     assert r.act(perceive(carrying=Kind.NP, sink_np=sink(-0.3))) == Action(heading=-0.3)
     assert r.act(perceive(carrying=Kind.NP, sink_np=sink(here=True))) == Action(
-        heading=None, release=True)
+        heading=None, release=True
+    )
     assert r.act(perceive()) == STOP
     assert r.state == "explore"
 
@@ -79,12 +83,13 @@ def test_an_item_taken_by_another_robot_sends_it_back_to_explore():
 def test_the_same_seed_walks_the_same_way():
     a, b = robot(Kind.P), robot(Kind.P)
     assert [a.act(perceive()).heading for _ in range(50)] == [
-        b.act(perceive()).heading for _ in range(50)]
+        b.act(perceive()).heading for _ in range(50)
+    ]
 
 
-@pytest.mark.parametrize("change", [{"t_load": 0}, {"t_load": 1.5},
-                                    {"walk_max_length": -1.0},
-                                    {"walk_wall_window": 4.0}])
+@pytest.mark.parametrize(
+    "change", [{"t_load": 0}, {"t_load": 1.5}, {"walk_max_length": -1.0}, {"walk_wall_window": 4.0}]
+)
 def test_bad_parameters_are_config_errors(change):
     with pytest.raises(ConfigError, match="naive"):
         replace(PARAMS, **change)

@@ -6,8 +6,15 @@ from worlds.accessible import accessible
 
 
 def test_accessible_series_follow_the_lattice():
-    spec = RunSpec(backend="grid", distribution="gaussian", size=30, density=0.7, ratio=0.3,
-                   steps=600, record_every=200)
+    spec = RunSpec(
+        backend="grid",
+        distribution="gaussian",
+        size=30,
+        density=0.7,
+        ratio=0.3,
+        steps=600,
+        record_every=200,
+    )
     trial = Trial.build(spec, 3)
     first = accessible(trial.world.items, trial.world.sinks)
     r = trial.run()

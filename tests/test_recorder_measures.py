@@ -41,8 +41,13 @@ class FakeBackend:
 def trial(algorithm, bots, n=None):
     n = len(bots) if n is None else n
     backend = FakeBackend(np.zeros(n, dtype=np.int8), np.zeros((n, 3)))
-    t = SimpleNamespace(spec=SimpleNamespace(algorithm=algorithm), backend=backend,
-                        controllers=bots, t=0, world=WORLD)
+    t = SimpleNamespace(
+        spec=SimpleNamespace(algorithm=algorithm),
+        backend=backend,
+        controllers=bots,
+        t=0,
+        world=WORLD,
+    )
     t.tau = sum(b.item_type == Kind.P for b in bots) / len(bots)
     return t
 
@@ -56,8 +61,12 @@ def step(rec, tr, **changes):
 
 
 def test_tau_active_leaves_out_waiting_robots_and_role_shares_are_recorded():
-    bots = [Bot("wait", "unemployed", Kind.P), Bot("explore", "scout", Kind.NP),
-            Bot("locate", "employed", Kind.P), Bot("explore", "scout", Kind.NP)]
+    bots = [
+        Bot("wait", "unemployed", Kind.P),
+        Bot("explore", "scout", Kind.NP),
+        Bot("locate", "employed", Kind.P),
+        Bot("explore", "scout", Kind.NP),
+    ]
     rec = Recorder(every=10)
     tr = trial("honey_bee", bots)
     rec.start(tr)

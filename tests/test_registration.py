@@ -40,15 +40,18 @@ def test_every_world_generator_module_is_registered():
 
 
 def _fresh(code: str) -> str:
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, cwd=ROOT)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    )
     return out.stdout.strip()
 
 
 def test_the_registry_imports_no_controller_and_a_controller_imports_alone():
-    code = ("import sys; from epuck_swarm import registry, trial, recorder, faults; "
-            "names = registry.names(); "
-            "print(names, any(m.startswith('controllers.') for m in sys.modules))")
+    code = (
+        "import sys; from epuck_swarm import registry, trial, recorder, faults; "
+        "names = registry.names(); "
+        "print(names, any(m.startswith('controllers.') for m in sys.modules))"
+    )
     assert _fresh(code) == "['desert_ant', 'honey_bee', 'naive'] False"
     # each controller module imports first, on its own (no cycle through the registry)
     for module in catalogue.CONTROLLERS.values():
@@ -56,8 +59,10 @@ def test_the_registry_imports_no_controller_and_a_controller_imports_alone():
 
 
 def test_get_imports_only_the_asked_module():
-    code = ("import sys; from epuck_swarm import registry; registry.get('naive'); "
-            "print(sorted(m for m in sys.modules if m.startswith('controllers.')))")
+    code = (
+        "import sys; from epuck_swarm import registry; registry.get('naive'); "
+        "print(sorted(m for m in sys.modules if m.startswith('controllers.')))"
+    )
     assert "controllers.honey_bee" not in _fresh(code)
 
 
@@ -70,5 +75,4 @@ def test_backend_defaults_must_name_a_backend_and_fields_of_the_params():
     with pytest.raises(TypeError, match="backend 'gird'"):
         ControllerSpec("typo", NaiveParams, build_swarm, backend_defaults={"gird": {"t_load": 30}})
     with pytest.raises(TypeError, match="t_lode"):
-        ControllerSpec("typo", NaiveParams, build_swarm,
-                       backend_defaults={"grid": {"t_lode": 30}})
+        ControllerSpec("typo", NaiveParams, build_swarm, backend_defaults={"grid": {"t_lode": 30}})

@@ -77,8 +77,18 @@ swarm_density = [0.5]
 
 
 def _sweep_cmd(design, out):
-    return [sys.executable, "-m", "epuck_swarm", "sweep", str(design), "--out", str(out),
-            "--workers", "2", "--json"]
+    return [
+        sys.executable,
+        "-m",
+        "epuck_swarm",
+        "sweep",
+        str(design),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--json",
+    ]
 
 
 def test_sigkill_midway_then_rerun_gives_exactly_the_designs_rows(tmp_path):
@@ -87,8 +97,12 @@ def test_sigkill_midway_then_rerun_gives_exactly_the_designs_rows(tmp_path):
     out = tmp_path / "out"
     design = load_design(design_path)
     planned = {r.run_id for r in design.runs_of()}
-    proc = subprocess.Popen(_sweep_cmd(design_path, out), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        _sweep_cmd(design_path, out),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 120
         while len(finished_ids(out)) < 3:
@@ -100,8 +114,9 @@ def test_sigkill_midway_then_rerun_gives_exactly_the_designs_rows(tmp_path):
         proc.wait()
     done_at_kill = finished_ids(out)
     assert 3 <= len(done_at_kill) < len(planned), "killed midway"
-    rerun = subprocess.run(_sweep_cmd(design_path, out), capture_output=True, text=True,
-                           timeout=300)
+    rerun = subprocess.run(
+        _sweep_cmd(design_path, out), capture_output=True, text=True, timeout=300
+    )
     assert rerun.returncode == 0, rerun.stderr
     df = read_results(out)
     assert len(df) == len(planned) and set(df["run_id"]) == planned
@@ -117,14 +132,20 @@ def test_sigkill_midway_then_rerun_gives_exactly_the_designs_rows(tmp_path):
 
 @pytest.mark.parametrize("backend", ["continuous", "grid"])
 def test_same_seed_identical_in_another_process(backend):
-    code = ("import json; from epuck_swarm.runspec import RunSpec; "
-            "from epuck_swarm.trial import run_one; "
-            f"r = run_one(RunSpec(algorithm='honey_bee', backend='{backend}', size=10, "
-            "density=0.3, steps=60, record_every=20, params={'faults': {'destroy_fraction': "
-            "0.3, 'destroy_step': 30, 'faulty_scout_fraction': 0.5}}), 7); "
-            "print(json.dumps([r.series, r.delivered_P, r.delivered_NP, r.config['fault_log']]))")
-    outs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           check=True).stdout for _ in range(2)]
+    code = (
+        "import json; from epuck_swarm.runspec import RunSpec; "
+        "from epuck_swarm.trial import run_one; "
+        f"r = run_one(RunSpec(algorithm='honey_bee', backend='{backend}', size=10, "
+        "density=0.3, steps=60, record_every=20, params={'faults': {'destroy_fraction': "
+        "0.3, 'destroy_step': 30, 'faulty_scout_fraction': 0.5}}), 7); "
+        "print(json.dumps([r.series, r.delivered_P, r.delivered_NP, r.config['fault_log']]))"
+    )
+    outs = [
+        subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout
+        for _ in range(2)
+    ]
     assert outs[0] == outs[1] and outs[0].strip()
 
 
@@ -171,8 +192,9 @@ def test_the_item_check_costs_under_one_percent():
 
 # --------------------------------------------------------------------- outputs
 def _cli(*argv: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "epuck_swarm", *argv], capture_output=True,
-                          text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "epuck_swarm", *argv], capture_output=True, text=True, timeout=120
+    )
 
 
 @pytest.mark.parametrize("where", ["directory", "under_a_file"])
@@ -201,9 +223,24 @@ def test_an_os_error_while_writing_is_one_line_and_exit_2(tmp_path):
 
 
 def test_the_stress_script_reports_a_bad_flag_on_one_line():
-    out = subprocess.run([sys.executable, "-m", "epuck_swarm.stress", "--algorithm", "king",
-                          "--size", "12", "--robots", "2", "--ticks", "7"],
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "epuck_swarm.stress",
+            "--algorithm",
+            "king",
+            "--size",
+            "12",
+            "--robots",
+            "2",
+            "--ticks",
+            "7",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert out.stderr.strip().endswith("allowed: desert_ant, honey_bee, naive")
 
@@ -266,17 +303,23 @@ def _alive(pid: int) -> bool:
 def test_workers_exit_soon_after_the_sweep_is_sigkilled(tmp_path):
     design_path = tmp_path / "long.toml"
     design_path.write_text(LONG)
-    proc = subprocess.Popen(_sweep_cmd(design_path, tmp_path / "out"),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        _sweep_cmd(design_path, tmp_path / "out"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 60
         workers: set[int] = set()
         while len(workers) < 2:
             assert proc.poll() is None and time.monotonic() < deadline, "no workers started"
             time.sleep(0.2)
-            workers = {c for c in _children(proc.pid)
-                       if b"spawn_main" in open(f"/proc/{c}/cmdline", "rb").read()}
+            workers = {
+                c
+                for c in _children(proc.pid)
+                if b"spawn_main" in open(f"/proc/{c}/cmdline", "rb").read()
+            }
         time.sleep(1.0)  # the workers are running trials now
         proc.kill()  # the sweep alone, not its process group
         proc.wait()

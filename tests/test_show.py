@@ -15,8 +15,19 @@ from epuck_swarm.cli import main
 from epuck_swarm.design import load_design
 from epuck_swarm.sweep import run_sweep
 
-GRID = ["--backend", "grid", "--size", "16", "--density", "0.3", "--steps", "60",
-        "--record-every", "20", "--quiet"]
+GRID = [
+    "--backend",
+    "grid",
+    "--size",
+    "16",
+    "--density",
+    "0.3",
+    "--steps",
+    "60",
+    "--record-every",
+    "20",
+    "--quiet",
+]
 
 
 @pytest.fixture(scope="module")
@@ -24,11 +35,48 @@ def results(tmp_path_factory):
     """Real ``run --out`` files: two algorithms on the grid, one on the continuous backend."""
     root = tmp_path_factory.mktemp("results")
     for algorithm in ("naive", "honey_bee"):
-        assert main(["run", *GRID, "--algorithm", algorithm, "--runs", "3", "--seed", "1",
-                     "--out", str(root / "grid" / f"{algorithm}.parquet")]) == 0
-    assert main(["run", "--backend", "continuous", "--algorithm", "naive", "--size", "12",
-                 "--density", "0.3", "--steps", "20", "--record-every", "10", "--runs", "2",
-                 "--quiet", "--out", str(root / "continuous.parquet")]) == 0
+        assert (
+            main(
+                [
+                    "run",
+                    *GRID,
+                    "--algorithm",
+                    algorithm,
+                    "--runs",
+                    "3",
+                    "--seed",
+                    "1",
+                    "--out",
+                    str(root / "grid" / f"{algorithm}.parquet"),
+                ]
+            )
+            == 0
+        )
+    assert (
+        main(
+            [
+                "run",
+                "--backend",
+                "continuous",
+                "--algorithm",
+                "naive",
+                "--size",
+                "12",
+                "--density",
+                "0.3",
+                "--steps",
+                "20",
+                "--record-every",
+                "10",
+                "--runs",
+                "2",
+                "--quiet",
+                "--out",
+                str(root / "continuous.parquet"),
+            ]
+        )
+        == 0
+    )
     return root
 
 
@@ -57,21 +105,35 @@ def test_a_folder_pools_algorithms_and_backends(results, tmp_path, capsys):
     rc, doc = _show(capsys, str(results), "--out", str(tmp_path / "all.png"))
     assert rc == 0 and doc["runs"] == 8 and doc["by"] == ["variant", "backend"]
     assert sorted(g["group"] for g in doc["groups"]) == [
-        "honey_bee, grid (3 runs)", "naive, continuous (2 runs)", "naive, grid (3 runs)"]
-    rc, doc = _show(capsys, str(results), "--where", "backend=continuous", "--out",
-                    str(tmp_path / "c.png"))
+        "honey_bee, grid (3 runs)",
+        "naive, continuous (2 runs)",
+        "naive, grid (3 runs)",
+    ]
+    rc, doc = _show(
+        capsys, str(results), "--where", "backend=continuous", "--out", str(tmp_path / "c.png")
+    )
     assert rc == 0 and [g["group"] for g in doc["groups"]] == ["naive (2 runs)"]
     assert doc["groups"][0]["t_last"] == 20
 
 
 def test_a_sweep_directory(tmp_path, capsys):
     design = tmp_path / "tiny.toml"
-    design.write_text('runs = 2\nsteps = 40\nrecord_every = 20\nseed = 3\n[factors]\n'
-                      'algorithm = ["naive"]\nbackend = ["grid"]\nsize = [12]\n'
-                      'density = [0.2]\nratio = [0.25, 0.75]\n')
+    design.write_text(
+        "runs = 2\nsteps = 40\nrecord_every = 20\nseed = 3\n[factors]\n"
+        'algorithm = ["naive"]\nbackend = ["grid"]\nsize = [12]\n'
+        "density = [0.2]\nratio = [0.25, 0.75]\n"
+    )
     run_sweep(load_design(design), tmp_path / "sweep", workers=1, source=design)
-    rc, doc = _show(capsys, str(tmp_path / "sweep"), "--by", "ratio", "--band", "range",
-                    "--out", str(tmp_path / "sweep.pdf"))
+    rc, doc = _show(
+        capsys,
+        str(tmp_path / "sweep"),
+        "--by",
+        "ratio",
+        "--band",
+        "range",
+        "--out",
+        str(tmp_path / "sweep.pdf"),
+    )
     assert rc == 0 and doc["runs"] == 4
     assert [g["group"] for g in doc["groups"]] == ["r=0.25 (2 runs)", "r=0.75 (2 runs)"]
     assert (tmp_path / "sweep.pdf").read_bytes().startswith(b"%PDF")
@@ -95,18 +157,21 @@ def test_bands_are_the_spread_of_the_runs(results, band):
     assert list(b["runs"]) == [3] * len(mean)
 
 
-@pytest.mark.parametrize("args,field", [
-    (["/nonexistent/runs.parquet"], "RESULTS"),
-    (["{bad}"], "RESULTS"),
-    (["{empty}"], "RESULTS"),
-    (["{ok}", "--band", "wide"], "--band"),
-    (["{ok}", "--out", "plot.jpg"], "--out"),
-    (["{ok}", "--where", "colour=red"], "--where"),
-    (["{ok}", "--where", "ratio=0.9"], "--where"),
-    (["{ok}", "--where", "ratio"], "--where"),
-    (["{ok}", "--by", "nonsense"], "--by"),
-    (["{ok}", "--out", "/proc/epuck/plot.png"], "--out"),
-])
+@pytest.mark.parametrize(
+    "args,field",
+    [
+        (["/nonexistent/runs.parquet"], "RESULTS"),
+        (["{bad}"], "RESULTS"),
+        (["{empty}"], "RESULTS"),
+        (["{ok}", "--band", "wide"], "--band"),
+        (["{ok}", "--out", "plot.jpg"], "--out"),
+        (["{ok}", "--where", "colour=red"], "--where"),
+        (["{ok}", "--where", "ratio=0.9"], "--where"),
+        (["{ok}", "--where", "ratio"], "--where"),
+        (["{ok}", "--by", "nonsense"], "--by"),
+        (["{ok}", "--out", "/proc/epuck/plot.png"], "--out"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(results, tmp_path, capsys, args, field):
     bad = tmp_path / "bad.parquet"
     bad.write_bytes(b"not parquet at all")

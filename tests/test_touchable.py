@@ -64,8 +64,14 @@ def test_a_dense_world_builds_few_shapes_and_a_pick_adds_the_ones_it_exposes():
 
 
 def test_a_crowd_in_a_dense_world_never_enters_an_item_the_physics_left_out():
-    spec = RunSpec(algorithm="naive", backend="continuous", size=30, density=0.9,
-                   swarm_density=0.5, steps=10**9)
+    spec = RunSpec(
+        algorithm="naive",
+        backend="continuous",
+        size=30,
+        density=0.9,
+        swarm_density=0.5,
+        steps=10**9,
+    )
     trial = Trial.build(spec, 4)
     b = trial.backend
     assert len(b._item_shapes) < 0.3 * np.count_nonzero(b.lattice())

@@ -48,8 +48,13 @@ tau = {{ type = "float", low = 0.0, high = 1.0 }}
 """
 
 
-def write_study(tmp_path: Path, name: str = "study.toml", steps: int = 100,
-                objective: str = "E_P", **replace: str) -> Path:
+def write_study(
+    tmp_path: Path,
+    name: str = "study.toml",
+    steps: int = 100,
+    objective: str = "E_P",
+    **replace: str,
+) -> Path:
     text = BAD_START.format(steps=steps, objective=objective)
     for old, new in replace.items():
         text = text.replace(old, new)
@@ -100,8 +105,10 @@ def test_best_toml_runs_and_reproduces_the_best_trial(tiny, capsys):
     run = json.loads(capsys.readouterr().out)
     assert run["seeds"] == [1, 2]  # the tuning seeds, as the file's seed and runs say
     assert run["E_P"] == pytest.approx(result["best_value"], abs=1e-12)
-    assert run["config"]["naive"]["walk_max_length"] == \
-        result["best_params"]["param.naive.walk_max_length"]
+    assert (
+        run["config"]["naive"]["walk_max_length"]
+        == result["best_params"]["param.naive.walk_max_length"]
+    )
     assert main(["run", str(out / "defaults.toml"), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["E_P"] == result["default_value"]
 
@@ -147,9 +154,23 @@ def _complete_in_table(trials) -> int:
 def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path, capsys):
     study, _, whole = tiny
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "epuck_swarm", "tune", str(study), "--out",
-                             str(out), "--workers", "1", "--quiet"],
-                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "epuck_swarm",
+            "tune",
+            str(study),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--quiet",
+        ],
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     deadline = time.monotonic() + 90
     try:
         while time.monotonic() < deadline:
@@ -175,8 +196,9 @@ def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path
     assert result["executed_runs"] == len(new_parts)  # each missing run once, none again
     assert result["executed_runs"] <= 2 * (6 - len(before))
     # The resumed study is the same sequence of trials as the uninterrupted one.
-    assert [(t["params"], t["value"]) for t in result["trials"]] == \
-        [(t["params"], t["value"]) for t in whole["trials"]]
+    assert [(t["params"], t["value"]) for t in result["trials"]] == [
+        (t["params"], t["value"]) for t in whole["trials"]
+    ]
 
 
 def test_a_tuner_killed_while_storing_a_trial_resumes_the_same_sequence(tiny, tmp_path, capsys):
@@ -189,8 +211,9 @@ def test_a_tuner_killed_while_storing_a_trial_resumes_the_same_sequence(tiny, tm
     result = tune_json(capsys, str(study), "--out", str(out), "--workers", "1")
     assert result["complete"] == 6
     assert any("before all their values were stored" in n for n in result["notes"])
-    assert [(t["params"], t["value"]) for t in result["trials"]] == \
-        [(t["params"], t["value"]) for t in whole["trials"]]
+    assert [(t["params"], t["value"]) for t in result["trials"]] == [
+        (t["params"], t["value"]) for t in whole["trials"]
+    ]
     # A trial fixed in advance (enqueued) keeps all its values, stored or not.
     fixed = {"param.naive.walk_max_length": 7, "tau": 0.6}
     ostudy.enqueue_trial(fixed)
@@ -199,32 +222,56 @@ def test_a_tuner_killed_while_storing_a_trial_resumes_the_same_sequence(tiny, tm
     assert again["trials"][-1]["params"] == fixed
 
 
+WALK = '"param.naive.walk_max_length" = { type = "int", low = 1, high = 20 }'
+TAU = 'tau = { type = "float", low = 0.0, high = 1.0 }'
+
 BAD = [
-    ({'"param.naive.walk_max_length" = { type = "int", low = 1, high = 20 }':
-      '"param.naive.nope" = { type = "int", low = 1, high = 20 }'}, "search: 'param.naive.nope'"),
-    ({'tau = { type = "float", low = 0.0, high = 1.0 }':
-      '"param.navigation.fov" = { type = "float", low = 1.0, high = 2.0 }'},
-     "search: 'param.navigation.fov'"),
-    ({'tau = { type = "float", low = 0.0, high = 1.0 }':  # WalkParams: every algorithm's
-      '"param.naive.walk_wall_clarity" = { type = "float", low = 0.2, high = 1.5 }'},
-     "search.param.naive.walk_wall_clarity.high"),
-    ({'"param.naive.walk_max_length" = { type = "int", low = 1, high = 20 }':
-      '"param.honey_bee.t_wait" = { type = "int", low = 1, high = 20 }'}, "search.param.honey_bee"),
+    (
+        {WALK: '"param.naive.nope" = { type = "int", low = 1, high = 20 }'},
+        "search: 'param.naive.nope'",
+    ),
+    (
+        {TAU: '"param.navigation.fov" = { type = "float", low = 1.0, high = 2.0 }'},
+        "search: 'param.navigation.fov'",
+    ),
+    (
+        {
+            TAU:  # WalkParams: every algorithm's
+            '"param.naive.walk_wall_clarity" = { type = "float", low = 0.2, high = 1.5 }'
+        },
+        "search.param.naive.walk_wall_clarity.high",
+    ),
+    (
+        {WALK: '"param.honey_bee.t_wait" = { type = "int", low = 1, high = 20 }'},
+        "search.param.honey_bee",
+    ),
     ({"low = 1, high = 20": "low = 20, high = 1"}, "search.param.naive.walk_max_length"),
     ({"low = 1, high = 20": "low = 0, high = 20"}, "search.param.naive.walk_max_length.low"),
-    ({'tau = { type = "float", low = 0.0, high = 1.0 }':
-      'tau = { type = "float", low = 0.5, high = 1.5 }'}, "search.tau.high"),
-    ({'tau = { type = "float", low = 0.0, high = 1.0 }':
-      'tau = { type = "categorical", choices = [] }'}, "search.tau.choices"),
-    ({'tau = { type = "float", low = 0.0, high = 1.0 }':
-      'tau = { type = "log", low = 0.0, high = 1.0 }'}, "search.tau.low"),
-    ({'tau = { type = "float", low = 0.0, high = 1.0 }':
-      'swarm_density = { type = "float", low = 0.1, high = 1.0 }'}, "search.swarm_density"),
+    (
+        {TAU: 'tau = { type = "float", low = 0.5, high = 1.5 }'},
+        "search.tau.high",
+    ),
+    (
+        {TAU: 'tau = { type = "categorical", choices = [] }'},
+        "search.tau.choices",
+    ),
+    (
+        {TAU: 'tau = { type = "log", low = 0.0, high = 1.0 }'},
+        "search.tau.low",
+    ),
+    (
+        {TAU: 'swarm_density = { type = "float", low = 0.1, high = 1.0 }'},
+        "search.swarm_density",
+    ),
     ({'objective = "E_P"': 'objective = "E_P@30"'}, "objective"),
     ({'objective = "E_P"': 'objective = "E_X"'}, "objective"),
-    ({'tau = { type = "float", low = 0.0, high = 1.0 }':  # 4 is even: inside the range
-      '"param.navigation.candidates" = { type = "int", low = 3, high = 9 }'},
-     "search.param.navigation.candidates.value: 4"),
+    (
+        {
+            TAU:  # 4 is even: inside the range
+            '"param.navigation.candidates" = { type = "int", low = 3, high = 9 }'
+        },
+        "search.param.navigation.candidates.value: 4",
+    ),
     ({"seeds = [1, 2]": "seeds = []"}, "seeds"),
     ({"seeds = [1, 2]": "seeds = [1, 1]"}, "seeds"),
     ({"trials = 6": 'trials = 6\nsampler = "grid"'}, "sampler"),
@@ -264,25 +311,38 @@ tau = { type = "float", low = 0.0, high = 1.0 }
     assert study.trials == 20 and study.seeds == (1, 2, 3) and study.sampler == "tpe"
     assert study.start() == {"param.naive.walk_max_length": 10, "tau": 0.5}
     # The defaults and a trial that lands on them are one configuration, so one set of runs.
-    assert [r.run_id for r in study.runs()] == \
-        [r.run_id for r in study.runs({"param.naive.walk_max_length": 10, "tau": 0.5})]
+    assert [r.run_id for r in study.runs()] == [
+        r.run_id for r in study.runs({"param.naive.walk_max_length": 10, "tau": 0.5})
+    ]
     assert len({r.seed for r in study.runs({"tau": 0.9})}) == 3
 
 
 def test_a_scenario_based_study_takes_the_scenario_and_overrides_it(tmp_path):
     path = tmp_path / "b.toml"
-    path.write_text(f'scenario = "{REPO / "worlds" / "scenario_b.toml"}"\nalgorithm = "naive"\n'
-                    'steps = 3000\nseeds = [1]\n[search]\n'
-                    '"param.naive.walk_max_length" = { type = "int", low = 2, high = 30 }\n')
+    path.write_text(
+        f'scenario = "{REPO / "worlds" / "scenario_b.toml"}"\nalgorithm = "naive"\n'
+        "steps = 3000\nseeds = [1]\n[search]\n"
+        '"param.naive.walk_max_length" = { type = "int", low = 2, high = 30 }\n'
+    )
     spec = load_study(path).spec()
-    assert (spec.distribution, spec.size, spec.density, spec.ratio, spec.tau) == \
-        ("gaussian", 100, 0.9, 0.2, 0.8)
+    assert (spec.distribution, spec.size, spec.density, spec.ratio, spec.tau) == (
+        "gaussian",
+        100,
+        0.9,
+        0.2,
+        0.8,
+    )
     assert (spec.algorithm, spec.steps, spec.backend) == ("naive", 3000, "grid")
 
 
 def test_objectives_read_final_values_weighted_sums_and_recorded_steps():
-    row = {"E_P": 0.6, "E_NP": 0.2, "series.t": [0, 200, 400, 500],
-           "series.E_P": [0.0, 0.1, 0.3, 0.6], "series.E_NP": [0.0, 0.05, 0.1, 0.2]}
+    row = {
+        "E_P": 0.6,
+        "E_NP": 0.2,
+        "series.t": [0, 200, 400, 500],
+        "series.E_P": [0.0, 0.1, 0.3, 0.6],
+        "series.E_NP": [0.0, 0.05, 0.1, 0.2],
+    }
     assert parse_objective("E_P").value(row) == 0.6
     assert parse_objective("E_P+0.5*E_NP").value(row) == pytest.approx(0.7)
     assert parse_objective(" E_P - 2*E_NP@400 ").value(row) == pytest.approx(0.4)
@@ -301,8 +361,12 @@ def test_objectives_read_final_values_weighted_sums_and_recorded_steps():
 
 
 def test_defaults_outside_the_space_are_scored_but_not_a_trial(tmp_path, capsys):
-    study = write_study(tmp_path, objective="E_P+0.5*E_NP@40", steps=40, **{
-        "trials = 6": "trials = 2", "low = 1, high = 20": "low = 5, high = 20"})
+    study = write_study(
+        tmp_path,
+        objective="E_P+0.5*E_NP@40",
+        steps=40,
+        **{"trials = 6": "trials = 2", "low = 1, high = 20": "low = 5, high = 20"},
+    )
     result = tune_json(capsys, str(study), "--out", str(tmp_path / "out"), "--workers", "1")
     assert len(result["trials"]) == 2 and all("start" not in t for t in result["trials"])
     assert result["default_value"] is not None
@@ -313,9 +377,15 @@ def test_defaults_outside_the_space_are_scored_but_not_a_trial(tmp_path, capsys)
 def test_cmaes_is_selectable_and_differs_from_random_search(tmp_path, capsys):
     sequences = {}
     for sampler in ("cmaes", "random"):
-        study = write_study(tmp_path, name=f"{sampler}.toml", steps=40, **{
-            "trials = 6": f'trials = 4\nsampler = "{sampler}"', "startup_trials = 3":
-            "startup_trials = 2"})
+        study = write_study(
+            tmp_path,
+            name=f"{sampler}.toml",
+            steps=40,
+            **{
+                "trials = 6": f'trials = 4\nsampler = "{sampler}"',
+                "startup_trials = 3": "startup_trials = 2",
+            },
+        )
         result = tune_json(capsys, str(study), "--out", str(tmp_path / sampler), "--workers", "1")
         assert result["sampler"] == sampler and result["complete"] == 4
         sequences[sampler] = [t["params"] for t in result["trials"]]
@@ -329,8 +399,22 @@ def test_fresh_seed_comparison_of_a_study_directory(tiny, capsys):
 
     _, out, result = tiny
     for arm in ("best", "defaults"):
-        assert main(["run", str(out / f"{arm}.toml"), "--seed", "1000", "--runs", "4", "--out",
-                     str(out / f"fresh_{arm}.parquet"), "--quiet"]) == 0
+        assert (
+            main(
+                [
+                    "run",
+                    str(out / f"{arm}.toml"),
+                    "--seed",
+                    "1000",
+                    "--runs",
+                    "4",
+                    "--out",
+                    str(out / f"fresh_{arm}.parquet"),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
     record = load_study_dir(out)
     assert record["fresh_seeds"] == [1000, 1001, 1002, 1003]
     assert record["tuning_best"] == result["best_value"]

@@ -44,8 +44,15 @@ class Snapshots:
 def _record(tmp_path, backend, steps, detail=False, **spec):
     from epuck_swarm.viz import RerunSession
 
-    spec = RunSpec(backend=backend, size=30, density=0.3, swarm_density=0.5, steps=steps,
-                   record_every=RECORD_EVERY, **spec)
+    spec = RunSpec(
+        backend=backend,
+        size=30,
+        density=0.3,
+        swarm_density=0.5,
+        steps=steps,
+        record_every=RECORD_EVERY,
+        **spec,
+    )
     path = tmp_path / f"{backend}.rrd"
     session = RerunSession(f"save={path}", detail=detail)
     snaps = Snapshots()
@@ -126,8 +133,11 @@ def test_recording_matches_the_trial(rr, tmp_path, backend, steps):
 
     series = _events(store, "/series/**")
     s = result.series
-    for key, col in (("E_P", "/series/foraging/E_P"), ("E_NP", "/series/foraging/E_NP"),
-                     ("tau", "/series/foraging/tau")):
+    for key, col in (
+        ("E_P", "/series/foraging/E_P"),
+        ("E_NP", "/series/foraging/E_NP"),
+        ("tau", "/series/foraging/tau"),
+    ):
         ev = series[f"{col}:Scalars:scalars"]
         assert [t for t, _ in ev] == s["t"]
         np.testing.assert_allclose([float(v[0]) for _, v in ev], s[key])
@@ -152,15 +162,32 @@ def test_static_scene_and_detail(rr, tmp_path):
 
 def test_cli_runs_give_one_file_per_seed(rr, tmp_path):
     path = tmp_path / "rec.rrd"
-    rc = main(["run", "--backend", "grid", "--size", "20", "--steps", "5", "--runs", "2",
-               "--seed", "4", "--quiet", "--rerun", f"save={path}"])
+    rc = main(
+        [
+            "run",
+            "--backend",
+            "grid",
+            "--size",
+            "20",
+            "--steps",
+            "5",
+            "--runs",
+            "2",
+            "--seed",
+            "4",
+            "--quiet",
+            "--rerun",
+            f"save={path}",
+        ]
+    )
     assert rc == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rec-seed4.rrd", "rec-seed5.rrd"]
 
 
 def test_bad_target_is_a_config_error(capsys):
-    rc = main(["run", "--backend", "grid", "--size", "20", "--steps", "5", "--quiet",
-               "--rerun", "show"])
+    rc = main(
+        ["run", "--backend", "grid", "--size", "20", "--steps", "5", "--quiet", "--rerun", "show"]
+    )
     assert rc == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "save=PATH.rrd" in err
@@ -168,8 +195,9 @@ def test_bad_target_is_a_config_error(capsys):
 
 def test_missing_extra_says_how_to_install(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "rerun", None)  # import rerun -> ImportError
-    rc = main(["run", "--backend", "grid", "--size", "20", "--steps", "5", "--quiet",
-               "--rerun", "spawn"])
+    rc = main(
+        ["run", "--backend", "grid", "--size", "20", "--steps", "5", "--quiet", "--rerun", "spawn"]
+    )
     assert rc == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and 'pip install "epuck-swarm[viz]"' in err

@@ -28,8 +28,23 @@ def one_line_error(capsys, field: str) -> None:
 
 def gen(tmp_path: Path, distribution: str = "gaussian", *extra: str) -> Path:
     out = tmp_path / f"{distribution}.npz"
-    argv = ["world", "generate", "--distribution", distribution, "--size", "40",
-            "--density", "0.5", "--ratio", "0.25", "--seed", "3", "--out", str(out), *extra]
+    argv = [
+        "world",
+        "generate",
+        "--distribution",
+        distribution,
+        "--size",
+        "40",
+        "--density",
+        "0.5",
+        "--ratio",
+        "0.25",
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        *extra,
+    ]
     assert main(argv) == 0
     return out
 
@@ -61,8 +76,23 @@ def test_info_json_reports_counts_accessible_and_sinks(tmp_path, capsys):
 
 def test_info_text_and_nan_ratio(tmp_path, capsys):
     out = tmp_path / "empty.npz"
-    assert main(["world", "generate", "--size", "20", "--density", "0.0025", "--ratio", "0",
-                 "--out", str(out)]) == 0  # one NP item, somewhere
+    assert (
+        main(
+            [
+                "world",
+                "generate",
+                "--size",
+                "20",
+                "--density",
+                "0.0025",
+                "--ratio",
+                "0",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )  # one NP item, somewhere
     capsys.readouterr()
     assert main(["world", "info", str(out)]) == 0
     text = capsys.readouterr().out
@@ -80,15 +110,18 @@ def test_show_writes_a_png(tmp_path, capsys):
     assert data.startswith(PNG_MAGIC) and len(data) > 10_000
 
 
-@pytest.mark.parametrize(("argv", "field"), [
-    (["--density", "0"], "--density"),
-    (["--density", "1.5"], "--density"),
-    (["--density", "0.99"], "--density"),  # more items than free cells at size 40
-    (["--ratio", "-0.1"], "--ratio"),
-    (["--ratio", "1.01"], "--ratio"),
-    (["--size", "6"], "--size"),
-    (["--distribution", "spiral"], "--distribution"),
-])
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["--density", "0"], "--density"),
+        (["--density", "1.5"], "--density"),
+        (["--density", "0.99"], "--density"),  # more items than free cells at size 40
+        (["--ratio", "-0.1"], "--ratio"),
+        (["--ratio", "1.01"], "--ratio"),
+        (["--size", "6"], "--size"),
+        (["--distribution", "spiral"], "--distribution"),
+    ],
+)
 def test_generate_validation_is_one_line_exit_2(tmp_path, capsys, argv, field):
     out = tmp_path / "w.npz"
     assert main(["world", "generate", "--out", str(out), *argv]) == 2
@@ -133,8 +166,14 @@ def test_scenario_a_and_b_set_every_parameter():
     a = load_scenario(SCENARIO_DIR / "scenario_a.toml").spec
     assert (a["distribution"], a["ratio"], a["tau"]) == ("uniform", 0.75, 0.0)
     b = load_scenario(SCENARIO_DIR / "scenario_b.toml").spec
-    assert (b["distribution"], b["ratio"], b["density"], b["size"], b["tau"],
-            b["swarm_density"]) == ("gaussian", 0.2, 0.9, 100, 0.8, 0.5)
+    assert (
+        b["distribution"],
+        b["ratio"],
+        b["density"],
+        b["size"],
+        b["tau"],
+        b["swarm_density"],
+    ) == ("gaussian", 0.2, 0.9, 100, 0.8, 0.5)
     text = (SCENARIO_DIR / "scenario_a.toml").read_text()
     assert "not stated" in text  # Lambda, p and c: the source is silent, the file says so
 
@@ -153,8 +192,10 @@ def test_quick_look_files_build_a_run_of_their_distribution(distribution):
 def test_run_accepts_a_quick_look_file_or_a_world_file(tmp_path, capsys, source):
     path = SCENARIO_DIR / source if source.endswith(".toml") else gen(tmp_path, "vein")
     capsys.readouterr()
-    assert main(["run", str(path), "--steps", "3", "--quiet", "--json",
-                 "--swarm-density", "0.25"]) == 0
+    assert (
+        main(["run", str(path), "--steps", "3", "--quiet", "--json", "--swarm-density", "0.25"])
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["config"]["world_meta"]["distribution"] == "vein"
     assert out["runs"][0]["items_P"] > 0

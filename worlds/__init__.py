@@ -75,10 +75,12 @@ def generate(distribution: str, size: int, density: float, ratio: float, seed: i
     n = n_items(size, density)
     if n > int(free.sum()):
         top = int(free.sum()) / (size * size)
-        raise ConfigError("--density", density, f"(0, {top:.4f}] for size {size} "
-                          "(the sinks and start block stay free)")
+        raise ConfigError(
+            "--density",
+            density,
+            f"(0, {top:.4f}] for size {size} (the sinks and start block stay free)",
+        )
     placed = GENERATORS[distribution](size, n, ratio, stream(seed, WORLD), free)
     items, extra = placed if isinstance(placed, tuple) else (placed, {})
-    meta = {"distribution": distribution, "density": density, "ratio": ratio, "seed": seed,
-            **extra}
+    meta = {"distribution": distribution, "density": density, "ratio": ratio, "seed": seed, **extra}
     return World(items=items.astype(np.int8), sinks=sinks, start_cells=start, meta=meta)

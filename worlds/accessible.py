@@ -56,7 +56,7 @@ def accessible(items: np.ndarray, sinks: Sequence[Sink]) -> AccessibleEnv:
     """
     free = items == Kind.NOTHING
     labels, _ = ndimage.label(free, structure=EIGHT)
-    seeds = np.concatenate([labels[s.x0:s.x1, s.y0:s.y1].ravel() for s in sinks])
+    seeds = np.concatenate([labels[s.x0 : s.x1, s.y0 : s.y1].ravel() for s in sinks])
     seeds = np.unique(seeds[seeds > 0])
     region = np.isin(labels, seeds) if len(seeds) else np.zeros_like(free)
     frontier = ndimage.binary_dilation(region, structure=EIGHT) & ~free

@@ -58,8 +58,9 @@ def exact_sizes(rng: np.random.Generator, k: int, total: int) -> np.ndarray:
     return 1 + extra
 
 
-def place_centroid(rng: np.random.Generator, size: int, radius: float,
-                   placed: list[tuple[float, float, float]]) -> tuple[np.ndarray, bool]:
+def place_centroid(
+    rng: np.random.Generator, size: int, radius: float, placed: list[tuple[float, float, float]]
+) -> tuple[np.ndarray, bool]:
     """A uniform centroid whose disc overlaps no placed disc, or the least-overlapping one.
 
     ``MAX_TRIES`` candidates are drawn at once; the first that fits is exactly what sequential
@@ -82,8 +83,9 @@ def place_centroid(rng: np.random.Generator, size: int, radius: float,
 
 
 @register("clustered")
-def clustered(size: int, n: int, ratio: float, rng: np.random.Generator,
-              free: np.ndarray) -> tuple[np.ndarray, dict]:
+def clustered(
+    size: int, n: int, ratio: float, rng: np.random.Generator, free: np.ndarray
+) -> tuple[np.ndarray, dict]:
     """Place P = ceil(rN) items in K_P clusters and NP = N - P in K_NP clusters.
 
     K ~ U{3..15}. Each cluster gets a uniform centroid (no overlap with earlier clusters,
@@ -109,10 +111,17 @@ def clustered(size: int, n: int, ratio: float, rng: np.random.Generator,
             centroid, fits = place_centroid(rng, size, radius, placed)
             relaxed += not fits
             placed.append((float(centroid[0]), float(centroid[1]), radius))
-            cells = weighted_sample(rng, gaussian_log_weights(size, tuple(centroid), radius),
-                                    open_cells, int(s))
+            cells = weighted_sample(
+                rng, gaussian_log_weights(size, tuple(centroid), radius), open_cells, int(s)
+            )
             items[cells] = kind
             open_cells[cells] = False
-            clusters.append({"kind": kind.name, "centroid": [float(c) for c in centroid],
-                             "radius": radius, "size": int(s)})
+            clusters.append(
+                {
+                    "kind": kind.name,
+                    "centroid": [float(c) for c in centroid],
+                    "radius": radius,
+                    "size": int(s),
+                }
+            )
     return items.reshape(size, size), {"clusters": clusters, "relaxed": relaxed}

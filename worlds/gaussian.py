@@ -15,8 +15,9 @@ SIGMA_PER_RATIO = 0.5
 
 
 @register("gaussian")
-def gaussian(size: int, n: int, ratio: float, rng: np.random.Generator,
-             free: np.ndarray) -> tuple[np.ndarray, dict]:
+def gaussian(
+    size: int, n: int, ratio: float, rng: np.random.Generator, free: np.ndarray
+) -> tuple[np.ndarray, dict]:
     """Place P = ceil(rN) items at floor(N(centre, sigma)) per axis, then NP = N - P uniformly.
 
     The source redraws when the cell is taken or outside the arena; drawing the cells
@@ -33,8 +34,9 @@ def gaussian(size: int, n: int, ratio: float, rng: np.random.Generator,
     items = np.zeros(size * size, dtype=np.int8)
     open_cells = free.ravel().copy()
     if n_p:
-        cells = weighted_sample(rng, gaussian_log_weights(size, (centre, centre), sigma),
-                                open_cells, n_p)
+        cells = weighted_sample(
+            rng, gaussian_log_weights(size, (centre, centre), sigma), open_cells, n_p
+        )
         items[cells] = Kind.P
         open_cells[cells] = False
     items[uniform_sample(rng, open_cells, n_np)] = Kind.NP

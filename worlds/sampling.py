@@ -63,8 +63,9 @@ def gaussian_log_weights(size: int, centre: tuple[float, float], sigma: float) -
     return lx[:, None] + ly[None, :]
 
 
-def weighted_sample(rng: np.random.Generator, log_w: np.ndarray, free: np.ndarray,
-                    k: int) -> np.ndarray:
+def weighted_sample(
+    rng: np.random.Generator, log_w: np.ndarray, free: np.ndarray, k: int
+) -> np.ndarray:
     """Draw k distinct free cells (flat indices) successively in proportion to exp(log_w).
 
     This is the rejection loop's exact distribution without the loop (Gumbel top-k), so it
@@ -76,7 +77,7 @@ def weighted_sample(rng: np.random.Generator, log_w: np.ndarray, free: np.ndarra
     if k >= len(cells):
         return cells
     keys = log_w.ravel()[cells] + rng.gumbel(size=len(cells))
-    return cells[np.argpartition(keys, len(cells) - k)[len(cells) - k:]]
+    return cells[np.argpartition(keys, len(cells) - k)[len(cells) - k :]]
 
 
 def uniform_sample(rng: np.random.Generator, free: np.ndarray, k: int) -> np.ndarray:

@@ -14,8 +14,19 @@ from typing import Any
 
 from epuck_swarm.errors import ConfigError, read_toml
 
-SPEC_KEYS = ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
-             "swarm_density", "steps", "record_every", "world")
+SPEC_KEYS = (
+    "algorithm",
+    "backend",
+    "distribution",
+    "size",
+    "density",
+    "ratio",
+    "tau",
+    "swarm_density",
+    "steps",
+    "record_every",
+    "world",
+)
 RUN_KEYS = ("seed", "runs")
 OTHER_KEYS = ("description", "params")
 

@@ -15,8 +15,9 @@ _EPS = 1e-9
 
 
 @register("uniform")
-def uniform(size: int, n: int, ratio: float, rng: np.random.Generator,
-            free: np.ndarray) -> np.ndarray:
+def uniform(
+    size: int, n: int, ratio: float, rng: np.random.Generator, free: np.ndarray
+) -> np.ndarray:
     """Place P = floor(rN) items, then NP = ceil((1 - r)N), uniformly without replacement.
 
     Sampling without replacement is the exact distribution of the source's "retry until an

@@ -31,8 +31,9 @@ def line_distance(size: int, a: tuple[float, float], b: tuple[float, float]) -> 
 
 
 @register("vein")
-def vein(size: int, n: int, ratio: float, rng: np.random.Generator,
-         free: np.ndarray) -> tuple[np.ndarray, dict]:
+def vein(
+    size: int, n: int, ratio: float, rng: np.random.Generator, free: np.ndarray
+) -> tuple[np.ndarray, dict]:
     """Place P = ceil(rN) items on the free cells nearest a random side-to-side line, then NP.
 
     Two different sides are drawn, then a uniform point on each. A one-cell line holds about

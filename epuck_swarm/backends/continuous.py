@@ -65,8 +65,9 @@ _LOADABLE = {
 }
 
 
-def static_space(items: np.ndarray, cell: float, half: float, phys) -> tuple[
-        pymunk.Space, dict[int, pymunk.Shape]]:
+def static_space(
+    items: np.ndarray, cell: float, half: float, phys
+) -> tuple[pymunk.Space, dict[int, pymunk.Shape]]:
     """A space with the arena's walls and an item square on every occupied lattice cell.
 
     Returns:
@@ -107,8 +108,9 @@ def static_space(items: np.ndarray, cell: float, half: float, phys) -> tuple[
 def item_shape(space: pymunk.Space, x: int, y: int, cell: float, half: float) -> pymunk.Poly:
     """The static square of the item on lattice cell (x, y), not yet added to ``space``."""
     cx, cy, h = (x + 0.5) * cell, (y + 0.5) * cell, half * cell
-    s = pymunk.Poly(space.static_body,
-                    [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)])
+    s = pymunk.Poly(
+        space.static_body, [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)]
+    )
     s.filter = pymunk.ShapeFilter(categories=_ITEM_CAT)
     s.friction = 0.0
     return s
@@ -150,9 +152,16 @@ class ContinuousBackend:
         # farthest point of a loaded robot, which must be clear for it to turn on the spot.
         self._carry_centre = phys.carry_offset
         front = self._carry_centre + self.half
-        self._steering = Steering(engine.navigation, phys, SteeringBody(
-            self.radius, self.half, front,
-            max(self.radius, math.hypot(front, self.half)) + phys.turn_margin))
+        self._steering = Steering(
+            engine.navigation,
+            phys,
+            SteeringBody(
+                self.radius,
+                self.half,
+                front,
+                max(self.radius, math.hypot(front, self.half)) + phys.turn_margin,
+            ),
+        )
         self._pending: list[tuple[float, float, int, object]] = []
         self._sinks = [world.sink(k) for k in ITEM_KINDS]
         #: Seconds spent per part (sensing, avoidance, physics), for ``epuck-swarm bench``.
@@ -168,7 +177,8 @@ class ContinuousBackend:
     def _build_space(self) -> None:
         self._touchable = Touchable(self.grid_items, self.world.start_cells)
         self.space, self._item_shapes = static_space(
-            self._touchable.items(self.grid_items), self.cell, self.half, self.engine.physics)
+            self._touchable.items(self.grid_items), self.cell, self.half, self.engine.physics
+        )
 
     def _expose(self, cell: tuple[int, int]) -> None:
         """``cell`` is reachable now: give the items it lets robots touch their shapes."""
@@ -337,8 +347,9 @@ class ContinuousBackend:
         k, kinds = sensing.proximity(scene, np.asarray(PROXIMITY_BEARINGS), sens.proximity_range)
         if sens.proximity_noise > 0:
             k = np.clip(k + self.rng.normal(0.0, sens.proximity_noise, size=k.shape), 0.0, 1.0)
-        cam = sensing.camera(scene, sens.camera_rays, sens.camera_fov, sens.camera_range,
-                             sens.camera_occluder / 2.0)
+        cam = sensing.camera(
+            scene, sens.camera_rays, sens.camera_fov, sens.camera_range, sens.camera_occluder / 2.0
+        )
         _, gkinds, _ = sensing.grippable(
             scene, self.engine.physics.gripper_reach, self.engine.physics.gripper_half_angle
         )
@@ -493,8 +504,11 @@ class ContinuousBackend:
         the sender's position right (a payload that gives a place relative to its sender
         gives it from there).
         """
-        self._pending = [(pose[i, 0], pose[i, 1], i, a.broadcast)
-                         for i, a in enumerate(actions) if a.broadcast is not None]
+        self._pending = [
+            (pose[i, 0], pose[i, 1], i, a.broadcast)
+            for i, a in enumerate(actions)
+            if a.broadcast is not None
+        ]
 
     def _deliver(self, pose: np.ndarray) -> list[list[Message]]:
         inbox: list[list[Message]] = [[] for _ in range(self.n_robots)]
@@ -526,8 +540,9 @@ class ContinuousBackend:
         speed = np.minimum(speed, self._free * self.cell / phys.brake_horizon)
         # The side that leads: the front, or the back of a robot backing out of a tight spot.
         err = drive.wrap(self._direction - pose[:, 2] - math.pi * self._reverse)
-        v, w = drive.wheel_command(err, speed, self._reverse, body.axle / 2.0,
-                                   body.max_wheel_speed, phys.turn_gain)
+        v, w = drive.wheel_command(
+            err, speed, self._reverse, body.axle / 2.0, body.max_wheel_speed, phys.turn_gain
+        )
         v = np.where(self._moving, v, 0.0)
         w = np.where(self._moving, w, 0.0)
         t1 = time.perf_counter()
@@ -547,8 +562,9 @@ class ContinuousBackend:
 
     def _replan(self, pose: np.ndarray) -> None:
         """This step's direction, room and drive sense of every robot (``steering.py``)."""
-        plan = self._steering.plan(self._scene(pose), self._goal, self._moving, self._avoid,
-                                   self._target, self._carried)
+        plan = self._steering.plan(
+            self._scene(pose), self._goal, self._moving, self._avoid, self._target, self._carried
+        )
         self._direction, self._free, self._reverse = plan.direction, plan.free, plan.reverse
 
     def _drive(self, v: np.ndarray, w: np.ndarray, th: np.ndarray) -> None:
@@ -610,8 +626,9 @@ class ContinuousBackend:
         body_cfg, phys = self.engine.body, self.engine.physics
         robot_filter = pymunk.ShapeFilter(categories=_ROBOT_CAT)
         for x, y, th in self.poses().tolist():
-            b = pymunk.Body(body_cfg.mass, pymunk.moment_for_circle(body_cfg.mass, 0,
-                                                                    body_cfg.radius))
+            b = pymunk.Body(
+                body_cfg.mass, pymunk.moment_for_circle(body_cfg.mass, 0, body_cfg.radius)
+            )
             b.position = (x * self.cell, y * self.cell)
             b.velocity = (phys.cruise_speed * math.cos(th), phys.cruise_speed * math.sin(th))
             shape = pymunk.Circle(b, body_cfg.radius)
@@ -688,8 +705,9 @@ class ContinuousBackend:
             self._restore_item(cell, Kind(kind))
             self.ledger.lose_carried(Kind(kind))
 
-    def _free_cell_near(self, point: tuple[float, float], pose: np.ndarray,
-                        reach: int = 3) -> int | None:
+    def _free_cell_near(
+        self, point: tuple[float, float], pose: np.ndarray, reach: int = 3
+    ) -> int | None:
         """The lattice cell (flat index) nearest ``point`` where an item fits, or None."""
         scene = self._scene(pose)
         circles = scene.circles
@@ -697,13 +715,17 @@ class ContinuousBackend:
         grow = np.where(np.arange(len(circles)) < self.n_robots, 1.0, math.sqrt(2.0))
         reach_r = circles[:, 2] * grow + 0.01
         px, py = int(math.floor(point[0])), int(math.floor(point[1]))
-        sink_cells = {(x, y) for s in self._sinks for x in range(s.x0, s.x1)
-                      for y in range(s.y0, s.y1)}
+        sink_cells = {
+            (x, y) for s in self._sinks for x in range(s.x0, s.x1) for y in range(s.y0, s.y1)
+        }
         best, best_d = None, math.inf
         for x in range(px - reach, px + reach + 1):
             for y in range(py - reach, py + reach + 1):
-                if not (0 <= x < self.size and 0 <= y < self.size) or self.grid_items[x, y] \
-                        or (x, y) in sink_cells:
+                if (
+                    not (0 <= x < self.size and 0 <= y < self.size)
+                    or self.grid_items[x, y]
+                    or (x, y) in sink_cells
+                ):
                     continue
                 cx, cy = x + 0.5, y + 0.5
                 gx = np.maximum(np.abs(circles[:, 0] - cx) - self.half, 0.0)
@@ -724,8 +746,7 @@ class ContinuousBackend:
             self.space.add(s)
             self._item_shapes[cell] = s
 
-    def _without_disabled(self, perceptions: list[Perception | None]
-                          ) -> list[Perception | None]:
+    def _without_disabled(self, perceptions: list[Perception | None]) -> list[Perception | None]:
         """``sense``'s list with None for destroyed robots (indices stay robot ids)."""
         if not self.disabled.any():
             return perceptions

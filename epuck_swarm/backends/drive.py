@@ -19,8 +19,14 @@ def wrap(a: np.ndarray) -> np.ndarray:
     return (a + math.pi) % TAU - math.pi
 
 
-def wheel_command(err: np.ndarray, speed: np.ndarray, reverse: np.ndarray, half_axle: float,
-                  max_wheel_speed: float, turn_gain: float) -> tuple[np.ndarray, np.ndarray]:
+def wheel_command(
+    err: np.ndarray,
+    speed: np.ndarray,
+    reverse: np.ndarray,
+    half_axle: float,
+    max_wheel_speed: float,
+    turn_gain: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """Forward speed v (m/s, negative backwards) and turn rate w (rad/s) of each robot.
 
     Args:

@@ -73,8 +73,9 @@ _BLOCKED_PENALTY = 2.0
 
 #: The two orthogonal directions beside each diagonal direction (an orthogonal direction,
 #: which has no corner to cut, gets itself twice; ``_corner_blocked`` masks it out).
-_SIDES = np.array([((q - 1) % N_DIR, (q + 1) % N_DIR) if q % 2 else (q, q)
-                   for q in range(N_DIR)], dtype=np.int64)
+_SIDES = np.array(
+    [((q - 1) % N_DIR, (q + 1) % N_DIR) if q % 2 else (q, q) for q in range(N_DIR)], dtype=np.int64
+)
 
 
 def _solid(codes: np.ndarray) -> np.ndarray:
@@ -112,13 +113,23 @@ class GridBackend:
 
     time_mapping = TIME_MAPPING
 
-    def __init__(self, world: World, engine: Engine, n_robots: int, seed: int,
-                 options: GridOptions | None = None):
+    def __init__(
+        self,
+        world: World,
+        engine: Engine,
+        n_robots: int,
+        seed: int,
+        options: GridOptions | None = None,
+    ):
         starts = np.asarray(world.start_cells)
-        if isinstance(n_robots, bool) or not isinstance(n_robots, int | np.integer) \
-                or not 1 <= n_robots <= len(starts):
-            raise ConfigError("robots", n_robots, f"an integer in [1, {len(starts)}] "
-                              "(the world's start cells)")
+        if (
+            isinstance(n_robots, bool)
+            or not isinstance(n_robots, int | np.integer)
+            or not 1 <= n_robots <= len(starts)
+        ):
+            raise ConfigError(
+                "robots", n_robots, f"an integer in [1, {len(starts)}] (the world's start cells)"
+            )
         self.world = world
         self.engine = engine
         self.options = options or engine.grid
@@ -129,7 +140,7 @@ class GridBackend:
         t = self.tables = GridTables.build(size, engine.sensors, engine.navigation.depth)
         self._items = np.array(world.items, dtype=np.int8)
         occ = np.full((t.width, t.width), Kind.WALL, dtype=np.int8)
-        occ[t.pad:t.pad + size, t.pad:t.pad + size] = self._items
+        occ[t.pad : t.pad + size, t.pad : t.pad + size] = self._items
         self._occ = occ
         self._flat = occ.reshape(-1)
         cells = starts[self._rng.choice(len(starts), size=self.n_robots, replace=False)]
@@ -239,8 +250,9 @@ class GridBackend:
         if len(actions) != self.n_robots:
             raise ValueError(f"{len(actions)} actions for {self.n_robots} robots")
         if self.disabled.any():
-            actions = [STOP if d else a for a, d in zip(actions, self.disabled.tolist(),
-                                                       strict=True)]
+            actions = [
+                STOP if d else a for a, d in zip(actions, self.disabled.tolist(), strict=True)
+            ]
         columns = list(zip(*actions, strict=True))  # one tuple per Action field, at C speed
         headings, speeds, avoids, grips, releases, broadcasts = columns[:6]
         # NOTHING and False are falsy; counting NOTHING skips Enum truthiness (slow). A
@@ -249,8 +261,9 @@ class GridBackend:
         if grips.count(_NO_GRIP) != len(grips) or any(releases) or not silent:
             robots = range(len(actions))
             sent = () if silent else [b is not None for b in broadcasts]
-            special = sorted({*compress(robots, grips), *compress(robots, releases),
-                              *compress(robots, sent)})
+            special = sorted(
+                {*compress(robots, grips), *compress(robots, releases), *compress(robots, sent)}
+            )
             self._special(actions, special)
         self._move(headings, speeds, avoids)
 
@@ -264,9 +277,10 @@ class GridBackend:
             a = actions[i]
             if a.release and self._carry[i]:
                 carried = Kind(int(self._carry[i]))
-                cell = self.cells()[i:i + 1]
-                here = next((k for k in (carried, _other(carried))
-                             if self.at_sink(k, cell)[0]), None)
+                cell = self.cells()[i : i + 1]
+                here = next(
+                    (k for k in (carried, _other(carried)) if self.at_sink(k, cell)[0]), None
+                )
                 if self.ledger.try_release(carried, here):
                     self._carry[i] = 0
             if a.broadcast is not None:
@@ -353,8 +367,9 @@ class GridBackend:
             keep = ~free
             idx, target, q = idx[keep], target[keep], q[keep]
 
-    def _swap(self, idx: np.ndarray, target: np.ndarray, q: np.ndarray,
-              priority: np.ndarray) -> None:
+    def _swap(
+        self, idx: np.ndarray, target: np.ndarray, q: np.ndarray, priority: np.ndarray
+    ) -> None:
         """Blocked robots pass the blocked robot they push against if it pushes back.
 
         Robot i wants the cell of robot j, and j, blocked too, wants to move towards i (its
@@ -380,8 +395,7 @@ class GridBackend:
         swap_i: list[int] = []
         swap_j: list[int] = []
         swap_q: list[int] = []
-        for a, b_, qa in zip(i[order].tolist(), j[order].tolist(), qi[order].tolist(),
-                             strict=True):
+        for a, b_, qa in zip(i[order].tolist(), j[order].tolist(), qi[order].tolist(), strict=True):
             if used[a] or used[b_]:
                 continue
             used[a] = used[b_] = True
@@ -422,8 +436,12 @@ class GridBackend:
             ids: robot indices; already destroyed ones are ignored.
         """
         t = self.tables
-        sinks = {(x + t.pad) * t.width + (y + t.pad) for s in self.world.sinks
-                 for x in range(s.x0, s.x1) for y in range(s.y0, s.y1)}
+        sinks = {
+            (x + t.pad) * t.width + (y + t.pad)
+            for s in self.world.sinks
+            for x in range(s.x0, s.x1)
+            for y in range(s.y0, s.y1)
+        }
         for i in sorted({int(i) for i in ids}):
             if self.disabled[i]:
                 continue
@@ -468,7 +486,7 @@ class GridBackend:
     def world_counts(self) -> dict[Kind, int]:
         """Items of each kind on the lattice, counted from the padded occupancy grid."""
         t = self.tables
-        inner = self._occ[t.pad:-t.pad, t.pad:-t.pad]
+        inner = self._occ[t.pad : -t.pad, t.pad : -t.pad]
         counts = {k: int(np.count_nonzero(inner == k)) for k in (Kind.P, Kind.NP)}
         if any(counts[k] != int(np.count_nonzero(self._items == k)) for k in counts):
             raise AssertionError("grid occupancy and item lattice disagree")
@@ -477,11 +495,10 @@ class GridBackend:
     def occupancy(self) -> np.ndarray:
         """The ``(size, size)`` occupancy (items and robots, Kind values), read-only."""
         t = self.tables
-        v = self._occ[t.pad:-t.pad, t.pad:-t.pad].view()
+        v = self._occ[t.pad : -t.pad, t.pad : -t.pad].view()
         v.setflags(write=False)
         return v
 
 
 def _other(kind: Kind) -> Kind:
     return Kind.NP if kind == Kind.P else Kind.P
-

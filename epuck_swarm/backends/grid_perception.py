@@ -39,12 +39,17 @@ if TYPE_CHECKING:
 _KINDS = tuple(Kind(v) for v in range(len(Kind)))
 _N_SENSORS = len(SENSOR_DIRECTIONS)
 #: Bit of each kind in a loadable code (an index of ``_LOADABLE``): P 1, NP 2, others 0.
-_LOADABLE_BIT = np.array([{Kind.P: 1, Kind.NP: 2}.get(Kind(v), 0) for v in range(len(Kind))],
-                         dtype=np.int64)
+_LOADABLE_BIT = np.array(
+    [{Kind.P: 1, Kind.NP: 2}.get(Kind(v), 0) for v in range(len(Kind))], dtype=np.int64
+)
 #: Digit weights of a sensor-kinds code: one base-5 digit (a Kind) per distance sensor.
 _KIND_WEIGHTS = len(Kind) ** np.arange(_N_SENSORS, dtype=np.int64)
-_LOADABLE: tuple[frozenset[Kind], ...] = (frozenset(), frozenset({Kind.P}), frozenset({Kind.NP}),
-             frozenset({Kind.P, Kind.NP}))
+_LOADABLE: tuple[frozenset[Kind], ...] = (
+    frozenset(),
+    frozenset({Kind.P}),
+    frozenset({Kind.NP}),
+    frozenset({Kind.P, Kind.NP}),
+)
 _HEADING = [float(a) for a in wrap_array(np.arange(N_DIR) * (math.pi / 4))]
 
 
@@ -69,10 +74,12 @@ class PerceptionBuilder:
         #: dicts.
         keys = t.width * t.width * N_DIR
         self._slot = np.full(keys, -1, dtype=np.int32) if keys <= DENSE_BEACON_KEYS else None
-        self._beacon_p: dict[int, Beacon] | np.ndarray = {} if self._slot is None \
-            else np.empty(1024, dtype=object)
-        self._beacon_np: dict[int, Beacon] | np.ndarray = {} if self._slot is None \
-            else np.empty(1024, dtype=object)
+        self._beacon_p: dict[int, Beacon] | np.ndarray = (
+            {} if self._slot is None else np.empty(1024, dtype=object)
+        )
+        self._beacon_np: dict[int, Beacon] | np.ndarray = (
+            {} if self._slot is None else np.empty(1024, dtype=object)
+        )
         self._n_beacons = 0
         self._centres = np.array([backend.world.sink(k).centre for k in (Kind.P, Kind.NP)])
         self._zones = [backend.sink_zone(k) for k in (Kind.P, Kind.NP)]
@@ -86,9 +93,14 @@ class PerceptionBuilder:
         steps, rays = b.scan_all()
         win = b._flat[loc[:, None] + t.camera_offsets[None, :]]
         messages = self._messages()
-        changed = ((loc != self._prev_loc) | (h != self._prev_h) | (carry != self._prev_carry)
-                   | self._prev_msg | (win != self._prev_win).any(axis=1)
-                   | (rays != self._prev_rays).reshape(n, -1).any(axis=1))
+        changed = (
+            (loc != self._prev_loc)
+            | (h != self._prev_h)
+            | (carry != self._prev_carry)
+            | self._prev_msg
+            | (win != self._prev_win).any(axis=1)
+            | (rays != self._prev_rays).reshape(n, -1).any(axis=1)
+        )
         if b.engine.sensors.proximity_noise > 0:
             changed[:] = True
         had_msg = np.zeros(n, dtype=bool)
@@ -106,8 +118,14 @@ class PerceptionBuilder:
         self._prev_msg = had_msg
         return list(self._prev)
 
-    def _rebuild(self, ch: np.ndarray, steps: np.ndarray, rays: np.ndarray, win: np.ndarray,
-                 messages: dict[int, tuple[Message, ...]]) -> None:
+    def _rebuild(
+        self,
+        ch: np.ndarray,
+        steps: np.ndarray,
+        rays: np.ndarray,
+        win: np.ndarray,
+        messages: dict[int, tuple[Message, ...]],
+    ) -> None:
         b = self.b
         t = b.tables
         sensors = b.engine.sensors
@@ -145,12 +163,23 @@ class PerceptionBuilder:
         heard = map(messages.get, robots, repeat(())) if messages else repeat((), len(robots))
         # Every field as a column, zipped into rows in the Perception's field order and made
         # into Perceptions, all at C speed: this is most of the grid backend's sensing.
-        fields = zip(proximity, proximity_kinds, camera, map(_LOADABLE.__getitem__, lcode),
-                     sink_p, sink_np, map(_KINDS.__getitem__, b._carry[ch].tolist()),
-                     zip(pos[:, 0].tolist(), pos[:, 1].tolist(), strict=True),
-                     map(_HEADING.__getitem__, h.tolist()), heard, strict=True)
-        deque(map(self._prev.__setitem__, robots, map(_new_tuple, repeat(Perception), fields)),
-              maxlen=0)
+        fields = zip(
+            proximity,
+            proximity_kinds,
+            camera,
+            map(_LOADABLE.__getitem__, lcode),
+            sink_p,
+            sink_np,
+            map(_KINDS.__getitem__, b._carry[ch].tolist()),
+            zip(pos[:, 0].tolist(), pos[:, 1].tolist(), strict=True),
+            map(_HEADING.__getitem__, h.tolist()),
+            heard,
+            strict=True,
+        )
+        deque(
+            map(self._prev.__setitem__, robots, map(_new_tuple, repeat(Perception), fields)),
+            maxlen=0,
+        )
 
     def _readings(self, kind_j: np.ndarray, prox: np.ndarray) -> tuple[list, list]:
         """The noise-free proximity and proximity_kinds tuples of the rebuilt robots.
@@ -221,12 +250,14 @@ class PerceptionBuilder:
         x, y = loc // t.width - t.pad, loc % t.width - t.pad
         heading = h * (math.pi / 4)
         pair = []
-        for (lo_x, hi_x, lo_y, hi_y), (cx, cy) in zip(self._zones, self._centres.tolist(),
-                                                      strict=True):
+        for (lo_x, hi_x, lo_y, hi_y), (cx, cy) in zip(
+            self._zones, self._centres.tolist(), strict=True
+        ):
             dx, dy = cx - (x + 0.5), cy - (y + 0.5)
             bearing = wrap(math.atan2(dy, dx) - heading)
-            pair.append(Beacon(bearing, math.hypot(dx, dy),
-                               lo_x <= x <= hi_x and lo_y <= y <= hi_y))
+            pair.append(
+                Beacon(bearing, math.hypot(dx, dy), lo_x <= x <= hi_x and lo_y <= y <= hi_y)
+            )
         return pair[0], pair[1]
 
     def _messages(self) -> dict[int, tuple[Message, ...]]:

@@ -20,8 +20,9 @@ from ..config import Sensors
 from ..contract import PROXIMITY_BEARINGS, Detection, Kind
 
 #: The 8 neighbour offsets (dx, dy), counter-clockwise from east.
-DIRECTIONS = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)],
-                      dtype=np.int64)
+DIRECTIONS = np.array(
+    [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)], dtype=np.int64
+)
 N_DIR = 8
 #: Angle of each direction (rad).
 DIR_ANGLES = np.arange(N_DIR) * (math.pi / 4)
@@ -31,8 +32,9 @@ STEP_LENGTH = np.hypot(DIRECTIONS[:, 0], DIRECTIONS[:, 1]).astype(float)
 #: Grid direction (relative to the heading) that each distance sensor reads. The sensors are
 #: equally spaced every 45 degrees (SPEC 2), so sensor j reads neighbour direction j exactly:
 #: the source's "k_j from the 8 directions".
-SENSOR_DIRECTIONS = np.array([int(round(b / (math.pi / 4))) % N_DIR for b in PROXIMITY_BEARINGS],
-                             dtype=np.int64)
+SENSOR_DIRECTIONS = np.array(
+    [int(round(b / (math.pi / 4))) % N_DIR for b in PROXIMITY_BEARINGS], dtype=np.int64
+)
 
 #: Kinds the camera reports (walls block the view but are not detections).
 CAMERA_KINDS = (Kind.P, Kind.NP, Kind.ROBOT)
@@ -113,7 +115,7 @@ def pack_rows(flags: np.ndarray) -> np.ndarray:
     words = max(1, -(-flags.shape[1] // 64))
     packed = np.packbits(flags, axis=1, bitorder="little")
     out = np.zeros((flags.shape[0], words * 8), dtype=np.uint8)
-    out[:, :packed.shape[1]] = packed
+    out[:, : packed.shape[1]] = packed
     return out.view(np.uint64)
 
 
@@ -190,8 +192,11 @@ class GridTables:
         hit = rays != 0
         if self.hit_code is not None:
             weights, table = self.hit_code
-            return table[hit.view(np.uint8) @ weights if weights.dtype == np.uint8
-                         else hit.astype(np.uint16) @ weights]
+            return table[
+                hit.view(np.uint8) @ weights
+                if weights.dtype == np.uint8
+                else hit.astype(np.uint16) @ weights
+            ]
         first = hit.argmax(axis=2)
         return np.where(hit.any(axis=2), first + 1, 0)
 
@@ -204,8 +209,12 @@ class GridTables:
         width = size + 2 * pad
         flat = DIRECTIONS[:, 0] * width + DIRECTIONS[:, 1]
         ray = flat[:, None] * np.arange(1, steps + 1)[None, :]
-        cam = [(dx, dy) for dx in range(-reach, reach + 1) for dy in range(-reach, reach + 1)
-               if (dx, dy) != (0, 0) and math.hypot(dx, dy) <= sensors.camera_range + EDGE_EPS]
+        cam = [
+            (dx, dy)
+            for dx in range(-reach, reach + 1)
+            for dy in range(-reach, reach + 1)
+            if (dx, dy) != (0, 0) and math.hypot(dx, dy) <= sensors.camera_range + EDGE_EPS
+        ]
         cam.sort(key=lambda c: (math.hypot(*c), math.atan2(c[1], c[0]) % (2 * math.pi)))
         m = len(cam)
         index = {c: j for j, c in enumerate(cam)}
@@ -223,10 +232,19 @@ class GridTables:
             for j in range(m):
                 for k, kind in enumerate(CAMERA_KINDS):
                     dets[(q * m + j) * len(CAMERA_KINDS) + k] = Detection(
-                        kind, float(bearings[q, j]), float(dist[j]))
-        return cls(pad=pad, width=width, steps=steps, ray_offsets=ray, neighbour_offsets=flat,
-                   camera_offsets=cam_arr[:, 0] * width + cam_arr[:, 1],
-                   sight_masks=pack_rows(blockers), camera_fov=fov, detections=dets,
-                   proximity_reading=reading_table(sensors.proximity_range, steps),
-                   clarity_reading=reading_table(depth, steps),
-                   hit_code=first_hit_table(steps))
+                        kind, float(bearings[q, j]), float(dist[j])
+                    )
+        return cls(
+            pad=pad,
+            width=width,
+            steps=steps,
+            ray_offsets=ray,
+            neighbour_offsets=flat,
+            camera_offsets=cam_arr[:, 0] * width + cam_arr[:, 1],
+            sight_masks=pack_rows(blockers),
+            camera_fov=fov,
+            detections=dets,
+            proximity_reading=reading_table(sensors.proximity_range, steps),
+            clarity_reading=reading_table(depth, steps),
+            hit_code=first_hit_table(steps),
+        )

@@ -123,7 +123,7 @@ def circles_first(cx, cy, cr, x, y, j, ok, ux, uy, inflate):  # pragma: no cover
             fx = cx[jc] - x[i]
             fy = cy[jc] - y[i]
             rr = cr[jc] + inflate
-            r2 = rr ** 2
+            r2 = rr**2
             d2 = fx * fx + fy * fy
             for a in range(k):
                 along = fx * ux[i, a] + fy * uy[i, a]

@@ -51,10 +51,19 @@ def march_lattice(
     # A ray of length L crosses at most |dx| L + |dy| L + 2 cell borders.
     max_iter = int(np.ceil(np.sqrt(2.0) * float(t_max.max()))) + 3
     f64 = np.float64
-    kernels.march(np.ascontiguousarray(lattice).ravel(), lattice.shape[0],
-                  np.ascontiguousarray(ox, f64), np.ascontiguousarray(oy, f64),
-                  np.ascontiguousarray(dx, f64), np.ascontiguousarray(dy, f64),
-                  np.ascontiguousarray(t_max, f64), float(half), max_iter, out_t, out_cell)
+    kernels.march(
+        np.ascontiguousarray(lattice).ravel(),
+        lattice.shape[0],
+        np.ascontiguousarray(ox, f64),
+        np.ascontiguousarray(oy, f64),
+        np.ascontiguousarray(dx, f64),
+        np.ascontiguousarray(dy, f64),
+        np.ascontiguousarray(t_max, f64),
+        float(half),
+        max_iter,
+        out_t,
+        out_cell,
+    )
     return out_t, out_cell
 
 

@@ -83,8 +83,9 @@ class Scene:
         return self.lattice.shape[0]
 
 
-def _circles_first(scene: Scene, j: np.ndarray, ok: np.ndarray, ux: np.ndarray,
-                   uy: np.ndarray, inflate: float) -> tuple[np.ndarray, np.ndarray]:
+def _circles_first(
+    scene: Scene, j: np.ndarray, ok: np.ndarray, ux: np.ndarray, uy: np.ndarray, inflate: float
+) -> tuple[np.ndarray, np.ndarray]:
     """The nearest of each robot's neighbour circles along each of its rays.
 
     Returns:
@@ -93,21 +94,42 @@ def _circles_first(scene: Scene, j: np.ndarray, ok: np.ndarray, ux: np.ndarray,
     """
     c = scene.circles
     return kernels.circles_first(
-        np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
-        np.ascontiguousarray(c[:, 2]), np.ascontiguousarray(scene.x, np.float64),
-        np.ascontiguousarray(scene.y, np.float64), np.ascontiguousarray(j, np.int64),
-        np.ascontiguousarray(ok), np.ascontiguousarray(ux), np.ascontiguousarray(uy),
-        float(inflate))
+        np.ascontiguousarray(c[:, 0]),
+        np.ascontiguousarray(c[:, 1]),
+        np.ascontiguousarray(c[:, 2]),
+        np.ascontiguousarray(scene.x, np.float64),
+        np.ascontiguousarray(scene.y, np.float64),
+        np.ascontiguousarray(j, np.int64),
+        np.ascontiguousarray(ok),
+        np.ascontiguousarray(ux),
+        np.ascontiguousarray(uy),
+        float(inflate),
+    )
 
 
 @overload
-def clearance(scene: Scene, angles: np.ndarray, depth: float, bodies: Literal[True] = ...,
-              include: np.ndarray | None = None) -> np.ndarray: ...
+def clearance(
+    scene: Scene,
+    angles: np.ndarray,
+    depth: float,
+    bodies: Literal[True] = ...,
+    include: np.ndarray | None = None,
+) -> np.ndarray: ...
 @overload
-def clearance(scene: Scene, angles: np.ndarray, depth: float, bodies: Literal[False],
-              include: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]: ...
-def clearance(scene: Scene, angles: np.ndarray, depth: float, bodies: bool = True,
-              include: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+def clearance(
+    scene: Scene,
+    angles: np.ndarray,
+    depth: float,
+    bodies: Literal[False],
+    include: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]: ...
+def clearance(
+    scene: Scene,
+    angles: np.ndarray,
+    depth: float,
+    bodies: bool = True,
+    include: np.ndarray | None = None,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """How far each robot's disc can travel along each direction before touching (cells).
 
     Args:
@@ -176,8 +198,9 @@ def _first_hits(scene: Scene, angles: np.ndarray, t_max: float, half: float | No
     ux, uy = np.cos(angles), np.sin(angles)
     px = np.repeat(scene.x, k)
     py = np.repeat(scene.y, k)
-    t_item, cell = march_lattice(scene.lattice, px, py, ux.ravel(), uy.ravel(), t_max,
-                                 scene.half if half is None else half)
+    t_item, cell = march_lattice(
+        scene.lattice, px, py, ux.ravel(), uy.ravel(), t_max, scene.half if half is None else half
+    )
     t_item = t_item.reshape(n, k)
     cell = cell.reshape(n, k)
     t_wall = walls(px, py, ux.ravel(), uy.ravel(), scene.size).reshape(n, k)
@@ -217,8 +240,9 @@ def proximity(scene: Scene, bearings: np.ndarray, sensor_range: float):
     return k, kind
 
 
-def camera(scene: Scene, n_rays: int, fov: float, camera_range: float,
-           occluder_half: float | None = None):
+def camera(
+    scene: Scene, n_rays: int, fov: float, camera_range: float, occluder_half: float | None = None
+):
     """Unoccluded objects within range of each robot's camera.
 
     A ray is cast every fov / n_rays; an object is seen if some ray's first hit is on it
@@ -294,8 +318,14 @@ def grippable(scene: Scene, reach: float, half_angle: float):
     return np.where(ok, cell, -1), np.where(ok, kinds, 0), np.where(ok, dist, np.inf)
 
 
-def front_clearance(scene: Scene, rows: np.ndarray, angles: np.ndarray, depth: float,
-                    front: float, half_width: float) -> np.ndarray:
+def front_clearance(
+    scene: Scene,
+    rows: np.ndarray,
+    angles: np.ndarray,
+    depth: float,
+    front: float,
+    half_width: float,
+) -> np.ndarray:
     """How far a carried item can travel along each direction before it touches (cells).
 
     A loaded robot that drives along a direction ahead of it pushes its carried item first,
@@ -324,17 +354,42 @@ def front_clearance(scene: Scene, rows: np.ndarray, angles: np.ndarray, depth: f
     ox = (px[None] - offs[:, None, None] * uy[None]).ravel()
     oy = (py[None] + offs[:, None, None] * ux[None]).ravel()
     reps = len(offs)
-    t, _ = march_lattice(scene.lattice, ox, oy, np.tile(ux.ravel(), reps),
-                         np.tile(uy.ravel(), reps), depth + front, scene.half)
+    t, _ = march_lattice(
+        scene.lattice,
+        ox,
+        oy,
+        np.tile(ux.ravel(), reps),
+        np.tile(uy.ravel(), reps),
+        depth + front,
+        scene.half,
+    )
     best = t.reshape(reps, m, k).min(axis=0) - front
     # The item's leading edge as a disc of radius half_width, centred that far behind it.
     lead = front - half_width
-    best = np.minimum(best, walls(np.broadcast_to(px, (m, k)), np.broadcast_to(py, (m, k)),
-                                  ux, uy, scene.size, inset=half_width) - lead)
+    best = np.minimum(
+        best,
+        walls(
+            np.broadcast_to(px, (m, k)),
+            np.broadcast_to(py, (m, k)),
+            ux,
+            uy,
+            scene.size,
+            inset=half_width,
+        )
+        - lead,
+    )
     j, ok = scene.near(depth + 2 * scene.radius + front)
     if j.shape[1]:
-        sub = Scene(scene.lattice, scene.half, scene.x[rows], scene.y[rows], scene.theta[rows],
-                    scene.radius, scene.circles, scene.owner)
+        sub = Scene(
+            scene.lattice,
+            scene.half,
+            scene.x[rows],
+            scene.y[rows],
+            scene.theta[rows],
+            scene.radius,
+            scene.circles,
+            scene.owner,
+        )
         tc, _ = _circles_first(sub, j[rows], ok[rows], ux, uy, half_width)
         best = np.minimum(best, tc - lead)
     return np.clip(best, 0.0, depth)
@@ -361,8 +416,7 @@ def rotation_clear(scene: Scene, rows: np.ndarray, radius: float) -> np.ndarray:
     cx = np.floor(x).astype(np.int64)[:, None, None] + offs[None, :, None]
     cy = np.floor(y).astype(np.int64)[:, None, None] + offs[None, None, :]
     inside = (cx >= 0) & (cx < size) & (cy >= 0) & (cy < size)
-    kinds = np.where(inside, scene.lattice[np.clip(cx, 0, size - 1), np.clip(cy, 0, size - 1)],
-                     0)
+    kinds = np.where(inside, scene.lattice[np.clip(cx, 0, size - 1), np.clip(cy, 0, size - 1)], 0)
     gx = np.maximum(np.abs(cx + 0.5 - x[:, None, None]) - scene.half, 0.0)
     gy = np.maximum(np.abs(cy + 0.5 - y[:, None, None]) - scene.half, 0.0)
     clear &= ~((kinds > 0) & (np.hypot(gx, gy) < radius)).any(axis=(1, 2))

@@ -89,8 +89,15 @@ class Steering:
         n_around = nav.candidates * 2
         self.around = np.arange(n_around) * (2 * math.pi / n_around)
 
-    def plan(self, scene: sensing.Scene, goal: np.ndarray, moving: np.ndarray,
-             avoid: np.ndarray, target: np.ndarray, carried: np.ndarray) -> Plan:
+    def plan(
+        self,
+        scene: sensing.Scene,
+        goal: np.ndarray,
+        moving: np.ndarray,
+        avoid: np.ndarray,
+        target: np.ndarray,
+        carried: np.ndarray,
+    ) -> Plan:
         """Choose every robot's direction, room and drive sense.
 
         Args:
@@ -106,15 +113,15 @@ class Steering:
         rows = np.arange(n)
         angles = goal[:, None] + self.offsets[None, :]
         include = None if nav.avoid_robots == "all" else ~moving[scene.owner]
-        static, others = sensing.clearance(scene, angles, nav.depth, bodies=False,
-                                           include=include)
+        static, others = sensing.clearance(scene, angles, nav.depth, bodies=False, include=include)
         loaded = np.flatnonzero(carried)
         confined = np.zeros(0, dtype=np.int64)
         if self.phys.reverse == "confined" and loaded.size:
             confined = loaded[~sensing.rotation_clear(scene, loaded, self.body.carry_sweep)]
         if loaded.size:  # a loaded robot pushes its item ahead: the item needs room too
-            item = sensing.front_clearance(scene, loaded, angles[loaded], nav.depth,
-                                           self.body.carry_front, self.body.half)
+            item = sensing.front_clearance(
+                scene, loaded, angles[loaded], nav.depth, self.body.carry_front, self.body.half
+            )
             if confined.size:
                 # A robot that cannot turn where it stands travels the directions behind
                 # it backwards, its body leading: there the item needs no room of its own.
@@ -135,8 +142,9 @@ class Steering:
             self._escape(scene, np.flatnonzero(blocked), include, goal, direction, free)
         reverse = np.zeros(n, dtype=bool)
         if confined.size:
-            reverse[confined] = np.abs(wrap(direction[confined] - scene.theta[confined])) \
-                > math.pi / 2
+            reverse[confined] = (
+                np.abs(wrap(direction[confined] - scene.theta[confined])) > math.pi / 2
+            )
         return Plan(direction, free, reverse)
 
     def way_out(self, scene: sensing.Scene, rows: np.ndarray) -> np.ndarray:
@@ -150,8 +158,9 @@ class Steering:
         room = sensing.clearance(sub, around, self.nav.depth)
         return around[np.arange(rows.size), np.argmax(room, axis=1)]
 
-    def _approach(self, choice: np.ndarray, clear: np.ndarray, mask: np.ndarray,
-                  target: np.ndarray) -> None:
+    def _approach(
+        self, choice: np.ndarray, clear: np.ndarray, mask: np.ndarray, target: np.ndarray
+    ) -> None:
         """Steer robots driving at a seen object around what lies nearer than it."""
         rows = np.flatnonzero(mask)
         if not rows.size:
@@ -160,12 +169,18 @@ class Steering:
         horizon = target[rows] - b.radius - b.half * math.sqrt(2.0) - self.nav.approach_margin
         c = clear[rows]
         kappa = np.where(c < horizon[:, None], 1.0 - c / self.nav.depth, 0.0)
-        around = local_attractor(kappa, self.offsets, self.nav.field_of_view,
-                                 self.nav.avoid_weight)
+        around = local_attractor(kappa, self.offsets, self.nav.field_of_view, self.nav.avoid_weight)
         choice[rows] = np.where(horizon > 0, around, self.centre)
 
-    def _escape(self, scene: sensing.Scene, rows: np.ndarray, include: np.ndarray | None,
-                goal: np.ndarray, direction: np.ndarray, free: np.ndarray) -> None:
+    def _escape(
+        self,
+        scene: sensing.Scene,
+        rows: np.ndarray,
+        include: np.ndarray | None,
+        goal: np.ndarray,
+        direction: np.ndarray,
+        free: np.ndarray,
+    ) -> None:
         """Send blocked robots the best way out over the whole circle.
 
         The flocking attractors again, over all directions (directness measured against the
@@ -183,8 +198,7 @@ class Steering:
             off = np.abs(wrap(around - goal[rows][:, None])) / math.pi
             d = nav.avoid_weight * kappa + (1.0 - nav.avoid_weight) * off
             d = np.where(kappa < nav.stop_clarity, d, np.inf)
-            best = np.where(np.isfinite(d).any(axis=1), np.argmin(d, axis=1),
-                            np.argmax(c, axis=1))
+            best = np.where(np.isfinite(d).any(axis=1), np.argmin(d, axis=1), np.argmax(c, axis=1))
         else:
             best = np.argmax(c, axis=1)
         k = np.arange(rows.size)
@@ -192,8 +206,9 @@ class Steering:
         free[rows] = c[k, best]
 
 
-def subset(scene: sensing.Scene, rows: np.ndarray, include: np.ndarray | None = None
-           ) -> tuple[sensing.Scene, np.ndarray | None]:
+def subset(
+    scene: sensing.Scene, rows: np.ndarray, include: np.ndarray | None = None
+) -> tuple[sensing.Scene, np.ndarray | None]:
     """The same scene with rays cast from some robots only (all bodies still obstacles).
 
     The chosen robots' circles move to the front so that row i of the subset is robot
@@ -207,6 +222,14 @@ def subset(scene: sensing.Scene, rows: np.ndarray, include: np.ndarray | None = 
     owner = scene.owner[order]
     # Bodies of robots outside the subset keep a distinct owner id that is never a ray row.
     new_owner = np.where(remap[owner] >= 0, remap[owner], rows.size + owner)
-    sub = sensing.Scene(scene.lattice, scene.half, scene.x[rows], scene.y[rows],
-                        scene.theta[rows], scene.radius, scene.circles[order], new_owner)
+    sub = sensing.Scene(
+        scene.lattice,
+        scene.half,
+        scene.x[rows],
+        scene.y[rows],
+        scene.theta[rows],
+        scene.radius,
+        scene.circles[order],
+        new_owner,
+    )
     return sub, None if include is None else include[order]

@@ -41,7 +41,7 @@ class Touchable:
 
     def touches(self, x: int, y: int) -> bool:
         """Whether a robot can touch an item on cell (x, y): a reachable cell is beside it."""
-        return bool(self.reach[max(x - 1, 0):x + 2, max(y - 1, 0):y + 2].any())
+        return bool(self.reach[max(x - 1, 0) : x + 2, max(y - 1, 0) : y + 2].any())
 
     def open(self, cell: tuple[int, int], items: np.ndarray) -> list[tuple[int, int]]:
         """Mark ``cell`` reachable (it has just been freed or entered) and what it opens.
@@ -62,5 +62,8 @@ class Touchable:
     def _around(self, x: int, y: int) -> list[tuple[int, int]]:
         """The cells of the 3 x 3 block centred on (x, y) inside the lattice."""
         size = self.size
-        return [(ax, ay) for ax in range(max(x - 1, 0), min(x + 2, size))
-                for ay in range(max(y - 1, 0), min(y + 2, size))]
+        return [
+            (ax, ay)
+            for ax in range(max(x - 1, 0), min(x + 2, size))
+            for ay in range(max(y - 1, 0), min(y + 2, size))
+        ]

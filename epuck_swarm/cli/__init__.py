@@ -72,8 +72,10 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except Exception as e:  # noqa: BLE001  (a bug: report it in a file, not on the terminal)
         report = write_report(e, {"command": argv})
-        print(f"epuck-swarm: internal error: {one_line(e)}; full traceback in {report}",
-              file=sys.stderr)
+        print(
+            f"epuck-swarm: internal error: {one_line(e)}; full traceback in {report}",
+            file=sys.stderr,
+        )
         return 1
 
 

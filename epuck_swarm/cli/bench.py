@@ -20,29 +20,48 @@ def add_parser(sub) -> None:
         "(setup_seconds). With no size flags: the standard table (50 and 500 robots, "
         "p = 0.2 and 0.9, Lambda = 500).",
     )
-    p.add_argument("--backend", default="continuous", help="continuous or grid (default "
-                   "continuous)")
+    p.add_argument(
+        "--backend", default="continuous", help="continuous or grid (default continuous)"
+    )
     p.add_argument("--algorithm", default="naive", help="controller (default naive)")
     p.add_argument("--size", type=int, metavar="LAMBDA", help="arena side in cells")
     p.add_argument("--density", type=float, metavar="P", help="item density")
-    p.add_argument("--robots", type=int, metavar="N", help="swarm size (may exceed LAMBDA: "
-                   "the extra robots start on the free cells nearest the nest)")
-    p.add_argument("--ticks", type=int, metavar="K", help="ticks to time (continuous; rounded "
-                   "up to whole steps) or steps (grid); default "
-                   f"{WINDOW_STEPS['continuous']} steps continuous, {WINDOW_STEPS['grid']} "
-                   "grid")
-    p.add_argument("--warmup", type=int, default=WARMUP_STEPS, metavar="STEPS",
-                   help=f"untimed steps first, so the swarm has left the nest (default "
-                   f"{WARMUP_STEPS})")
-    p.add_argument("--scaling", action="store_true", help="the scaling table: 50, 200, 500, "
-                   "1000 and 2000 robots at Lambda = 500, p = 0.9")
-    p.add_argument("--seed", type=int, default=0, help="the world's and the run's seed "
-                   "(default 0)")
-    p.add_argument("--json", action="store_true", help="print one JSON list, one object per "
-                   "point")
-    p.add_argument("--time-mapping", action="store_true",
-                   help="instead: cells covered per source step on both backends, in the open, "
-                   "in a corridor and in the crowd at the nest (epuck_swarm.timemap)")
+    p.add_argument(
+        "--robots",
+        type=int,
+        metavar="N",
+        help="swarm size (may exceed LAMBDA: "
+        "the extra robots start on the free cells nearest the nest)",
+    )
+    p.add_argument(
+        "--ticks",
+        type=int,
+        metavar="K",
+        help="ticks to time (continuous; rounded "
+        "up to whole steps) or steps (grid); default "
+        f"{WINDOW_STEPS['continuous']} steps continuous, {WINDOW_STEPS['grid']} "
+        "grid",
+    )
+    p.add_argument(
+        "--warmup",
+        type=int,
+        default=WARMUP_STEPS,
+        metavar="STEPS",
+        help=f"untimed steps first, so the swarm has left the nest (default {WARMUP_STEPS})",
+    )
+    p.add_argument(
+        "--scaling",
+        action="store_true",
+        help="the scaling table: 50, 200, 500, 1000 and 2000 robots at Lambda = 500, p = 0.9",
+    )
+    p.add_argument("--seed", type=int, default=0, help="the world's and the run's seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON list, one object per point")
+    p.add_argument(
+        "--time-mapping",
+        action="store_true",
+        help="instead: cells covered per source step on both backends, in the open, "
+        "in a corridor and in the crowd at the nest (epuck_swarm.timemap)",
+    )
     p.set_defaults(func=cmd_bench)
 
 
@@ -67,8 +86,9 @@ def _points(args) -> list[Point]:
     for size, density, robots in table:
         if robots < 1:
             raise ConfigError("--robots", robots, "an integer >= 1")
-        points.append(Point(args.backend, args.algorithm, size, density, robots, steps,
-                            args.warmup))
+        points.append(
+            Point(args.backend, args.algorithm, size, density, robots, steps, args.warmup)
+        )
     return points
 
 
@@ -93,14 +113,19 @@ def cmd_bench(args) -> int:
 def _line(row: dict) -> str:
     unit = "tick" if row["backend"] == "continuous" else "step"
     parts = ", ".join(f"{k[:-6]} {v:.0%}" for k, v in row.items() if k.endswith("_share"))
-    floor = "" if row["floor_ratio"] is None else (
-        f", floor {row['floor_seconds'] * 1e3:.2f} ms, floor_ratio {row['floor_ratio']:.1f}")
+    floor = (
+        ""
+        if row["floor_ratio"] is None
+        else (f", floor {row['floor_seconds'] * 1e3:.2f} ms, floor_ratio {row['floor_ratio']:.1f}")
+    )
     lo, hi = row["window_steps"]
-    return (f"{row['backend']:>10} {row['algorithm']:>10} size {row['size']:4d} "
-            f"p {row['density']:4.2f} robots {row['robots']:4d}: "
-            f"{row['robot_ticks_per_s']:10,.0f} robot-{unit}s/s "
-            f"({row['seconds_per_tick'] * 1e3:.2f} ms/{unit}{floor}; steps {lo}-{hi}; "
-            f"{parts}; setup {row['setup_seconds']:.1f} s)")
+    return (
+        f"{row['backend']:>10} {row['algorithm']:>10} size {row['size']:4d} "
+        f"p {row['density']:4.2f} robots {row['robots']:4d}: "
+        f"{row['robot_ticks_per_s']:10,.0f} robot-{unit}s/s "
+        f"({row['seconds_per_tick'] * 1e3:.2f} ms/{unit}{floor}; steps {lo}-{hi}; "
+        f"{parts}; setup {row['setup_seconds']:.1f} s)"
+    )
 
 
 def _time_mapping(args) -> int:
@@ -112,13 +137,22 @@ def _time_mapping(args) -> int:
         print_json(rows)
         return 0
     print(f"machine: {machine()}")
-    print("cells covered per source step by robots that asked to move (open, corridor, "
-          "nest); cells nearer home per step of a loaded robot in a half-full world (dense)")
+    print(
+        "cells covered per source step by robots that asked to move (open, corridor, "
+        "nest); cells nearer home per step of a loaded robot in a half-full world (dense)"
+    )
     print(f"{'backend':>26}  {'open':>6}  {'corridor':>8}  {'nest':>6}  {'dense':>6}  step")
     for r in rows:
-        step = ("" if r["step_seconds"] is None and r["backend"] != "grid" else
-                "one cell move" if r["backend"] == "grid" else f"{r['step_seconds']:.3f} s")
-        cells = "  ".join(f"{'-' if r[k] is None else format(r[k], '.2f'):>{w}}"
-                          for k, w in (("open", 6), ("corridor", 8), ("nest", 6), ("dense", 6)))
+        step = (
+            ""
+            if r["step_seconds"] is None and r["backend"] != "grid"
+            else "one cell move"
+            if r["backend"] == "grid"
+            else f"{r['step_seconds']:.3f} s"
+        )
+        cells = "  ".join(
+            f"{'-' if r[k] is None else format(r[k], '.2f'):>{w}}"
+            for k, w in (("open", 6), ("corridor", 8), ("nest", 6), ("dense", 6))
+        )
         print(f"{r['backend']:>26}  {cells}  {step}")
     return 0

@@ -23,8 +23,7 @@ def add_spec_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("trial configuration (flags override a scenario file)")
     g.add_argument(
         "--algorithm",
-        help=f"controller: {', '.join(catalogue.CONTROLLERS)} "
-        f"(default {d['algorithm'].default})",
+        help=f"controller: {', '.join(catalogue.CONTROLLERS)} (default {d['algorithm'].default})",
     )
     g.add_argument("--backend", help=f"continuous or grid (default {d['backend'].default})")
     g.add_argument(
@@ -190,12 +189,19 @@ def add_executor_flags(p: argparse.ArgumentParser, workers_note: str = "") -> No
 
     ``sweep`` and ``tune`` run on the same executors; :func:`check_executor_args` checks them.
     """
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="local worker processes (default: the usable CPUs; 1 runs in this "
-                   f"process{workers_note}); with --scheduler local, the LocalCluster's workers")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="send the runs to a Dask cluster, e.g. tcp://host:8786; 'local' starts "
-                   "a Dask LocalCluster here")
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="local worker processes (default: the usable CPUs; 1 runs in this "
+        f"process{workers_note}); with --scheduler local, the LocalCluster's workers",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="send the runs to a Dask cluster, e.g. tcp://host:8786; 'local' starts "
+        "a Dask LocalCluster here",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
@@ -208,7 +214,10 @@ def check_executor_args(args: argparse.Namespace) -> None:
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", args.workers, "an integer >= 1")
     if args.scheduler and args.scheduler != LOCAL_DASK and args.workers is not None:
-        raise ConfigError("--workers", args.workers, "nothing with a remote --scheduler (the "
-                          "cluster's workers decide)")
+        raise ConfigError(
+            "--workers",
+            args.workers,
+            "nothing with a remote --scheduler (the cluster's workers decide)",
+        )
     if args.out.exists() and not args.out.is_dir():
         raise ConfigError("--out", str(args.out), "a directory")

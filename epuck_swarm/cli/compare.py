@@ -26,8 +26,8 @@ MEASURES = ("E_P", "E_NP", "tau")
 def add_parser(sub) -> None:
     """Register the ``compare`` subcommand."""
     p = sub.add_parser(
-        "compare", help="run one configuration, or a whole design, on the grid and the "
-        "continuous backend",
+        "compare",
+        help="run one configuration, or a whole design, on the grid and the continuous backend",
         description="Run the same world, algorithm and seeds on both backends and show "
         "E_P(t), E_NP(t) and tau(t) side by side (a table and a PNG plot). SOURCE is a "
         "scenario (.toml) or a world file; its 'backend' key (and --backend) are ignored. "
@@ -35,32 +35,58 @@ def add_parser(sub) -> None:
         "on both backends with the same seeds, resumably, and the backends' agreement is "
         "printed (docs/cross-validation.md).",
     )
-    p.add_argument("source", metavar="WORLD_SCENARIO_OR_DESIGN", nargs="?",
-                   help="a scenario (.toml), world file (epuck-swarm world generate) or "
-                   "design (.toml with [factors]); default: generate the world from the "
-                   "flags, as run does")
+    p.add_argument(
+        "source",
+        metavar="WORLD_SCENARIO_OR_DESIGN",
+        nargs="?",
+        help="a scenario (.toml), world file (epuck-swarm world generate) or "
+        "design (.toml with [factors]); default: generate the world from the "
+        "flags, as run does",
+    )
     add_spec_flags(p)
     g = p.add_argument_group("runs and output")
-    g.add_argument("--seed", type=int, help="seed of the first run; run i uses seed + i "
-                   "(default: the scenario's, else 0)")
+    g.add_argument(
+        "--seed",
+        type=int,
+        help="seed of the first run; run i uses seed + i (default: the scenario's, else 0)",
+    )
     g.add_argument("--runs", type=int, help="runs per backend (default: the scenario's, else 1)")
-    g.add_argument("--plot", type=Path, metavar="FILE.png",
-                   help="where the plot goes (default: compare_<source name>.png, or "
-                   "compare_flags.png without a source)")
-    g.add_argument("--stuck-map", type=Path, metavar="FILE.png",
-                   help="where the heat map of the continuous robots' stuck steps goes "
-                   "(default: beside the plot, <plot name>_stuck.png)")
+    g.add_argument(
+        "--plot",
+        type=Path,
+        metavar="FILE.png",
+        help="where the plot goes (default: compare_<source name>.png, or "
+        "compare_flags.png without a source)",
+    )
+    g.add_argument(
+        "--stuck-map",
+        type=Path,
+        metavar="FILE.png",
+        help="where the heat map of the continuous robots' stuck steps goes "
+        "(default: beside the plot, <plot name>_stuck.png)",
+    )
     g.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     g.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     d = p.add_argument_group("a design on both backends (SOURCE is a design file)")
-    d.add_argument("--out", type=Path, metavar="DIR",
-                   help="the sweep directory of the paired runs (required with a design)")
-    d.add_argument("--workers", type=int, metavar="N",
-                   help="local worker processes (default: the usable CPUs; 1 runs in this "
-                   "process); with --scheduler local, the LocalCluster's workers")
-    d.add_argument("--scheduler", metavar="ADDRESS",
-                   help="send the runs to a Dask cluster, e.g. tcp://host:8786; 'local' "
-                   "starts a Dask LocalCluster here")
+    d.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="the sweep directory of the paired runs (required with a design)",
+    )
+    d.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="local worker processes (default: the usable CPUs; 1 runs in this "
+        "process); with --scheduler local, the LocalCluster's workers",
+    )
+    d.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="send the runs to a Dask cluster, e.g. tcp://host:8786; 'local' "
+        "starts a Dask LocalCluster here",
+    )
     p.set_defaults(func=cmd_compare)
 
 
@@ -70,8 +96,11 @@ def cmd_compare(args) -> int:
         return cmd_compare_design(args)
     for flag in ("out", "workers", "scheduler"):
         if getattr(args, flag) is not None:
-            raise ConfigError(f"--{flag}", getattr(args, flag), "nothing without a DESIGN "
-                              "(a scenario or world compares one configuration)")
+            raise ConfigError(
+                f"--{flag}",
+                getattr(args, flag),
+                "nothing without a DESIGN (a scenario or world compares one configuration)",
+            )
     args.demo = False  # _source (shared with run) reads it
     base, file_seed, file_runs, description = _source(args)
     base.pop("backend", None)
@@ -88,8 +117,7 @@ def cmd_compare(args) -> int:
         spec = spec_from_args(args, base | {"backend": backend})
         bar = progress_bar(spec.steps * len(seeds), f"{spec.algorithm}/{backend}", chatty)
         try:
-            runs[backend] = [run_one(spec, s, progress=bar.update if bar else None)
-                             for s in seeds]
+            runs[backend] = [run_one(spec, s, progress=bar.update if bar else None) for s in seeds]
         finally:
             if bar:
                 bar.close()
@@ -98,9 +126,13 @@ def cmd_compare(args) -> int:
     plot = args.plot or Path(f"compare_{name}.png")
     write_plot(out, plot, title=_title(out))
     stuck_map = args.stuck_map or plot.with_name(f"{plot.stem}_stuck.png")
-    write_stuck_map(runs["continuous"], spec.load_world(seeds[0]), stuck_map,
-                    title=f"where continuous robots were stuck\n{_title(out)}, "
-                    f"{len(seeds)} run(s) of {spec.steps} steps")
+    write_stuck_map(
+        runs["continuous"],
+        spec.load_world(seeds[0]),
+        stuck_map,
+        title=f"where continuous robots were stuck\n{_title(out)}, "
+        f"{len(seeds)} run(s) of {spec.steps} steps",
+    )
     summary = {
         "algorithm": out["grid"]["config"]["algorithm"],
         "seeds": seeds,
@@ -163,9 +195,11 @@ def print_table(summary: dict) -> None:
         print(f"{row['t']:>6}  " + "  ".join(f"{c:>9}" for c in cells))
     for b in BACKENDS[::-1]:
         s = summary["backends"][b]
-        print(f"final {b}: E_P = {_fmt(s['E_P'])}, E_NP = {_fmt(s['E_NP'])}, stuck "
-              f"{_fmt(s['stuck_share'])} of the moving robot-steps (wall "
-              f"{s['wall_seconds']:.1f} s)")
+        print(
+            f"final {b}: E_P = {_fmt(s['E_P'])}, E_NP = {_fmt(s['E_NP'])}, stuck "
+            f"{_fmt(s['stuck_share'])} of the moving robot-steps (wall "
+            f"{s['wall_seconds']:.1f} s)"
+        )
     print(f"plot: {summary['plot']}  ({cfg['steps']} steps, seeds {summary['seeds']})")
     print(f"where continuous robots were stuck: {summary['stuck_map']}")
 
@@ -174,9 +208,11 @@ def _title(out: dict[str, dict]) -> str:
     cfg = out["grid"]["config"]
     meta = cfg.get("world_meta", {})
     dist = meta.get("distribution", cfg["distribution"])
-    return (f"{cfg['algorithm']}: Lambda={cfg['size']} {dist} "
-            f"p={meta.get('density', cfg['density'])} r={meta.get('ratio', cfg['ratio'])} "
-            f"tau0={cfg['tau']} c={cfg['swarm_density']}")
+    return (
+        f"{cfg['algorithm']}: Lambda={cfg['size']} {dist} "
+        f"p={meta.get('density', cfg['density'])} r={meta.get('ratio', cfg['ratio'])} "
+        f"tau0={cfg['tau']} c={cfg['swarm_density']}"
+    )
 
 
 def write_stuck_map(results: list[TrialResult], world, path: Path, title: str) -> Path:
@@ -199,8 +235,7 @@ def write_plot(out: dict[str, dict], path: Path, title: str = "") -> Path:
     for ax, m in zip(axes, MEASURES, strict=True):
         for backend, style in (("grid", "-"), ("continuous", "--")):
             s = out[backend]["series"]
-            ax.plot(s["t"], [float("nan") if v is None else v for v in s[m]], style,
-                    label=backend)
+            ax.plot(s["t"], [float("nan") if v is None else v for v in s[m]], style, label=backend)
         ax.set_title(m.replace("tau", "τ") + "(t)")
         ax.set_xlabel("t (source steps)")
         ax.set_ylim(-0.02, 1.02)

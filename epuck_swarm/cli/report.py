@@ -15,15 +15,25 @@ from .common import print_json
 def add_parser(sub) -> None:
     """Register the ``report`` subcommand."""
     p = sub.add_parser(
-        "report", help="analyse a sweep directory (Markdown, PNG, CSV)",
+        "report",
+        help="analyse a sweep directory (Markdown, PNG, CSV)",
         description="Wins and losses, F_r and F_epsilon, S_c and S_p, behaviour over time, "
         "time budgets: a Markdown report with its figures and every table as CSV. Works on a "
         "partial sweep: missing configurations are listed and skipped.",
     )
-    p.add_argument("directory", type=Path, metavar="DIR", help="a sweep directory "
-                   "(epuck-swarm sweep --out), or a folder of Parquet result files")
-    p.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR",
-                   help="where report.md, the PNGs and the CSVs go")
+    p.add_argument(
+        "directory",
+        type=Path,
+        metavar="DIR",
+        help="a sweep directory (epuck-swarm sweep --out), or a folder of Parquet result files",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="REPORT_DIR",
+        help="where report.md, the PNGs and the CSVs go",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_report)
 
@@ -43,24 +53,43 @@ def cmd_report(args) -> int:
         configs = design.configurations()
         planned = [c.canonical() for c in configs]
         runs = design.runs
-        header.append(f"Design: {design.description or '(no description)'}; "
-                      f"{len(configs)} configurations × {design.runs} runs, {design.steps} "
-                      f"steps, base seed {design.seed}.")
+        header.append(
+            f"Design: {design.description or '(no description)'}; "
+            f"{len(configs)} configurations × {design.runs} runs, {design.steps} "
+            f"steps, base seed {design.seed}."
+        )
         rows, extra = design_rows(design, args.directory)
         errors, _ = design_rows(design, args.directory, kind="errors")
         if extra:
-            header.append(f"{extra} result rows from an earlier design are not in this one "
-                          "and are left out.")
+            header.append(
+                f"{extra} result rows from an earlier design are not in this one and are left out."
+            )
     else:
         rows = read_results(args.directory)
         errors = read_results(args.directory, kind="errors")
-        header.append("No design.toml: the planned configurations are unknown, so missing "
-                      "cells are not listed.")
-    path = build_report(rows, args.out, errors=errors, planned=planned, runs=runs,
-                        title=f"Sweep report: {args.directory.name}", header=header)
+        header.append(
+            "No design.toml: the planned configurations are unknown, so missing "
+            "cells are not listed."
+        )
+    path = build_report(
+        rows,
+        args.out,
+        errors=errors,
+        planned=planned,
+        runs=runs,
+        title=f"Sweep report: {args.directory.name}",
+        header=header,
+    )
     if args.json:
-        print_json({"report": str(path), "runs": len(rows), "errors": len(errors),
-                    "left_out": extra, "files": sorted(p.name for p in args.out.iterdir())})
+        print_json(
+            {
+                "report": str(path),
+                "runs": len(rows),
+                "errors": len(errors),
+                "left_out": extra,
+                "files": sorted(p.name for p in args.out.iterdir()),
+            }
+        )
     else:
         print(f"report: {path} ({len(rows)} runs, {len(errors)} errors)", file=sys.stderr)
     return 0

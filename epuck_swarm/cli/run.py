@@ -58,7 +58,7 @@ def add_parser(sub) -> None:
     )
     g.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     g.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
-    v = p.add_argument_group("watching a run (the viz extra: pip install \"epuck-swarm[viz]\")")
+    v = p.add_argument_group('watching a run (the viz extra: pip install "epuck-swarm[viz]")')
     v.add_argument(
         "--rerun",
         metavar="spawn|serve|save=PATH.rrd",
@@ -78,8 +78,10 @@ def add_parser(sub) -> None:
         metavar="K",
         help="log the robots every K steps (default 1; items and time series are exact)",
     )
-    f = p.add_argument_group("pictures of a run (matplotlib; an MP4 needs the movie extra: pip "
-                             "install \"epuck-swarm[movie]\")")
+    f = p.add_argument_group(
+        "pictures of a run (matplotlib; an MP4 needs the movie extra: pip "
+        'install "epuck-swarm[movie]")'
+    )
     f.add_argument(
         "--frames",
         type=Path,
@@ -249,8 +251,14 @@ def _run_reported(spec, seed: int, observers: list[Observer], bar) -> TrialResul
 
 def _pictures(args, spec):
     """The checked ``--frames`` / ``--movie`` options, or None when no picture is asked for."""
-    options = FrameOptions(frames=args.frames, every=args.frame_every, movie=args.movie,
-                           fps=args.movie_fps, width=args.frame_width, detail=args.frame_detail)
+    options = FrameOptions(
+        frames=args.frames,
+        every=args.frame_every,
+        movie=args.movie,
+        fps=args.movie_fps,
+        width=args.frame_width,
+        detail=args.frame_detail,
+    )
     if not options.active:
         return None
     options.check(spec)
@@ -276,9 +284,7 @@ def _viewer(args, runs: int) -> RerunSession | None:
         return None
     from ..viz import RerunSession
 
-    return RerunSession(
-        args.rerun, detail=args.rerun_detail, every=args.rerun_every, runs=runs
-    )
+    return RerunSession(args.rerun, detail=args.rerun_detail, every=args.rerun_every, runs=runs)
 
 
 def _mapping(r: TrialResult) -> str:

@@ -24,24 +24,46 @@ def add_parser(sub) -> None:
     from analysis.timeseries import BANDS
 
     p = sub.add_parser(
-        "show", help="plot E_P(t), E_NP(t) and tau(t) of result files (mean and band over runs)",
+        "show",
+        help="plot E_P(t), E_NP(t) and tau(t) of result files (mean and band over runs)",
         description="Draw E_P(t), E_NP(t) and tau(t), the mean over runs with a band, from "
         "run --out Parquet files or sweep directories, as one image. Runs are grouped by "
         "algorithm (and backend, when the results hold both).",
     )
-    p.add_argument("results", nargs="+", type=Path, metavar="RESULTS",
-                   help="run --out Parquet files, sweep directories or folders of Parquet files")
-    p.add_argument("--out", type=Path, metavar="FILE.png",
-                   help="the image (.png, .pdf or .svg; default: show_<first RESULTS name>.png)")
-    p.add_argument("--by", metavar="COLUMN[,COLUMN...]",
-                   help="group runs by these columns, e.g. variant,ratio (default: variant, "
-                   "plus backend when there are several)")
-    p.add_argument("--where", action="append", default=[], metavar="COLUMN=VALUE",
-                   help="keep only runs with this value, e.g. ratio=0.2 or distribution=gaussian "
-                   "(repeatable)")
-    p.add_argument("--band", default="sd", metavar="|".join(BANDS),
-                   help="the band around the mean: " + "; ".join(f"{k}: {v}" for k, v in
-                                                                BANDS.items()) + " (default sd)")
+    p.add_argument(
+        "results",
+        nargs="+",
+        type=Path,
+        metavar="RESULTS",
+        help="run --out Parquet files, sweep directories or folders of Parquet files",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        metavar="FILE.png",
+        help="the image (.png, .pdf or .svg; default: show_<first RESULTS name>.png)",
+    )
+    p.add_argument(
+        "--by",
+        metavar="COLUMN[,COLUMN...]",
+        help="group runs by these columns, e.g. variant,ratio (default: variant, "
+        "plus backend when there are several)",
+    )
+    p.add_argument(
+        "--where",
+        action="append",
+        default=[],
+        metavar="COLUMN=VALUE",
+        help="keep only runs with this value, e.g. ratio=0.2 or distribution=gaussian (repeatable)",
+    )
+    p.add_argument(
+        "--band",
+        default="sd",
+        metavar="|".join(BANDS),
+        help="the band around the mean: "
+        + "; ".join(f"{k}: {v}" for k, v in BANDS.items())
+        + " (default sd)",
+    )
     p.add_argument("--title", help="the figure title (default: what the runs cover)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--quiet", action="store_true", help="print nothing")
@@ -67,8 +89,9 @@ def load_rows(paths: list[Path]):
         if rows.empty:
             raise ConfigError("RESULTS", str(path), f"{RESULTS_ALLOWED}, with at least one run")
         if "series.t" not in rows.columns:
-            raise ConfigError("RESULTS", str(path), f"{RESULTS_ALLOWED}, with time series "
-                              "(series.t)")
+            raise ConfigError(
+                "RESULTS", str(path), f"{RESULTS_ALLOWED}, with time series (series.t)"
+            )
         frames.append(rows)
     return pd.concat(frames, ignore_index=True, sort=False)
 
@@ -94,8 +117,12 @@ def _select(df, where: list[str]):
             mask = col.astype(str) == value
         df = df[mask]
         if df.empty:
-            raise ConfigError("--where", cond, f"a value that some runs have; {key} has "
-                              f"{sorted(map(str, col.dropna().unique()))[:12]}")
+            raise ConfigError(
+                "--where",
+                cond,
+                f"a value that some runs have; {key} has "
+                f"{sorted(map(str, col.dropna().unique()))[:12]}",
+            )
     return df.reset_index(drop=True)
 
 
@@ -133,8 +160,10 @@ def _foot(df) -> str:
     cont = df[df["backend"] == "continuous"]
     if cont.empty:
         return ""
-    return (f"continuous: one step = {float(cont['step_seconds'].iloc[0]):.3f} s of simulated "
-            "time; grid: one step = one cell move")
+    return (
+        f"continuous: one step = {float(cont['step_seconds'].iloc[0]):.3f} s of simulated "
+        "time; grid: one step = one cell move"
+    )
 
 
 def cmd_show(args) -> int:
@@ -149,8 +178,7 @@ def cmd_show(args) -> int:
     by = _group_by(df, args.by)
     bands = series_bands(df, by, band=args.band)
     runs = df.groupby(by, sort=False).size()
-    runs = {k[0] if isinstance(k, tuple) and len(by) == 1 else k: int(v)
-            for k, v in runs.items()}
+    runs = {k[0] if isinstance(k, tuple) and len(by) == 1 else k: int(v) for k, v in runs.items()}
     title = args.title if args.title is not None else describe_levels(df)
     try:
         plot_bands(bands, by, runs, out, title=title, band=args.band, foot=_foot(df))
@@ -160,12 +188,18 @@ def cmd_show(args) -> int:
     for keys, band in bands.groupby(by, sort=False):
         key = keys[0] if isinstance(keys, tuple) and len(by) == 1 else keys
         last = band.iloc[-1]
-        groups.append({"group": group_label(key, by, runs.get(key, 0)), "runs": runs.get(key, 0),
-                       "t_last": float(last["t"]),
-                       "final": {m: float(last[m]) for m in MEASURES}})
+        groups.append(
+            {
+                "group": group_label(key, by, runs.get(key, 0)),
+                "runs": runs.get(key, 0),
+                "t_last": float(last["t"]),
+                "final": {m: float(last[m]) for m in MEASURES},
+            }
+        )
     if args.json:
-        print_json({"plot": str(out), "runs": len(df), "by": by, "band": args.band,
-                    "groups": groups})
+        print_json(
+            {"plot": str(out), "runs": len(df), "by": by, "band": args.band, "groups": groups}
+        )
     elif not args.quiet:
         for group in groups:
             finals = ", ".join(f"{m} = {v:.3f}" for m, v in group["final"].items())

@@ -13,14 +13,20 @@ from .common import add_executor_flags, check_executor_args, print_json
 def add_parser(sub) -> None:
     """Register the ``sweep`` subcommand."""
     p = sub.add_parser(
-        "sweep", help="run every configuration of a design (resumable)",
+        "sweep",
+        help="run every configuration of a design (resumable)",
         description="Run a design (TOML: runs, steps, seed, [factors]). Each finished run is "
         "written at once as its own Parquet part in DIR; running the same command again skips "
         "finished runs and retries failed ones. See docs/sweeps.md.",
     )
     p.add_argument("design", type=Path, metavar="DESIGN", help="a design file (.toml)")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR",
-                   help="sweep directory (parts/, errors/, design.toml)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="sweep directory (parts/, errors/, design.toml)",
+    )
     add_executor_flags(p)
     p.set_defaults(func=cmd_sweep)
 
@@ -32,24 +38,40 @@ def cmd_sweep(args) -> int:
     design.check()
     summary, failures = sweep_with_progress(design, args, "sweep")
     if args.json:
-        print_json({"design": str(args.design), "out": str(args.out),
-                    "planned": summary.planned, "skipped": summary.skipped,
-                    "executed": summary.executed, "ok": summary.ok, "failed": summary.failed,
-                    "wall_seconds": summary.wall_seconds, "mode": summary.mode,
-                    "workers": summary.workers,
-                    "runs_per_second": (summary.executed / summary.wall_seconds
-                                        if summary.wall_seconds > 0 else None),
-                    "failures": failures, "notes": list(summary.notes)})
+        print_json(
+            {
+                "design": str(args.design),
+                "out": str(args.out),
+                "planned": summary.planned,
+                "skipped": summary.skipped,
+                "executed": summary.executed,
+                "ok": summary.ok,
+                "failed": summary.failed,
+                "wall_seconds": summary.wall_seconds,
+                "mode": summary.mode,
+                "workers": summary.workers,
+                "runs_per_second": (
+                    summary.executed / summary.wall_seconds if summary.wall_seconds > 0 else None
+                ),
+                "failures": failures,
+                "notes": list(summary.notes),
+            }
+        )
     elif not args.quiet:
         for note in summary.notes:
             print(f"note: {note}", file=sys.stderr)
         rate = summary.executed / summary.wall_seconds if summary.wall_seconds > 0 else 0.0
-        print(f"{summary.executed} runs executed ({summary.ok} ok, {summary.failed} failed) "
-              f"in {summary.wall_seconds:.1f} s ({rate:.2f} runs/s, {summary.mode}); "
-              f"{summary.skipped} skipped as finished; results in {args.out}")
+        print(
+            f"{summary.executed} runs executed ({summary.ok} ok, {summary.failed} failed) "
+            f"in {summary.wall_seconds:.1f} s ({rate:.2f} runs/s, {summary.mode}); "
+            f"{summary.skipped} skipped as finished; results in {args.out}"
+        )
         if summary.failed:
-            print(f"failed runs are recorded in {args.out / 'errors'}; run the same command "
-                  "again to retry them", file=sys.stderr)
+            print(
+                f"failed runs are recorded in {args.out / 'errors'}; run the same command "
+                "again to retry them",
+                file=sys.stderr,
+            )
     return 1 if summary.failed else 0
 
 
@@ -68,10 +90,20 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
         if chatty:
             from tqdm import tqdm
 
-            print(f"{args.design}: {planned} runs planned, {skipped} already finished",
-                  file=sys.stderr)
-            bar = tqdm(total=planned, initial=skipped, desc=desc, unit="run",
-                       file=sys.stderr, dynamic_ncols=True, mininterval=0.5, smoothing=0.05)
+            print(
+                f"{args.design}: {planned} runs planned, {skipped} already finished",
+                file=sys.stderr,
+            )
+            bar = tqdm(
+                total=planned,
+                initial=skipped,
+                desc=desc,
+                unit="run",
+                file=sys.stderr,
+                dynamic_ncols=True,
+                mininterval=0.5,
+                smoothing=0.05,
+            )
 
     def on_result(run, row) -> None:
         if row.get("status") != "ok":
@@ -82,8 +114,15 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
             bar.update(1)
 
     try:
-        summary = run_sweep(design, args.out, workers=args.workers, scheduler=args.scheduler,
-                            source=args.design, on_result=on_result, on_start=on_start)
+        summary = run_sweep(
+            design,
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            source=args.design,
+            on_result=on_result,
+            on_start=on_start,
+        )
     finally:
         if bar:
             bar.close()

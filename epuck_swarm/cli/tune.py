@@ -15,7 +15,8 @@ from .common import add_executor_flags, check_executor_args, print_json
 def add_parser(sub) -> None:
     """Register the ``tune`` subcommand."""
     p = sub.add_parser(
-        "tune", help="tune parameters of one configuration with Optuna (resumable)",
+        "tune",
+        help="tune parameters of one configuration with Optuna (resumable)",
         description="Tune a study (TOML: the configuration, seeds, objective and a [search] "
         "table of ranges). Every trial is scored on the same seeds; each run is written as it "
         "lands and each trial as it finishes, so running the same command again continues "
@@ -23,11 +24,20 @@ def add_parser(sub) -> None:
         "DIR/trials.parquet and PNG plots. See docs/tuning.md.",
     )
     p.add_argument("study", type=Path, metavar="STUDY", help="a study file (.toml)")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR",
-                   help="study directory (study.db, parts/, best.toml, trials.parquet)")
-    p.add_argument("--trials", type=int, metavar="N",
-                   help="finished trials the study should have (default: the file's 'trials'); "
-                   "a rerun with a larger N adds trials")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="study directory (study.db, parts/, best.toml, trials.parquet)",
+    )
+    p.add_argument(
+        "--trials",
+        type=int,
+        metavar="N",
+        help="finished trials the study should have (default: the file's 'trials'); "
+        "a rerun with a larger N adds trials",
+    )
     add_executor_flags(p, " and makes the trial sequence reproducible")
     p.set_defaults(func=cmd_tune)
 
@@ -59,10 +69,21 @@ def cmd_tune(args) -> int:
         if chatty:
             from tqdm import tqdm
 
-            print(f"{args.study}: {total} trials planned, {done} already done; each on seeds "
-                  f"{list(study.seeds)}", file=sys.stderr)
-            bar = tqdm(total=total, initial=min(done, total), desc="tune", unit="trial",
-                       file=sys.stderr, dynamic_ncols=True, mininterval=0.5, smoothing=0.1)
+            print(
+                f"{args.study}: {total} trials planned, {done} already done; each on seeds "
+                f"{list(study.seeds)}",
+                file=sys.stderr,
+            )
+            bar = tqdm(
+                total=total,
+                initial=min(done, total),
+                desc="tune",
+                unit="trial",
+                file=sys.stderr,
+                dynamic_ncols=True,
+                mininterval=0.5,
+                smoothing=0.1,
+            )
 
     def on_default(value) -> None:
         state["default"] = value
@@ -77,9 +98,17 @@ def cmd_tune(args) -> int:
             text = f"best={_fmt(best['value'])} (trial {best['number']})" if best else "best=-"
             bar.set_postfix_str(f"{text} defaults={_fmt(state['default'])}")
 
-    tuner = Tuner(study, args.out, n_trials, workers=args.workers or default_workers(),
-                  scheduler=args.scheduler, source=args.study, on_start=on_start,
-                  on_trial=on_trial, on_default=on_default)
+    tuner = Tuner(
+        study,
+        args.out,
+        n_trials,
+        workers=args.workers or default_workers(),
+        scheduler=args.scheduler,
+        source=args.study,
+        on_start=on_start,
+        on_trial=on_trial,
+        on_default=on_default,
+    )
     try:
         s = tuner.run()
     finally:
@@ -87,32 +116,56 @@ def cmd_tune(args) -> int:
             bar.close()
     best = s.best
     if args.json:
-        print_json({
-            "study": str(args.study), "out": str(args.out), "objective": study.objective.text(),
-            "direction": "maximize", "sampler": study.sampler, "seed": study.seed,
-            "seeds": list(study.seeds),
-            "best_value": best["value"] if best else None,
-            "best_params": best["params"] if best else None,
-            "best_trial": best["number"] if best else None,
-            "default_value": s.default_value, "default_params": s.defaults,
-            "trials": s.trials, "n_trials": n_trials, "complete": s.complete,
-            "failed": s.failed_now, "executed_runs": s.executed, "cached_runs": s.cached,
-            "wall_seconds": s.wall_seconds, "mode": s.mode, "workers": s.workers,
-            "machine": {"host": socket.gethostname(), "cpus": default_workers(),
-                        "python": platform.python_version()},
-            "files": s.files, "notes": list(s.notes)})
+        print_json(
+            {
+                "study": str(args.study),
+                "out": str(args.out),
+                "objective": study.objective.text(),
+                "direction": "maximize",
+                "sampler": study.sampler,
+                "seed": study.seed,
+                "seeds": list(study.seeds),
+                "best_value": best["value"] if best else None,
+                "best_params": best["params"] if best else None,
+                "best_trial": best["number"] if best else None,
+                "default_value": s.default_value,
+                "default_params": s.defaults,
+                "trials": s.trials,
+                "n_trials": n_trials,
+                "complete": s.complete,
+                "failed": s.failed_now,
+                "executed_runs": s.executed,
+                "cached_runs": s.cached,
+                "wall_seconds": s.wall_seconds,
+                "mode": s.mode,
+                "workers": s.workers,
+                "machine": {
+                    "host": socket.gethostname(),
+                    "cpus": default_workers(),
+                    "python": platform.python_version(),
+                },
+                "files": s.files,
+                "notes": list(s.notes),
+            }
+        )
     elif not args.quiet:
         for note in s.notes:
             print(f"note: {note}", file=sys.stderr)
-        print(f"{s.complete} trials done ({s.executed} runs executed now, {s.cached} reused) "
-              f"in {s.wall_seconds:.1f} s ({s.mode})")
-        print(f"defaults: {study.objective.text()} = {_fmt(s.default_value)} on seeds "
-              f"{list(study.seeds)}")
+        print(
+            f"{s.complete} trials done ({s.executed} runs executed now, {s.cached} reused) "
+            f"in {s.wall_seconds:.1f} s ({s.mode})"
+        )
+        print(
+            f"defaults: {study.objective.text()} = {_fmt(s.default_value)} on seeds "
+            f"{list(study.seeds)}"
+        )
         if best:
             params = ", ".join(f"{k} = {v}" for k, v in best["params"].items())
             print(f"best: {_fmt(best['value'])} (trial {best['number']}): {params}")
-            print(f"best scenario: {s.files['best']}; score it on fresh seeds with "
-                  f"epuck-swarm run {s.files['best']} --seed 1000 --runs 30")
+            print(
+                f"best scenario: {s.files['best']}; score it on fresh seeds with "
+                f"epuck-swarm run {s.files['best']} --seed 1000 --runs 30"
+            )
     return 1 if s.failed_now or not best else 0
 
 

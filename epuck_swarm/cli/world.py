@@ -23,23 +23,45 @@ DPI = 150
 
 def add_parser(sub) -> None:
     """Register ``world generate | info | show``."""
-    p = sub.add_parser("world", help="generate, describe and draw world files",
-                       description="World files: items on a lattice, the two sinks, start cells.")
+    p = sub.add_parser(
+        "world",
+        help="generate, describe and draw world files",
+        description="World files: items on a lattice, the two sinks, start cells.",
+    )
     ws = p.add_subparsers(dest="world_command", metavar="ACTION", parser_class=type(p))
     ws.required = True
 
     g = ws.add_parser("generate", help="generate a world file from a distribution")
-    g.add_argument("--distribution", default="uniform",
-                   help="epsilon: uniform, gaussian, vein or clustered (default uniform)")
-    g.add_argument("--size", type=int, default=50, metavar="LAMBDA",
-                   help="arena side in cells (default 50)")
-    g.add_argument("--density", type=float, default=0.2, metavar="P",
-                   help="fraction of cells holding an item, (0, 1] (default 0.2)")
-    g.add_argument("--ratio", type=float, default=0.5, metavar="R",
-                   help="fraction of items that are prioritized, [0, 1] (default 0.5)")
+    g.add_argument(
+        "--distribution",
+        default="uniform",
+        help="epsilon: uniform, gaussian, vein or clustered (default uniform)",
+    )
+    g.add_argument(
+        "--size", type=int, default=50, metavar="LAMBDA", help="arena side in cells (default 50)"
+    )
+    g.add_argument(
+        "--density",
+        type=float,
+        default=0.2,
+        metavar="P",
+        help="fraction of cells holding an item, (0, 1] (default 0.2)",
+    )
+    g.add_argument(
+        "--ratio",
+        type=float,
+        default=0.5,
+        metavar="R",
+        help="fraction of items that are prioritized, [0, 1] (default 0.5)",
+    )
     g.add_argument("--seed", type=int, default=0, help="seed of the world (default 0)")
-    g.add_argument("--out", type=Path, required=True, metavar="FILE",
-                   help="world file to write (e.g. world.npz)")
+    g.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="FILE",
+        help="world file to write (e.g. world.npz)",
+    )
     g.add_argument("--json", action="store_true", help="print the world's info as JSON")
     g.set_defaults(func=cmd_generate)
 
@@ -67,8 +89,10 @@ def world_info(world: World) -> dict:
         "accessible_P": acc.P,
         "accessible_NP": acc.NP,
         "accessible_ratio": acc.ratio,
-        "sinks": [{"kind": s.kind.name, "x0": s.x0, "y0": s.y0, "x1": s.x1, "y1": s.y1}
-                  for s in world.sinks],
+        "sinks": [
+            {"kind": s.kind.name, "x0": s.x0, "y0": s.y0, "x1": s.x1, "y1": s.y1}
+            for s in world.sinks
+        ],
         "start_cells": int(len(world.start_cells)),
         "cell_size": world.cell_size,
         "meta": {k: v for k, v in world.meta.items() if k != "clusters"}
@@ -81,8 +105,10 @@ def _print_info(info: dict, name: str) -> None:
     ratio_text = "n/a (nothing accessible)" if ratio != ratio else f"{ratio:.3f}"
     print(f"{name}: Lambda = {info['size']} ({info['size'] * info['cell_size']:.2f} m a side)")
     print(f"  items: P = {info['P']}, NP = {info['NP']}")
-    print(f"  accessible: P = {info['accessible_P']}, NP = {info['accessible_NP']}, "
-          f"ratio = {ratio_text}")
+    print(
+        f"  accessible: P = {info['accessible_P']}, NP = {info['accessible_NP']}, "
+        f"ratio = {ratio_text}"
+    )
     for s in info["sinks"]:
         print(f"  sink {s['kind']}: cells x [{s['x0']}, {s['x1']}), y [{s['y0']}, {s['y1']})")
     print(f"  start cells: {info['start_cells']}")
@@ -141,26 +167,56 @@ def draw(world: World, title: str | None = None):
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     n = world.size
-    ax.imshow(world.items.T, origin="lower", cmap=ListedColormap(COLOURS), vmin=0, vmax=2,
-              extent=(0, n, 0, n), interpolation="nearest")
+    ax.imshow(
+        world.items.T,
+        origin="lower",
+        cmap=ListedColormap(COLOURS),
+        vmin=0,
+        vmax=2,
+        extent=(0, n, 0, n),
+        interpolation="nearest",
+    )
     sx, sy = world.start_cells[:, 0], world.start_cells[:, 1]
-    ax.add_patch(Rectangle((sx.min(), sy.min()), sx.max() + 1 - sx.min(),
-                           sy.max() + 1 - sy.min(), facecolor=START_COLOUR, alpha=0.4,
-                           edgecolor="none"))
+    ax.add_patch(
+        Rectangle(
+            (sx.min(), sy.min()),
+            sx.max() + 1 - sx.min(),
+            sy.max() + 1 - sy.min(),
+            facecolor=START_COLOUR,
+            alpha=0.4,
+            edgecolor="none",
+        )
+    )
     for s in world.sinks:
-        ax.add_patch(Rectangle((s.x0, s.y0), s.x1 - s.x0, s.y1 - s.y0,
-                               facecolor=SINK_COLOURS[s.kind], edgecolor="black", linewidth=0.5))
+        ax.add_patch(
+            Rectangle(
+                (s.x0, s.y0),
+                s.x1 - s.x0,
+                s.y1 - s.y0,
+                facecolor=SINK_COLOURS[s.kind],
+                edgecolor="black",
+                linewidth=0.5,
+            )
+        )
     ax.set_xlim(0, n)
     ax.set_ylim(0, n)
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
-    legend = [Patch(color=COLOURS[Kind.P], label=f"P ({world.count(Kind.P)})"),
-              Patch(color=COLOURS[Kind.NP], label=f"NP ({world.count(Kind.NP)})"),
-              Patch(color=SINK_COLOURS[Kind.P], label="P sink"),
-              Patch(color=SINK_COLOURS[Kind.NP], label="NP sink")]
-    ax.legend(handles=legend, loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=4,
-              frameon=False, fontsize="small")
+    legend = [
+        Patch(color=COLOURS[Kind.P], label=f"P ({world.count(Kind.P)})"),
+        Patch(color=COLOURS[Kind.NP], label=f"NP ({world.count(Kind.NP)})"),
+        Patch(color=SINK_COLOURS[Kind.P], label="P sink"),
+        Patch(color=SINK_COLOURS[Kind.NP], label="NP sink"),
+    ]
+    ax.legend(
+        handles=legend,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.01),
+        ncol=4,
+        frameon=False,
+        fontsize="small",
+    )
     ax.set_title(title if title is not None else _default_title(world))
     fig.tight_layout()
     return fig
@@ -170,5 +226,7 @@ def _default_title(world: World) -> str:
     m = world.meta
     if "distribution" not in m:
         return f"Lambda = {world.size}"
-    return (f"{m['distribution']}: Lambda = {world.size}, p = {m.get('density')}, "
-            f"r = {m.get('ratio')}, seed {m.get('seed')}")
+    return (
+        f"{m['distribution']}: Lambda = {world.size}, p = {m.get('density')}, "
+        f"r = {m.get('ratio')}, seed {m.get('seed')}"
+    )

@@ -63,16 +63,21 @@ def _require_ffmpeg(path: Path):
     try:
         import imageio.v2 as iio
     except ImportError:
-        raise MissingMovie(f"{FLAG} {path}: an MP4 needs imageio and imageio-ffmpeg: "
-                           f"{INSTALL_HINT}; FILE.gif needs nothing more", str(path)) from None
+        raise MissingMovie(
+            f"{FLAG} {path}: an MP4 needs imageio and imageio-ffmpeg: "
+            f"{INSTALL_HINT}; FILE.gif needs nothing more",
+            str(path),
+        ) from None
     try:
         import imageio_ffmpeg
 
         imageio_ffmpeg.get_ffmpeg_exe()
     except (ImportError, RuntimeError):
-        raise MissingMovie(f"{FLAG} {path}: an MP4 needs the ffmpeg plugin: pip install "
-                           f"imageio-ffmpeg (or {INSTALL_HINT}); FILE.gif needs nothing more",
-                           str(path)) from None
+        raise MissingMovie(
+            f"{FLAG} {path}: an MP4 needs the ffmpeg plugin: pip install "
+            f"imageio-ffmpeg (or {INSTALL_HINT}); FILE.gif needs nothing more",
+            str(path),
+        ) from None
     return iio
 
 
@@ -80,9 +85,12 @@ def warn_gif_memory(path: Path, frames: int, shape: tuple[int, int]) -> None:
     """One line on stderr when a GIF's frames would take a lot of memory."""
     need = frames * shape[0] * shape[1]  # one palette byte per pixel
     if path.suffix.lower() == ".gif" and need > GIF_MEMORY_WARNING:
-        print(f"epuck-swarm: warning: {FLAG} {path}: {frames} GIF frames hold about "
-              f"{need / 2**30:.1f} GiB until the end of the run; a larger --frame-every or "
-              "an .mp4 file needs less", file=sys.stderr)
+        print(
+            f"epuck-swarm: warning: {FLAG} {path}: {frames} GIF frames hold about "
+            f"{need / 2**30:.1f} GiB until the end of the run; a larger --frame-every or "
+            "an .mp4 file needs less",
+            file=sys.stderr,
+        )
 
 
 def grey_ramp() -> np.ndarray:
@@ -117,10 +125,17 @@ class MovieWriter:
         else:
             iio = _require_ffmpeg(path)
             # macro_block_size 16 matches the frame sides (painter.SIDE_MULTIPLE).
-            self._mp4 = iio.get_writer(path, format="FFMPEG", mode="I", fps=fps,
-                                       codec="libx264", quality=MP4_QUALITY,
-                                       pixelformat="yuv420p", macro_block_size=16,
-                                       ffmpeg_log_level="error")
+            self._mp4 = iio.get_writer(
+                path,
+                format="FFMPEG",
+                mode="I",
+                fps=fps,
+                codec="libx264",
+                quality=MP4_QUALITY,
+                pixelformat="yuv420p",
+                macro_block_size=16,
+                ffmpeg_log_level="error",
+            )
 
     def append(self, frame: np.ndarray) -> None:
         """Add one ``(height, width, 3)`` uint8 frame."""
@@ -129,8 +144,9 @@ class MovieWriter:
 
             # Mapped now onto the one palette: one byte per pixel in memory until the end,
             # and the same colour for the same thing in every frame.
-            self._gif.append(Image.fromarray(frame).quantize(palette=self._lookup,
-                                                             dither=Image.Dither.NONE))
+            self._gif.append(
+                Image.fromarray(frame).quantize(palette=self._lookup, dither=Image.Dither.NONE)
+            )
         else:
             self._mp4.append_data(frame)
         self.frames += 1
@@ -141,7 +157,8 @@ class MovieWriter:
             self._mp4.close()
         elif self._gif:
             first, *rest = self._gif
-            first.save(self.path, save_all=True, append_images=rest,
-                       duration=1000.0 / self.fps, loop=0)
+            first.save(
+                self.path, save_all=True, append_images=rest, duration=1000.0 / self.fps, loop=0
+            )
             self._gif = []
         return self.path

@@ -78,8 +78,9 @@ class FrameOptions:
         if not (isinstance(self.fps, int | float) and math.isfinite(self.fps) and self.fps > 0):
             raise ConfigError("--movie-fps", self.fps, "a number > 0 (frames per second)")
         if not isinstance(self.width, int) or not MIN_WIDTH <= self.width <= MAX_WIDTH:
-            raise ConfigError("--frame-width", self.width,
-                              f"an integer from {MIN_WIDTH} to {MAX_WIDTH} (pixels)")
+            raise ConfigError(
+                "--frame-width", self.width, f"an integer from {MIN_WIDTH} to {MAX_WIDTH} (pixels)"
+            )
         if self.frames is not None:
             if self.frames.exists() and not self.frames.is_dir():
                 raise ConfigError("--frames", str(self.frames), "a directory (this is a file)")
@@ -185,10 +186,12 @@ def _scene(trial: Trial) -> Scene:
     sensors = trial.spec.engine().sensors
     continuous = trial.spec.backend != "grid"
     return Scene(
-        size=trial.world.size, sinks=tuple(trial.world.sinks), name=recording_name(trial),
+        size=trial.world.size,
+        sinks=tuple(trial.world.sinks),
+        name=recording_name(trial),
         states=tuple(state_order(trial.controllers, trial.spec.faults().active)),
         step_seconds=trial.backend.step_seconds if continuous else None,
-        proximity_range=sensors.proximity_range, camera_range=sensors.camera_range,
+        proximity_range=sensors.proximity_range,
+        camera_range=sensors.camera_range,
         camera_fov=sensors.camera_fov,
     )
-

@@ -162,8 +162,10 @@ class ArenaPainter:
             spine.set_linewidth(1.5 * scale)
         self._static(scale)
         self._legend(scale, legend_band)
-        self._colors = np.array([_rgb(STATE_PALETTE[i % len(STATE_PALETTE)]) + (1.0,)
-                                 for i in range(len(scene.states))] or [(0.5, 0.5, 0.5, 1.0)])
+        self._colors = np.array(
+            [_rgb(STATE_PALETTE[i % len(STATE_PALETTE)]) + (1.0,) for i in range(len(scene.states))]
+            or [(0.5, 0.5, 0.5, 1.0)]
+        )
         if DESTROYED in scene.states:
             self._colors[scene.states.index(DESTROYED)] = _rgb(DESTROYED_COLOR) + (1.0,)
         self._index = {s: i for i, s in enumerate(scene.states)}
@@ -173,35 +175,63 @@ class ArenaPainter:
         self._lut = np.round(self._kinds * 255).astype(np.uint8)  # Kind value -> RGBA
         self._items = _PixelLayer()
         lw = 0.6 * scale
-        self._rays = LineCollection([], colors=[_rgb(RAY_COLOR[:3]) + (RAY_COLOR[3] / 255,)],
-                                    linewidths=0.5 * scale, zorder=2)
-        self._camera = LineCollection([], colors=[_rgb(CAMERA_COLOR[:3]) +
-                                                  (CAMERA_COLOR[3] / 255,)],
-                                      linewidths=0.7 * scale, zorder=2)
+        self._rays = LineCollection(
+            [],
+            colors=[_rgb(RAY_COLOR[:3]) + (RAY_COLOR[3] / 255,)],
+            linewidths=0.5 * scale,
+            zorder=2,
+        )
+        self._camera = LineCollection(
+            [],
+            colors=[_rgb(CAMERA_COLOR[:3]) + (CAMERA_COLOR[3] / 255,)],
+            linewidths=0.7 * scale,
+            zorder=2,
+        )
         ax.add_collection(self._rays)
         ax.add_collection(self._camera)
-        self._robots = EllipseCollection(2 * ROBOT_RADIUS, 2 * ROBOT_RADIUS, 0, units="xy",
-                                         offsets=np.zeros((0, 2)), offset_transform=ax.transData,
-                                         edgecolors=[_rgb(OUTLINE_COLOR)], linewidths=lw,
-                                         zorder=3)
-        self._headings = LineCollection([], colors=[_rgb(OUTLINE_COLOR)],
-                                        linewidths=1.2 * scale, zorder=4)
-        self._carried = EllipseCollection(2 * CARRIED_RADIUS, 2 * CARRIED_RADIUS, 0, units="xy",
-                                          offsets=np.zeros((0, 2)),
-                                          offset_transform=ax.transData,
-                                          edgecolors=["white"], linewidths=lw, zorder=5)
+        self._robots = EllipseCollection(
+            2 * ROBOT_RADIUS,
+            2 * ROBOT_RADIUS,
+            0,
+            units="xy",
+            offsets=np.zeros((0, 2)),
+            offset_transform=ax.transData,
+            edgecolors=[_rgb(OUTLINE_COLOR)],
+            linewidths=lw,
+            zorder=3,
+        )
+        self._headings = LineCollection(
+            [], colors=[_rgb(OUTLINE_COLOR)], linewidths=1.2 * scale, zorder=4
+        )
+        self._carried = EllipseCollection(
+            2 * CARRIED_RADIUS,
+            2 * CARRIED_RADIUS,
+            0,
+            units="xy",
+            offsets=np.zeros((0, 2)),
+            offset_transform=ax.transData,
+            edgecolors=["white"],
+            linewidths=lw,
+            zorder=5,
+        )
         for artist in (self._robots, self._headings, self._carried):
             ax.add_collection(artist)
-        self._head = self.fig.text(0.5, 1 - 0.012, scene.name, ha="center", va="top",
-                                   fontsize=7.5 * scale, color="0.3")
-        self._title = self.fig.text(0.5, 1 - 0.045, "", ha="center", va="top",
-                                    fontsize=11 * scale)
+        self._head = self.fig.text(
+            0.5, 1 - 0.012, scene.name, ha="center", va="top", fontsize=7.5 * scale, color="0.3"
+        )
+        self._title = self.fig.text(0.5, 1 - 0.045, "", ha="center", va="top", fontsize=11 * scale)
         # Blitting: the static parts (legend, sinks, outline, first title line) are drawn
         # once; each frame restores them and draws only what moves, about 5x cheaper.
         # The item layer is drawn as an Artist is (``draw``, ``set_animated``) without being one.
-        self._moving: tuple[Artist, ...] = (cast("Artist", self._items), self._rays,
-                                            self._camera, self._robots, self._headings,
-                                            self._carried, self._title)
+        self._moving: tuple[Artist, ...] = (
+            cast("Artist", self._items),
+            self._rays,
+            self._camera,
+            self._robots,
+            self._headings,
+            self._carried,
+            self._title,
+        )
         for moving in self._moving:
             moving.set_animated(True)
         self.canvas.draw()
@@ -215,31 +245,64 @@ class ArenaPainter:
 
         for s in self.scene.sinks:
             color = _rgb(KIND_COLORS[s.kind])
-            self.ax.add_patch(Rectangle((s.x0, s.y0), s.x1 - s.x0, s.y1 - s.y0,
-                                        facecolor=color + (0.25,), edgecolor=color,
-                                        linewidth=1.5 * scale, zorder=0))
+            self.ax.add_patch(
+                Rectangle(
+                    (s.x0, s.y0),
+                    s.x1 - s.x0,
+                    s.y1 - s.y0,
+                    facecolor=color + (0.25,),
+                    edgecolor=color,
+                    linewidth=1.5 * scale,
+                    zorder=0,
+                )
+            )
 
     def _legend(self, scale: float, band: float) -> None:
         from matplotlib.lines import Line2D
 
         def disc(color, label, size=7):
-            return Line2D([], [], linestyle="none", marker="o", markersize=size * scale,
-                          markerfacecolor=_rgb(color), markeredgecolor=_rgb(OUTLINE_COLOR),
-                          markeredgewidth=0.5 * scale, label=label)
+            return Line2D(
+                [],
+                [],
+                linestyle="none",
+                marker="o",
+                markersize=size * scale,
+                markerfacecolor=_rgb(color),
+                markeredgecolor=_rgb(OUTLINE_COLOR),
+                markeredgewidth=0.5 * scale,
+                label=label,
+            )
 
         def square(color, label):
-            return Line2D([], [], linestyle="none", marker="s", markersize=5 * scale,
-                          markerfacecolor=_rgb(color), markeredgecolor="none", label=label)
+            return Line2D(
+                [],
+                [],
+                linestyle="none",
+                marker="s",
+                markersize=5 * scale,
+                markerfacecolor=_rgb(color),
+                markeredgecolor="none",
+                label=label,
+            )
 
         states = self.scene.states
-        handles = [disc(DESTROYED_COLOR if s == DESTROYED else
-                        STATE_PALETTE[i % len(STATE_PALETTE)], s)
-                   for i, s in enumerate(states)]
+        handles = [
+            disc(DESTROYED_COLOR if s == DESTROYED else STATE_PALETTE[i % len(STATE_PALETTE)], s)
+            for i, s in enumerate(states)
+        ]
         handles += [square(KIND_COLORS[Kind.P], "P item"), square(KIND_COLORS[Kind.NP], "NP item")]
         ncol = min(len(handles), 5)
-        self.fig.legend(handles=handles, loc="center", bbox_to_anchor=(0.5, band / 2),
-                        ncol=ncol, frameon=False, fontsize=7.5 * scale, handletextpad=0.3,
-                        columnspacing=1.0, borderaxespad=0.0)
+        self.fig.legend(
+            handles=handles,
+            loc="center",
+            bbox_to_anchor=(0.5, band / 2),
+            ncol=ncol,
+            frameon=False,
+            fontsize=7.5 * scale,
+            handletextpad=0.3,
+            columnspacing=1.0,
+            borderaxespad=0.0,
+        )
 
     # --- per frame -----------------------------------------------------------------------
 
@@ -249,8 +312,11 @@ class ArenaPainter:
         xy, th = snap.xy, snap.heading
         unit = np.column_stack([np.cos(th), np.sin(th)])
         fallback = len(self._colors) - 1
-        ids = np.fromiter((self._index.get(s, fallback) for s in snap.states), dtype=np.int64,
-                          count=len(snap.states))
+        ids = np.fromiter(
+            (self._index.get(s, fallback) for s in snap.states),
+            dtype=np.int64,
+            count=len(snap.states),
+        )
         self._robots.set_offsets(xy)
         # matplotlib's stub takes no (n, 4) RGBA array, which set_facecolor does take
         self._robots.set_facecolor(self._colors[ids])  # type: ignore[arg-type]
@@ -276,10 +342,18 @@ class ArenaPainter:
         milliseconds, where an adaptive palette per frame costs a hundred or more.
         """
         white, dark = np.array([255.0] * 3), np.array(OUTLINE_COLOR, dtype=float)
-        bases = [(255, 255, 255), OUTLINE_COLOR, ARENA_COLOR, DESTROYED_COLOR,
-                 *KIND_COLORS.values(), *STATE_PALETTE[:max(1, len(self.scene.states))]]
-        for c, alpha in ((RAY_COLOR[:3], RAY_COLOR[3] / 255), (CAMERA_COLOR[:3],
-                                                               CAMERA_COLOR[3] / 255)):
+        bases = [
+            (255, 255, 255),
+            OUTLINE_COLOR,
+            ARENA_COLOR,
+            DESTROYED_COLOR,
+            *KIND_COLORS.values(),
+            *STATE_PALETTE[: max(1, len(self.scene.states))],
+        ]
+        for c, alpha in (
+            (RAY_COLOR[:3], RAY_COLOR[3] / 255),
+            (CAMERA_COLOR[:3], CAMERA_COLOR[3] / 255),
+        ):
             bases.append(tuple(np.array(c) * alpha + white * (1 - alpha)))
         for c in KIND_COLORS.values():  # the sinks' fill
             bases.append(tuple(np.array(c) * 0.25 + white * 0.75))
@@ -331,8 +405,9 @@ class ArenaPainter:
         when = f"step {snap.t:,} of {snap.steps:,}"
         if self.scene.step_seconds is not None:
             when += f" ({snap.t * self.scene.step_seconds:,.0f} s)"
-        return (f"{when}    τ = {_fmt(snap.tau)}    E_P = {_fmt(snap.E_P)}    "
-                f"E_NP = {_fmt(snap.E_NP)}")
+        return (
+            f"{when}    τ = {_fmt(snap.tau)}    E_P = {_fmt(snap.E_P)}    E_NP = {_fmt(snap.E_NP)}"
+        )
 
     def _ray_segments(self, xy: np.ndarray, th: np.ndarray) -> np.ndarray:
         """The 8 proximity rays of every robot, body surface to full range: ``(8n, 2, 2)``."""
@@ -348,7 +423,9 @@ class ArenaPainter:
         if s.camera_fov >= FULL_CIRCLE:
             a = np.linspace(0.0, 2 * math.pi, CIRCLE_SEGMENTS + 1)[None, :] + 0 * th[:, None]
             return xy[:, None, :] + s.camera_range * np.stack([np.cos(a), np.sin(a)], -1)
-        a = th[:, None] + np.linspace(-s.camera_fov / 2, s.camera_fov / 2,
-                                      CIRCLE_SEGMENTS + 1)[None, :]
+        a = (
+            th[:, None]
+            + np.linspace(-s.camera_fov / 2, s.camera_fov / 2, CIRCLE_SEGMENTS + 1)[None, :]
+        )
         arc = xy[:, None, :] + s.camera_range * np.stack([np.cos(a), np.sin(a)], -1)
         return np.concatenate([xy[:, None, :], arc, xy[:, None, :]], axis=1)

@@ -55,10 +55,14 @@ class Snapshot:
         pose = np.array(trial.backend.poses(), dtype=float)
         led = trial.backend.ledger
         return cls(
-            t=trial.t, steps=trial.spec.steps, tau=trial.tau,
-            E_P=led.efficiency(Kind.P), E_NP=led.efficiency(Kind.NP),
+            t=trial.t,
+            steps=trial.spec.steps,
+            tau=trial.tau,
+            E_P=led.efficiency(Kind.P),
+            E_NP=led.efficiency(Kind.NP),
             lattice=np.array(trial.backend.lattice(), copy=True),
-            xy=pose[:, :2], heading=pose[:, 2],
+            xy=pose[:, :2],
+            heading=pose[:, 2],
             carried=np.array(trial.backend.carried(), copy=True),
             states=tuple(c.state for c in trial.controllers),
         )

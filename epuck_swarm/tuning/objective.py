@@ -29,8 +29,11 @@ _TERM = re.compile(
     r"(?:\s*@\s*(?P<step>\d+))?\s*"
 )
 
-_ALLOWED = ('a sum of terms [WEIGHT*]METRIC[@STEP] with METRIC in ' + ", ".join(METRICS)
-            + ', e.g. "E_P", "E_P+0.5*E_NP" or "E_P@400"')
+_ALLOWED = (
+    "a sum of terms [WEIGHT*]METRIC[@STEP] with METRIC in "
+    + ", ".join(METRICS)
+    + ', e.g. "E_P", "E_P+0.5*E_NP" or "E_P@400"'
+)
 
 
 @dataclass(frozen=True)
@@ -105,8 +108,12 @@ class Objective:
         """
         for s in sorted(self.steps()):
             if not (s <= steps and (s % record_every == 0 or s == steps)):
-                raise ConfigError(field, f"@{s}", f"a recorded step: a multiple of record_every "
-                                  f"({record_every}) up to steps ({steps}), or steps itself")
+                raise ConfigError(
+                    field,
+                    f"@{s}",
+                    f"a recorded step: a multiple of record_every "
+                    f"({record_every}) up to steps ({steps}), or steps itself",
+                )
 
 
 def parse_objective(text: object, field: str = "objective") -> Objective:

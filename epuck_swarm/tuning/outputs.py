@@ -45,8 +45,15 @@ def toml_value(v: Any) -> str:
     return json.dumps(str(v))
 
 
-def best_toml(study: Study, values: dict[str, Any], *, number: int, value: float,
-              default_value: float | None, source: str) -> str:
+def best_toml(
+    study: Study,
+    values: dict[str, Any],
+    *,
+    number: int,
+    value: float,
+    default_value: float | None,
+    source: str,
+) -> str:
     """A scenario file (``epuck-swarm run`` accepts it) with a trial's parameters.
 
     Its ``seed`` and ``runs`` reproduce the tuning runs when the study's seeds are
@@ -84,8 +91,18 @@ def scenario_toml(study: Study, values: dict[str, Any], header: list[str], what:
     consecutive = seeds == list(range(seeds[0], seeds[0] + len(seeds)))
     text = f"{what} ({study.description})" if study.description else what
     lines = [*header, f"description = {json.dumps(text)}"]
-    for key in ("algorithm", "backend", "distribution", "size", "density", "ratio", "tau",
-                "swarm_density", "steps", "record_every"):
+    for key in (
+        "algorithm",
+        "backend",
+        "distribution",
+        "size",
+        "density",
+        "ratio",
+        "tau",
+        "swarm_density",
+        "steps",
+        "record_every",
+    ):
         lines.append(f"{key} = {toml_value(getattr(spec, key))}")
     if spec.world is not None:
         lines.append(f"world = {toml_value(str(Path(spec.world).resolve()))}")
@@ -113,8 +130,12 @@ def trials_frame(study: Study, trials: list, superseded: set[int]) -> pd.DataFra
     """
     rows = []
     for t in trials:
-        row: dict[str, Any] = {"number": t.number, "state": t.state.name, "value": t.value,
-                               "superseded": t.number in superseded}
+        row: dict[str, Any] = {
+            "number": t.number,
+            "state": t.state.name,
+            "value": t.value,
+            "superseded": t.number in superseded,
+        }
         for d in study.space:
             row[d.key] = t.params.get(d.key)
         for a in ATTRS:
@@ -122,8 +143,7 @@ def trials_frame(study: Study, trials: list, superseded: set[int]) -> pd.DataFra
         row["seeds"] = list(study.seeds)
         row["datetime_start"] = t.datetime_start
         row["datetime_complete"] = t.datetime_complete
-        row["duration_seconds"] = (t.duration.total_seconds() if t.duration is not None
-                                   else None)
+        row["duration_seconds"] = t.duration.total_seconds() if t.duration is not None else None
         rows.append(row)
     frame = pd.DataFrame(rows)
     for key in [d.key for d in study.space]:  # one dtype per column (Parquet needs it)
@@ -169,11 +189,14 @@ def write_plots(out: Path, ostudy, default_value: float | None) -> tuple[list[Pa
         fig.savefig(path, dpi=120, bbox_inches="tight")
         plt.close(fig)
         written.append(path)
-        values = {t.value for t in ostudy.get_trials(deepcopy=False,
-                                                      states=(optuna.trial.TrialState.COMPLETE,))}
+        values = {
+            t.value
+            for t in ostudy.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+        }
         if len(values) < 2:
-            notes.append(f"{IMPORTANCES_PNG} not written: it needs two finished trials with "
-                         "different values")
+            notes.append(
+                f"{IMPORTANCES_PNG} not written: it needs two finished trials with different values"
+            )
             return written, notes
         try:
             ax = ovm.plot_param_importances(ostudy)

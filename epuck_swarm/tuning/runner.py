@@ -55,8 +55,11 @@ def import_optuna():
     try:
         import optuna
     except ImportError:  # pragma: no cover - the tune extra is missing
-        raise ConfigError("tune", "optuna is not installed",
-                          "install the tune extra: pip install 'epuck-swarm[tune]'") from None
+        raise ConfigError(
+            "tune",
+            "optuna is not installed",
+            "install the tune extra: pip install 'epuck-swarm[tune]'",
+        ) from None
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     return optuna
@@ -73,8 +76,12 @@ def locked(out: Path):
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             fh.seek(0)
-            raise ConfigError("--out", str(out), "a study directory no other epuck-swarm tune "
-                              f"is using (held by pid {fh.read().strip() or '?'})") from None
+            raise ConfigError(
+                "--out",
+                str(out),
+                "a study directory no other epuck-swarm tune "
+                f"is using (held by pid {fh.read().strip() or '?'})",
+            ) from None
         fh.seek(0)
         fh.truncate()
         fh.write(str(os.getpid()))
@@ -95,10 +102,12 @@ def make_sampler(study: Study, k: int):
     if study.sampler == "random":
         return optuna.samplers.RandomSampler(seed=seed)
     if study.sampler == "cmaes":  # categorical keys are drawn at random (CMA-ES is numeric)
-        return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=study.startup_trials,
-                                            warn_independent_sampling=False)
-    return optuna.samplers.TPESampler(seed=seed, n_startup_trials=study.startup_trials,
-                                      multivariate=True, constant_liar=True)
+        return optuna.samplers.CmaEsSampler(
+            seed=seed, n_startup_trials=study.startup_trials, warn_independent_sampling=False
+        )
+    return optuna.samplers.TPESampler(
+        seed=seed, n_startup_trials=study.startup_trials, multivariate=True, constant_liar=True
+    )
 
 
 @dataclass
@@ -186,12 +195,20 @@ class Tuner:
         fn: the per-run function (the sweep's ``execute`` unless testing).
     """
 
-    def __init__(self, study: Study, out: Path, n_trials: int, *, workers: int = 1,
-                 scheduler: str | None = None, source: Path | None = None,
-                 on_start: Callable[[int, int], None] | None = None,
-                 on_trial: Callable[[dict, dict | None], None] | None = None,
-                 on_default: Callable[[float | None], None] | None = None,
-                 fn: Callable[[Run], dict] | None = None):
+    def __init__(
+        self,
+        study: Study,
+        out: Path,
+        n_trials: int,
+        *,
+        workers: int = 1,
+        scheduler: str | None = None,
+        source: Path | None = None,
+        on_start: Callable[[int, int], None] | None = None,
+        on_trial: Callable[[dict, dict | None], None] | None = None,
+        on_default: Callable[[float | None], None] | None = None,
+        fn: Callable[[Run], dict] | None = None,
+    ):
         self.study, self.out, self.n_trials = study, Path(out), n_trials
         self.workers, self.scheduler, self.source = workers, scheduler, source
         self.on_start, self.on_trial, self.on_default = on_start, on_trial, on_default
@@ -213,16 +230,21 @@ class Tuner:
 
     def _open_study(self) -> None:
         storage = f"sqlite:///{(self.out / DB).resolve()}"
-        self.ostudy = self.optuna.create_study(study_name=STUDY_NAME, storage=storage,
-                                               direction="maximize", load_if_exists=True)
+        self.ostudy = self.optuna.create_study(
+            study_name=STUDY_NAME, storage=storage, direction="maximize", load_if_exists=True
+        )
         ident = self.study.identity()
         held = self.ostudy.user_attrs.get("identity")
         if held is None:
             self.ostudy.set_user_attr("identity", ident)
         elif held != ident:
-            raise ConfigError("--out", str(self.out), "a new directory, or the one of this "
-                              "study: it holds a study with other defaults, seeds, objective, "
-                              "sampler or [search] (their trials cannot be compared)")
+            raise ConfigError(
+                "--out",
+                str(self.out),
+                "a new directory, or the one of this "
+                "study: it holds a study with other defaults, seeds, objective, "
+                "sampler or [search] (their trials cannot be compared)",
+            )
 
     def _resume(self) -> int:
         """Retry every unfinished trial of an earlier invocation; the trials already done."""
@@ -244,26 +266,34 @@ class Tuner:
                 # afresh, with the same sampler seed.
                 dropped.append(t.number)
                 continue
-            attrs = {"retry_of": t.number, **({"start": t.user_attrs["start"]}
-                                              if "start" in t.user_attrs else {})}
+            attrs = {
+                "retry_of": t.number,
+                **({"start": t.user_attrs["start"]} if "start" in t.user_attrs else {}),
+            }
             self.ostudy.enqueue_trial(params, user_attrs=attrs)
             retried.append(t.number)
         if retried or dropped:
-            self.ostudy.set_user_attr("superseded", sorted(superseded | set(retried)
-                                                           | set(dropped)))
+            self.ostudy.set_user_attr(
+                "superseded", sorted(superseded | set(retried) | set(dropped))
+            )
         if retried:
-            self.notes.append(f"{len(retried)} unfinished trial(s) of an earlier invocation "
-                              "retried with the same parameters (finished runs reused)")
+            self.notes.append(
+                f"{len(retried)} unfinished trial(s) of an earlier invocation "
+                "retried with the same parameters (finished runs reused)"
+            )
         if dropped:
-            self.notes.append(f"{len(dropped)} trial(s) killed before all their values were "
-                              "stored asked afresh")
+            self.notes.append(
+                f"{len(dropped)} trial(s) killed before all their values were stored asked afresh"
+            )
         if not self.ostudy.get_trials(deepcopy=False):
             start = self.study.start()
             if start is not None:
                 self.ostudy.enqueue_trial(start, user_attrs={"start": "defaults"})
             else:
-                self.notes.append("the defaults lie outside the search space: they are scored "
-                                  "for default_value but not tried as a trial")
+                self.notes.append(
+                    "the defaults lie outside the search space: they are scored "
+                    "for default_value but not tried as a trial"
+                )
         done = 0
         superseded = self.superseded()
         for t in self.ostudy.get_trials(deepcopy=False):
@@ -338,8 +368,7 @@ class Tuner:
 
     def _finish(self, job: Job) -> None:
         objective = self.study.objective
-        per_seed = [objective.value(job.rows[r.run_id]) for r in job.runs] if not job.errors \
-            else []
+        per_seed = [objective.value(job.rows[r.run_id]) for r in job.runs] if not job.errors else []
         value = math.fsum(per_seed) / len(per_seed) if per_seed else math.nan
         if job.trial is None:
             self.default_value = value if math.isfinite(value) else None
@@ -355,45 +384,62 @@ class Tuner:
         t.set_user_attr("values", per_seed)
         if per_seed:
             for m in ("E_P", "E_NP"):
-                t.set_user_attr(m, math.fsum(float(job.rows[r.run_id][m]) for r in job.runs)
-                                / len(job.runs))
+                t.set_user_attr(
+                    m, math.fsum(float(job.rows[r.run_id][m]) for r in job.runs) / len(job.runs)
+                )
         if job.errors or not math.isfinite(value):
-            t.set_user_attr("error", job.errors[0] if job.errors else
-                            "the objective is undefined (NaN) on some seed")
+            t.set_user_attr(
+                "error",
+                job.errors[0] if job.errors else "the objective is undefined (NaN) on some seed",
+            )
             self.ostudy.tell(t, state=self.optuna.trial.TrialState.FAIL)
             self.failed_now += 1
             summary = {"number": t.number, "state": "FAIL", "value": None, "params": job.values}
         else:
             self.ostudy.tell(t, value)
-            summary = {"number": t.number, "state": "COMPLETE", "value": value,
-                       "params": job.values}
+            summary = {
+                "number": t.number,
+                "state": "COMPLETE",
+                "value": value,
+                "params": job.values,
+            }
             if value > self.best_value:
                 self.best_value = value
                 self._write_best()
-        outputs.write_trials(self.out, self.study, self.ostudy.get_trials(deepcopy=False),
-                             self.superseded())
+        outputs.write_trials(
+            self.out, self.study, self.ostudy.get_trials(deepcopy=False), self.superseded()
+        )
         if self.on_trial:
             self.on_trial(summary, self._best())
 
     # -- outputs ----------------------------------------------------------------------------
 
     def _best(self) -> dict[str, Any] | None:
-        complete = self.ostudy.get_trials(deepcopy=False,
-                                          states=(self.optuna.trial.TrialState.COMPLETE,))
+        complete = self.ostudy.get_trials(
+            deepcopy=False, states=(self.optuna.trial.TrialState.COMPLETE,)
+        )
         if not complete:
             return None
         best = max(complete, key=lambda t: (t.value, -t.number))
-        return {"number": best.number, "value": best.value,
-                "params": {d.key: best.params[d.key] for d in self.study.space}}
+        return {
+            "number": best.number,
+            "value": best.value,
+            "params": {d.key: best.params[d.key] for d in self.study.space},
+        }
 
     def _write_best(self) -> Path | None:
         best = self._best()
         if best is None:
             return None
         default = self.ostudy.user_attrs.get("default_value")
-        text = outputs.best_toml(self.study, best["params"], number=best["number"],
-                                 value=best["value"], default_value=default,
-                                 source=self.source.name if self.source else "a study")
+        text = outputs.best_toml(
+            self.study,
+            best["params"],
+            number=best["number"],
+            value=best["value"],
+            default_value=default,
+            source=self.source.name if self.source else "a study",
+        )
         return outputs.write_scenario(self.out, outputs.BEST, text)
 
     def _trials(self) -> list[dict[str, Any]]:
@@ -401,11 +447,18 @@ class Tuner:
         for t in self.ostudy.get_trials(deepcopy=False):
             if t.number in superseded:
                 continue
-            out.append({"number": t.number, "state": t.state.name, "value": t.value,
-                        "params": dict(t.params), "values": t.user_attrs.get("values"),
-                        "E_P": t.user_attrs.get("E_P"), "E_NP": t.user_attrs.get("E_NP"),
-                        **({"start": t.user_attrs["start"]} if "start" in t.user_attrs
-                           else {})})
+            out.append(
+                {
+                    "number": t.number,
+                    "state": t.state.name,
+                    "value": t.value,
+                    "params": dict(t.params),
+                    "values": t.user_attrs.get("values"),
+                    "E_P": t.user_attrs.get("E_P"),
+                    "E_NP": t.user_attrs.get("E_NP"),
+                    **({"start": t.user_attrs["start"]} if "start" in t.user_attrs else {}),
+                }
+            )
         return out
 
     # -- the invocation ---------------------------------------------------------------------
@@ -416,8 +469,9 @@ class Tuner:
         t0 = time.perf_counter()
         with locked(self.out):
             if self.source is not None:
-                outputs._write_text(self.out / SOURCE,
-                                    Path(self.source).read_text(encoding="utf-8"))
+                outputs._write_text(
+                    self.out / SOURCE, Path(self.source).read_text(encoding="utf-8")
+                )
             for tmp in self.out.glob("*/*/.*.tmp"):  # left by a killed tuner mid-write
                 tmp.unlink(missing_ok=True)
             self._open_study()
@@ -427,37 +481,56 @@ class Tuner:
                 self.on_start(self.n_trials, done)
             workers = self.workers or default_workers()
             kw = {"fn": self.fn} if self.fn else {}
-            mode, stream = executor(self._runs(), workers=workers, scheduler=self.scheduler,
-                                    n_todo=(self.todo + 1) * len(self.study.seeds),
-                                    tuning=True, **kw)
+            mode, stream = executor(
+                self._runs(),
+                workers=workers,
+                scheduler=self.scheduler,
+                n_todo=(self.todo + 1) * len(self.study.seeds),
+                tuning=True,
+                **kw,
+            )
             for run, row in stream:
                 self._land(run, row)
             files = self._write_outputs()
         best = self._best()
         return TuneSummary(
-            best=best, default_value=self.ostudy.user_attrs.get("default_value"),
-            defaults=self.study.defaults(), trials=self._trials(),
+            best=best,
+            default_value=self.ostudy.user_attrs.get("default_value"),
+            defaults=self.study.defaults(),
+            trials=self._trials(),
             complete=sum(t["state"] == "COMPLETE" for t in self._trials()),
-            failed_now=self.failed_now, executed=self.executed, cached=self.cached,
-            wall_seconds=time.perf_counter() - t0, mode=mode,
+            failed_now=self.failed_now,
+            executed=self.executed,
+            cached=self.cached,
+            wall_seconds=time.perf_counter() - t0,
+            mode=mode,
             workers=None if self.scheduler and self.scheduler != LOCAL_DASK else workers,
-            files=files, notes=tuple(self.notes))
+            files=files,
+            notes=tuple(self.notes),
+        )
 
     def _write_outputs(self) -> dict[str, str]:
         files = {"storage": str(self.out / DB)}
-        text = outputs.defaults_toml(self.study, self.ostudy.user_attrs.get("default_value"),
-                                     self.source.name if self.source else "a study")
+        text = outputs.defaults_toml(
+            self.study,
+            self.ostudy.user_attrs.get("default_value"),
+            self.source.name if self.source else "a study",
+        )
         files["defaults"] = str(outputs.write_scenario(self.out, outputs.DEFAULTS, text))
-        files["trials"] = str(outputs.write_trials(
-            self.out, self.study, self.ostudy.get_trials(deepcopy=False), self.superseded()))
+        files["trials"] = str(
+            outputs.write_trials(
+                self.out, self.study, self.ostudy.get_trials(deepcopy=False), self.superseded()
+            )
+        )
         best = self._write_best()
         if best is None:
             return files
         files["best"] = str(best)
         history = self.out / outputs.HISTORY_PNG
         if self.told or not history.is_file():  # else no trial changed since they were drawn
-            plots, notes = outputs.write_plots(self.out, self.ostudy,
-                                               self.ostudy.user_attrs.get("default_value"))
+            plots, notes = outputs.write_plots(
+                self.out, self.ostudy, self.ostudy.user_attrs.get("default_value")
+            )
             self.notes.extend(notes)
         for name in (outputs.HISTORY_PNG, outputs.IMPORTANCES_PNG):
             if (self.out / name).is_file():

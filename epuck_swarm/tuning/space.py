@@ -26,8 +26,12 @@ KINDS = ("int", "float", "log", "categorical")
 CHECK_ALL = 256
 
 #: The keys a range of each type may have besides ``type``.
-_KEYS = {"int": ("low", "high", "step", "log"), "float": ("low", "high", "step", "log"),
-         "log": ("low", "high"), "categorical": ("choices",)}
+_KEYS = {
+    "int": ("low", "high", "step", "log"),
+    "float": ("low", "high", "step", "log"),
+    "log": ("low", "high"),
+    "categorical": ("choices",),
+}
 
 
 def _is_number(v: object) -> TypeGuard[int | float]:
@@ -122,13 +126,19 @@ def parse_dimension(key: str, table: object, field: str) -> Dimension:
         field: how to name it in errors (``study.toml: search.tau``).
     """
     if not isinstance(table, dict) or table.get("type") not in KINDS:
-        raise ConfigError(field, table, "a table with type = " + " | ".join(
-            f'"{k}"' for k in KINDS) + ', e.g. { type = "float", low = 0.0, high = 1.0 }')
+        raise ConfigError(
+            field,
+            table,
+            "a table with type = "
+            + " | ".join(f'"{k}"' for k in KINDS)
+            + ', e.g. { type = "float", low = 0.0, high = 1.0 }',
+        )
     kind = table["type"]
     for k in table:
         if k != "type" and k not in _KEYS[kind]:
-            raise ConfigError(f"{field}.{k}", table[k], f"a key of a {kind} range: "
-                              + ", ".join(_KEYS[kind]))
+            raise ConfigError(
+                f"{field}.{k}", table[k], f"a key of a {kind} range: " + ", ".join(_KEYS[kind])
+            )
     if kind == "categorical":
         choices = table.get("choices")
         if not isinstance(choices, list) or not choices:
@@ -151,26 +161,35 @@ def parse_dimension(key: str, table: object, field: str) -> Dimension:
             bounds[end] = v
         else:
             if not _is_number(v):
-                raise ConfigError(f"{field}.{end}", "missing" if v is None else v,
-                                  "a finite number")
+                raise ConfigError(
+                    f"{field}.{end}", "missing" if v is None else v, "a finite number"
+                )
             bounds[end] = float(v)
     low, high = bounds["low"], bounds["high"]
     if not low < high:
-        raise ConfigError(field, f"[{low}, {high}]", "a range with low < high (a value that "
-                          "is not tuned belongs in the study's run keys or [params])")
+        raise ConfigError(
+            field,
+            f"[{low}, {high}]",
+            "a range with low < high (a value that "
+            "is not tuned belongs in the study's run keys or [params])",
+        )
     if log and low <= 0:
         raise ConfigError(f"{field}.low", low, "a number > 0 (a log range)")
     step = table.get("step")
     if step is not None:
         if log:
             raise ConfigError(f"{field}.step", step, "nothing on a log range")
-        ok = (isinstance(step, int) and not isinstance(step, bool)) if kind == "int" \
+        ok = (
+            (isinstance(step, int) and not isinstance(step, bool))
+            if kind == "int"
             else _is_number(step)
+        )
         if not ok or step <= 0:
             raise ConfigError(f"{field}.step", step, f"a positive {kind}")
         k = (high - low) / step
         if abs(k - round(k)) > 1e-9:
-            raise ConfigError(f"{field}.step", step, f"a step that divides high - low "
-                              f"({high - low})")
+            raise ConfigError(
+                f"{field}.step", step, f"a step that divides high - low ({high - low})"
+            )
         step = step if kind == "int" else float(step)
     return Dimension(key, kind, low=low, high=high, log=log, step=step)

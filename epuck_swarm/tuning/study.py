@@ -36,8 +36,19 @@ from .objective import Objective, parse_objective
 from .space import Dimension, parse_dimension
 
 SAMPLERS = ("tpe", "cmaes", "random")
-TOP_KEYS = (*SPEC_KEYS, "scenario", "params", "description", "seeds", "objective", "trials",
-            "sampler", "seed", "startup_trials", "search")
+TOP_KEYS = (
+    *SPEC_KEYS,
+    "scenario",
+    "params",
+    "description",
+    "seeds",
+    "objective",
+    "trials",
+    "sampler",
+    "seed",
+    "startup_trials",
+    "search",
+)
 #: Keys a ``[search]`` table may tune besides ``param.<section>.<name>``.
 SEARCHABLE = ("tau",)
 
@@ -131,11 +142,17 @@ class Study:
         A study directory holds the trials of one identity; a rerun with another one
         (a new range, seed list or objective) would mix incomparable values.
         """
-        body = {"defaults": self.configuration().canonical(), "seeds": list(self.seeds),
-                "objective": self.objective.text(), "sampler": self.sampler, "seed": self.seed,
-                "startup_trials": self.startup_trials,
-                "search": [[d.key, d.kind, d.low, d.high, d.log, d.step, list(d.choices)]
-                           for d in self.space]}
+        body = {
+            "defaults": self.configuration().canonical(),
+            "seeds": list(self.seeds),
+            "objective": self.objective.text(),
+            "sampler": self.sampler,
+            "seed": self.seed,
+            "startup_trials": self.startup_trials,
+            "search": [
+                [d.key, d.kind, d.low, d.high, d.log, d.step, list(d.choices)] for d in self.space
+            ],
+        }
         return json.dumps(body, sort_keys=True, separators=(",", ":"))
 
 
@@ -155,8 +172,11 @@ def _or(value: int | None, default: int) -> int:
 def _seeds(value: object, where: str) -> tuple[int, ...]:
     field = f"{where}: seeds"
     if not isinstance(value, list) or not value:
-        raise ConfigError(field, "missing" if value is None else value,
-                          "a non-empty list of seeds, e.g. [1, 2, 3]")
+        raise ConfigError(
+            field,
+            "missing" if value is None else value,
+            "a non-empty list of seeds, e.g. [1, 2, 3]",
+        )
     seeds = tuple(check_seed(s, field) for s in value)
     if len(set(seeds)) != len(seeds):
         raise ConfigError(field, value, "a list without repeated seeds")
@@ -203,8 +223,9 @@ def _check_ends(study: Study, where: str) -> None:
             except ConfigError as e:
                 inner = e.field.lstrip("-").replace("-", "_")
                 note = "" if d.key.endswith(inner) else f" ({inner}: {e.value!r})"
-                raise ConfigError(f"{where}: search.{d.key}.{end}", value,
-                                  e.allowed + note) from None
+                raise ConfigError(
+                    f"{where}: search.{d.key}.{end}", value, e.allowed + note
+                ) from None
 
 
 def parse_study(data: dict[str, Any], where: str = "study", root: Path | None = None) -> Study:
@@ -232,23 +253,33 @@ def parse_study(data: dict[str, Any], where: str = "study", root: Path | None = 
     objective = parse_objective(data.get("objective", "E_P"), f"{where}: objective")
     objective.check_steps(spec.steps, spec.record_every, f"{where}: objective")
     if "E_P" in objective.metrics() and spec.world is None and spec.ratio == 0:
-        raise ConfigError(f"{where}: objective", objective.text(), "an objective without E_P "
-                          "when ratio = 0 (no P item: E_P is undefined, SPEC 10)")
+        raise ConfigError(
+            f"{where}: objective",
+            objective.text(),
+            "an objective without E_P when ratio = 0 (no P item: E_P is undefined, SPEC 10)",
+        )
     sampler = data.get("sampler", "tpe")
     if sampler not in SAMPLERS:
         raise ConfigError(f"{where}: sampler", sampler, ", ".join(SAMPLERS))
     search = data.get("search")
     if not isinstance(search, dict) or not search:
-        raise ConfigError(f"{where}: search", "missing" if search is None else search,
-                          'a [search] table with at least one range, e.g. '
-                          'tau = { type = "float", low = 0.0, high = 1.0 }')
+        raise ConfigError(
+            f"{where}: search",
+            "missing" if search is None else search,
+            "a [search] table with at least one range, e.g. "
+            'tau = { type = "float", low = 0.0, high = 1.0 }',
+        )
     study = Study(
-        base=base, seeds=_seeds(data.get("seeds"), where), objective=objective,
+        base=base,
+        seeds=_seeds(data.get("seeds"), where),
+        objective=objective,
         space=tuple(_dimension(k, v, where, spec) for k, v in search.items()),
-        trials=_int_at_least(data, "trials", 1, where), sampler=sampler,
+        trials=_int_at_least(data, "trials", 1, where),
+        sampler=sampler,
         seed=check_seed(data.get("seed", 0), f"{where}: seed"),
         startup_trials=_or(_int_at_least(data, "startup_trials", 0, where), 10),
-        description=str(data.get("description", "")))
+        description=str(data.get("description", "")),
+    )
     _check_ends(study, where)
     return study
 
@@ -257,15 +288,21 @@ def _dimension(key: str, table: object, where: str, spec: RunSpec) -> Dimension:
     field = f"{where}: search.{key}"
     pk = _param_key(key)
     if pk is None and key not in SEARCHABLE:
-        raise ConfigError(field, table, "a key among " + ", ".join(SEARCHABLE)
-                          + ' or "param.<section>.<name>"')
+        raise ConfigError(
+            field, table, "a key among " + ", ".join(SEARCHABLE) + ' or "param.<section>.<name>"'
+        )
     if pk is not None and pk[0] not in SHARED_SECTIONS and pk[0] != spec.algorithm:
-        raise ConfigError(field, table, f"a parameter of {spec.algorithm} (the study's "
-                          f"algorithm) or of a shared section: " + ", ".join(SHARED_SECTIONS))
+        raise ConfigError(
+            field,
+            table,
+            f"a parameter of {spec.algorithm} (the study's "
+            f"algorithm) or of a shared section: " + ", ".join(SHARED_SECTIONS),
+        )
     if pk is not None and pk[1] not in (names := spec.resolved()[pk[0]]):
         # Named here, not by the range check, which would blame the range's low end.
-        raise ConfigError(f"{where}: search", key,
-                          f"a field of {pk[0]}: " + ", ".join(sorted(names)))
+        raise ConfigError(
+            f"{where}: search", key, f"a field of {pk[0]}: " + ", ".join(sorted(names))
+        )
     return parse_dimension(key, table, field)
 
 

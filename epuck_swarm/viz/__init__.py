@@ -8,5 +8,12 @@ is a one-line :class:`~epuck_swarm.errors.ConfigError` saying ``pip install
 from .observer import RerunObserver
 from .session import MissingViz, RerunSession, Target, recording_id, recording_name, require_rerun
 
-__all__ = ["MissingViz", "RerunObserver", "RerunSession", "Target", "recording_id",
-           "recording_name", "require_rerun"]
+__all__ = [
+    "MissingViz",
+    "RerunObserver",
+    "RerunSession",
+    "Target",
+    "recording_id",
+    "recording_name",
+    "require_rerun",
+]

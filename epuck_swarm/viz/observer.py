@@ -158,22 +158,35 @@ class RerunObserver:
     def _static_scene(self, trial: Trial) -> None:
         rr, rec, size = self.rr, self.rec, trial.world.size
         rec.log(WORLD, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
-        rec.log(WORLD, rr.AnnotationContext(
-            [rr.AnnotationInfo(id=int(k), label=k.name, color=c) for k, c in KIND_COLORS.items()]
-        ), static=True)
+        rec.log(
+            WORLD,
+            rr.AnnotationContext(
+                [
+                    rr.AnnotationInfo(id=int(k), label=k.name, color=c)
+                    for k, c in KIND_COLORS.items()
+                ]
+            ),
+            static=True,
+        )
         outline = [[0, 0], [size, 0], [size, size], [0, size], [0, 0]]
         rec.log(ARENA, rr.LineStrips2D([outline], colors=[ARENA_COLOR]), static=True)
         sinks = trial.world.sinks
-        rec.log(SINKS, rr.Boxes2D(
-            mins=[[s.x0, s.y0] for s in sinks], sizes=[[s.x1 - s.x0, s.y1 - s.y0] for s in sinks],
-            class_ids=[int(s.kind) for s in sinks],
-            labels=[f"{s.kind.name} sink" for s in sinks]), static=True)
+        rec.log(
+            SINKS,
+            rr.Boxes2D(
+                mins=[[s.x0, s.y0] for s in sinks],
+                sizes=[[s.x1 - s.x0, s.y1 - s.y0] for s in sinks],
+                class_ids=[int(s.kind) for s in sinks],
+                labels=[f"{s.kind.name} sink" for s in sinks],
+            ),
+            static=True,
+        )
         rec.log(ROBOTS, rr.Points2D.from_fields(radii=ROBOT_RADIUS), static=True)
         rec.log(CARRIED, rr.Points2D.from_fields(radii=CARRIED_RADIUS), static=True)
 
     def _log_tile(self, i: int, j: int, lattice: np.ndarray, skip_empty: bool = False) -> None:
         ts = self._tile
-        block = lattice[i * ts:(i + 1) * ts, j * ts:(j + 1) * ts]
+        block = lattice[i * ts : (i + 1) * ts, j * ts : (j + 1) * ts]
         xs, ys = np.nonzero(block)
         if skip_empty and xs.size == 0:
             return
@@ -202,9 +215,16 @@ class RerunObserver:
         for n in sorted(new):
             classes[n] = len(classes)
         if new:
-            self.rec.log(ROBOTS, self.rr.AnnotationContext([
-                self.rr.AnnotationInfo(id=i, label=n, color=PALETTE[i % len(PALETTE)])
-                for n, i in classes.items()]), static=True)
+            self.rec.log(
+                ROBOTS,
+                self.rr.AnnotationContext(
+                    [
+                        self.rr.AnnotationInfo(id=i, label=n, color=PALETTE[i % len(PALETTE)])
+                        for n, i in classes.items()
+                    ]
+                ),
+                static=True,
+            )
         return np.fromiter(map(classes.__getitem__, names), dtype=np.uint16, count=len(names))
 
     def _log_swarm(self, trial: Trial) -> None:
@@ -224,18 +244,22 @@ class RerunObserver:
             self._log_detail(trial, pose[:, :2], th)
         self._last_swarm = trial.t
         if len(f.steps) >= BUFFER_STEPS or (
-                self._live and time.perf_counter() - self._sent >= LIVE_LATENCY):
+            self._live and time.perf_counter() - self._sent >= LIVE_LATENCY
+        ):
             self._send_frames()
 
     def _send_frames(self) -> None:
         """Send the gathered robot frames and tile versions, one ``send_columns`` per entity."""
         f, rr = self._frames, self.rr
         for path, (steps, positions, tile_ids) in self._tile_frames.items():
-            self.rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, sequence=steps)],
-                                  columns=rr.Points2D.columns(
-                                      positions=np.concatenate(positions).reshape(-1, 2),
-                                      class_ids=np.concatenate(tile_ids),
-                                  ).partition([len(a) for a in tile_ids]))
+            self.rec.send_columns(
+                path,
+                indexes=[rr.TimeColumn(TIMELINE, sequence=steps)],
+                columns=rr.Points2D.columns(
+                    positions=np.concatenate(positions).reshape(-1, 2),
+                    class_ids=np.concatenate(tile_ids),
+                ).partition([len(a) for a in tile_ids]),
+            )
         self._tile_frames = {}
         self._sent = time.perf_counter()
         if not f.steps:
@@ -243,13 +267,26 @@ class RerunObserver:
         index = [rr.TimeColumn(TIMELINE, sequence=f.steps)]
         n = [len(a) for a in f.xy]
         xy, ids = np.concatenate(f.xy), np.concatenate(f.ids)
-        self.rec.send_columns(ROBOTS, indexes=index, columns=rr.Points2D.columns(
-            positions=xy, class_ids=ids).partition(n))
-        self.rec.send_columns(HEADINGS, indexes=index, columns=rr.Arrows2D.columns(
-            origins=xy, vectors=np.concatenate(f.heading), class_ids=ids).partition(n))
-        self.rec.send_columns(CARRIED, indexes=index, columns=rr.Points2D.columns(
-            positions=np.concatenate(f.carried_xy).reshape(-1, 2),
-            class_ids=np.concatenate(f.carried_ids)).partition([len(a) for a in f.carried_ids]))
+        self.rec.send_columns(
+            ROBOTS,
+            indexes=index,
+            columns=rr.Points2D.columns(positions=xy, class_ids=ids).partition(n),
+        )
+        self.rec.send_columns(
+            HEADINGS,
+            indexes=index,
+            columns=rr.Arrows2D.columns(
+                origins=xy, vectors=np.concatenate(f.heading), class_ids=ids
+            ).partition(n),
+        )
+        self.rec.send_columns(
+            CARRIED,
+            indexes=index,
+            columns=rr.Points2D.columns(
+                positions=np.concatenate(f.carried_xy).reshape(-1, 2),
+                class_ids=np.concatenate(f.carried_ids),
+            ).partition([len(a) for a in f.carried_ids]),
+        )
         self._frames = _Frames()
 
     def _log_detail(self, trial: Trial, xy: np.ndarray, th: np.ndarray) -> None:
@@ -264,18 +301,26 @@ class RerunObserver:
         if sensors.camera_fov >= FULL_CIRCLE:
             fields = xy[:, None, :] + _circle(sensors.camera_range)[None]
         else:
-            a = th[:, None] + np.linspace(-sensors.camera_fov / 2, sensors.camera_fov / 2,
-                                          CIRCLE_SEGMENTS + 1)[None, :]
+            a = (
+                th[:, None]
+                + np.linspace(-sensors.camera_fov / 2, sensors.camera_fov / 2, CIRCLE_SEGMENTS + 1)[
+                    None, :
+                ]
+            )
             arc = xy[:, None, :] + sensors.camera_range * np.stack([np.cos(a), np.sin(a)], -1)
             fields = np.concatenate([xy[:, None, :], arc, xy[:, None, :]], axis=1)
         rec.log(CAMERA, rr.LineStrips2D(fields, radii=DETAIL_WIDTH, colors=[CAMERA_COLOR]))
         # Any broadcast draws its communication disc; a payload that advertises a place
         # relative to its sender (a ``site_offset``, as the honey bee's dance) its arrow too.
-        senders = [(i, a.broadcast) for i, a in enumerate(trial.actions)
-                   if a.broadcast is not None and i < len(xy)]
+        senders = [
+            (i, a.broadcast)
+            for i, a in enumerate(trial.actions)
+            if a.broadcast is not None and i < len(xy)
+        ]
         idx = np.array([i for i, _ in senders], dtype=np.int64)
-        sited = [(i, off) for i, m in senders
-                 if (off := getattr(m, "site_offset", None)) is not None]
+        sited = [
+            (i, off) for i, m in senders if (off := getattr(m, "site_offset", None)) is not None
+        ]
         if idx.size:
             discs = xy[idx][:, None, :] + _circle(sensors.comm_radius)[None]
             rec.log(DANCES, rr.LineStrips2D(discs, radii=DETAIL_WIDTH, colors=[DANCE_COLOR]))
@@ -284,17 +329,23 @@ class RerunObserver:
         if sited:
             at = np.array([i for i, _ in sited], dtype=np.int64)
             offsets = np.array([o for _, o in sited], dtype=float).reshape(-1, 2)
-            rec.log(DANCE_SITES, rr.Arrows2D(origins=xy[at], vectors=offsets,
-                                             colors=[DANCE_COLOR]))
+            rec.log(DANCE_SITES, rr.Arrows2D(origins=xy[at], vectors=offsets, colors=[DANCE_COLOR]))
         else:
             rec.log(DANCE_SITES, rr.Clear(recursive=False))
-        known = [(i, s) for i, c in enumerate(trial.controllers)
-                 if (s := getattr(c, "site", None)) is not None and i < len(xy)]
+        known = [
+            (i, s)
+            for i, c in enumerate(trial.controllers)
+            if (s := getattr(c, "site", None)) is not None and i < len(xy)
+        ]
         idx = np.array([i for i, _ in known], dtype=np.int64)
         sites = np.array([s for _, s in known], dtype=float).reshape(-1, 2)
         if idx.size:  # a site is in the robot's PI frame: origin at its start, compass axes
-            rec.log(SITES, rr.Arrows2D(origins=xy[idx], vectors=self._start[idx] + sites - xy[idx],
-                                       colors=[SITE_COLOR]))
+            rec.log(
+                SITES,
+                rr.Arrows2D(
+                    origins=xy[idx], vectors=self._start[idx] + sites - xy[idx], colors=[SITE_COLOR]
+                ),
+            )
         else:
             rec.log(SITES, rr.Clear(recursive=False))
 
@@ -303,8 +354,11 @@ class RerunObserver:
     def _scalar(self, path: str, value: float, name: str, color: Any = None) -> None:
         if path not in self._series:
             self._series.add(path)
-            self.rec.log(path, self.rr.SeriesLines(
-                names=name, colors=None if color is None else [color]), static=True)
+            self.rec.log(
+                path,
+                self.rr.SeriesLines(names=name, colors=None if color is None else [color]),
+                static=True,
+            )
         self.rec.log(path, self.rr.Scalars(value))
 
     def _log_series(self, trial: Trial) -> None:
@@ -317,7 +371,10 @@ class RerunObserver:
         known = {p.rsplit("/", 1)[1] for p in self._series if p.startswith(STATES)}
         by_state = self.session.color_by == "state"
         for state in sorted(known | set(counts)):
-            color = PALETTE[self._classes[state] % len(PALETTE)] \
-                if by_state and state in self._classes else None
+            color = (
+                PALETTE[self._classes[state] % len(PALETTE)]
+                if by_state and state in self._classes
+                else None
+            )
             self._scalar(f"{STATES}/{state}", counts.get(state, 0) / n, state, color)
         self._last_series = trial.t

@@ -47,12 +47,25 @@ CAMERA_COLOR = (240, 190, 40, 70)
 DANCE_COLOR = (200, 60, 200)
 SITE_COLOR = (40, 170, 90)
 #: Colours of the state (or role) classes, in order of first appearance (tab10).
-PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-           (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
+PALETTE = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+)
 
 WORLD, ARENA, SINKS, ITEMS = "/world", "/world/arena", "/world/sinks", "/world/items"
 ROBOTS, HEADINGS, CARRIED = "/world/robots", "/world/robots/heading", "/world/carried"
 RAYS, CAMERA = "/world/detail/rays", "/world/detail/camera"
-DANCES, DANCE_SITES, SITES = ("/world/detail/dances", "/world/detail/dance_sites",
-                              "/world/detail/sites")
+DANCES, DANCE_SITES, SITES = (
+    "/world/detail/dances",
+    "/world/detail/dance_sites",
+    "/world/detail/sites",
+)
 FORAGING, STATES = "/series/foraging", "/series/state"

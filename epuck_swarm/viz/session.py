@@ -66,7 +66,7 @@ class Target:
         if value in ("spawn", "serve"):
             return cls(value)
         if isinstance(value, str) and value.startswith("save="):
-            path = Path(value[len("save="):])
+            path = Path(value[len("save=") :])
             if path.suffix.lower() == ".rrd" and path.stem:
                 return cls("save", path)
         raise ConfigError("--rerun", value, TARGETS)
@@ -83,15 +83,18 @@ def recording_name(trial: Trial) -> str:
     """A readable name of the run: its configuration and seed."""
     s, w = trial.spec, trial.world
     m = w.meta
-    return (f"{s.algorithm}/{s.backend} Lambda={w.size} p={m.get('density', s.density)} "
-            f"r={m.get('ratio', s.ratio)} {m.get('distribution', s.distribution)} "
-            f"tau0={s.tau} c={s.swarm_density} seed={trial.seed}")
+    return (
+        f"{s.algorithm}/{s.backend} Lambda={w.size} p={m.get('density', s.density)} "
+        f"r={m.get('ratio', s.ratio)} {m.get('distribution', s.distribution)} "
+        f"tau0={s.tau} c={s.swarm_density} seed={trial.seed}"
+    )
 
 
 def recording_id(trial: Trial) -> str:
     """A stable id of the run: the name as a slug plus a digest of the resolved config."""
-    digest = hashlib.sha1(json.dumps(trial.spec.resolved(), sort_keys=True, default=str)
-                          .encode()).hexdigest()[:8]
+    digest = hashlib.sha1(
+        json.dumps(trial.spec.resolved(), sort_keys=True, default=str).encode()
+    ).hexdigest()[:8]
     slug = recording_name(trial).replace("/", "-").replace(" ", "_")
     return f"{slug}-{digest}"
 
@@ -107,8 +110,15 @@ class RerunSession:
         runs: the number of runs, which decides the ``save`` file names.
     """
 
-    def __init__(self, target: Target | str, *, detail: bool = False, every: int = 1,
-                 color_by: str = "state", runs: int = 1):
+    def __init__(
+        self,
+        target: Target | str,
+        *,
+        detail: bool = False,
+        every: int = 1,
+        color_by: str = "state",
+        runs: int = 1,
+    ):
         self.target = target if isinstance(target, Target) else Target.parse(target)
         if isinstance(every, bool) or not isinstance(every, int) or every < 1:
             raise ConfigError("--rerun-every", every, "an integer >= 1")
@@ -132,8 +142,12 @@ class RerunSession:
         return rrb.Blueprint(
             rrb.Horizontal(
                 # Item tiles carry no radius (cheaper updates): the view's default gives it.
-                rrb.Spatial2DView(origin="/", contents=f"{WORLD}/**", name="arena",
-                                  defaults=[self.rr.Points2D.from_fields(radii=ITEM_RADIUS)]),
+                rrb.Spatial2DView(
+                    origin="/",
+                    contents=f"{WORLD}/**",
+                    name="arena",
+                    defaults=[self.rr.Points2D.from_fields(radii=ITEM_RADIUS)],
+                ),
                 rrb.Vertical(
                     rrb.TimeSeriesView(origin=FORAGING, name="E_P, E_NP, tau"),
                     rrb.TimeSeriesView(origin=STATES, name="share of robots per state"),
@@ -157,12 +171,18 @@ class RerunSession:
             # The viewer installed with rerun-sdk sits beside this Python (a venv not on PATH).
             beside = Path(sys.executable).with_name("rerun")
             try:
-                self.rr.spawn(recording=rec, default_blueprint=bp,
-                              executable_path=str(beside) if beside.is_file() else None)
+                self.rr.spawn(
+                    recording=rec,
+                    default_blueprint=bp,
+                    executable_path=str(beside) if beside.is_file() else None,
+                )
             except RuntimeError as e:
                 first = str(e).strip().splitlines()[0] if str(e).strip() else "failed"
-                raise ConfigError("--rerun", "spawn", f"a runnable Rerun viewer ({first}); "
-                                  "or use --rerun serve or save=PATH.rrd") from None
+                raise ConfigError(
+                    "--rerun",
+                    "spawn",
+                    f"a runnable Rerun viewer ({first}); or use --rerun serve or save=PATH.rrd",
+                ) from None
         elif self.url is None:
             self.url = rec.serve_grpc(default_blueprint=bp)
             self.rr.serve_web_viewer(web_port=WEB_PORT, open_browser=False, connect_to=self.url)
@@ -201,8 +221,10 @@ class RerunSession:
         """With ``serve``, keep serving until Ctrl-C; otherwise return at once."""
         if self.target.mode != "serve" or self.url is None:
             return
-        print(f"rerun: web viewer at {self.web_url()} (native: rerun {self.url}); "
-              "Ctrl-C to stop", file=sys.stderr)
+        print(
+            f"rerun: web viewer at {self.web_url()} (native: rerun {self.url}); Ctrl-C to stop",
+            file=sys.stderr,
+        )
         try:
             while True:
                 time.sleep(SERVE_POLL)
