@@ -7,7 +7,7 @@ import sys
 import pandas as pd
 import pytest
 
-from epuck_swarm.cli import main
+from epuck_swarm.cli import COMMANDS, main
 
 
 def run_cli(*args):
@@ -174,3 +174,12 @@ def test_a_crashing_trial_is_one_line_naming_seed_and_report(tmp_path, monkeypat
     assert len(reports) == 1 and str(reports[0]) in err
     text = reports[0].read_text()
     assert "Traceback" in text and "a bug in the controller" in text and '"seed": 41' in text
+
+
+@pytest.mark.parametrize("command", ["", *COMMANDS])
+def test_every_help_page_prints(command, capsys):
+    # argparse formats help text with %: a stray "%" in a help string crashes --help.
+    with pytest.raises(SystemExit) as e:
+        main([command, "--help"] if command else ["--help"])
+    assert e.value.code == 0
+    assert "usage: epuck-swarm" in capsys.readouterr().out
