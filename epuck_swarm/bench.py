@@ -7,10 +7,13 @@ and the Recorder, which samples every ``record_every`` steps and meters every st
 split says where the window's time went (physics, avoidance, sensing, controllers,
 observers, the rest).
 
-For the continuous backend the same process also times the *floor*: one raw pymunk step of
-the same static scene (items and walls) with the same number of free discs moving at cruise
-speed (no joints, no sensing, one step per tick), and ``floor_ratio`` is the cost of one of
-our ticks over that step: what the engine costs beyond Chipmunk's own minimum.
+For the continuous backend the window also says what the physics costs: the substeps a
+tick takes (``substeps_per_tick``), the mean time of one ``space.step`` of the run's own
+space in that window (``substep_seconds``), and ``overhead_ratio``, a tick's whole cost
+over its substeps' (tick / (substeps x substep)): 1 would be a tick that costs nothing but
+Chipmunk's work. For information, ``floor_ratio`` is a tick's cost over one raw pymunk step
+of the same scene (the touchable items and the walls, one free disc per robot moving at
+cruise speed, no joints, one step per tick).
 """
 
 from __future__ import annotations
@@ -133,6 +136,8 @@ def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
         else 1
     )
     timing0 = dict(getattr(backend, "timing", {}))
+    bodies = getattr(backend, "bodies", None)
+    phys0 = (bodies.substep_seconds, bodies.substeps_done) if bodies is not None else (0.0, 0)
     ctrl0, obs0 = trial.controller_seconds, trial.observer_seconds
     t1 = time.perf_counter()
     for _ in range(p.steps):
@@ -163,7 +168,35 @@ def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
     if p.backend == "grid":
         row["robot_steps_per_s"] = row["robot_ticks_per_s"]
         row["floor_seconds"] = row["floor_ratio"] = None
-    elif floor:
-        row["floor_seconds"] = cast("ContinuousBackend", backend).floor_seconds(FLOOR_STEPS)
-        row["floor_ratio"] = row["seconds_per_tick"] / row["floor_seconds"]
+        row["substeps_per_tick"] = row["substep_seconds"] = row["overhead_ratio"] = None
+    else:
+        cb = cast("ContinuousBackend", backend)
+        done = cb.bodies.substeps_done - phys0[1]
+        row["substeps_per_tick"] = cb.substeps
+        row["substep_seconds"] = (cb.bodies.substep_seconds - phys0[0]) / max(done, 1)
+        row["overhead_ratio"] = row["seconds_per_tick"] / (cb.substeps * row["substep_seconds"])
+        row["floor_seconds"] = row["floor_ratio"] = None
+        if floor:
+            row["floor_seconds"] = floor_seconds(cb, FLOOR_STEPS)
+            row["floor_ratio"] = row["seconds_per_tick"] / row["floor_seconds"]
     return row
+
+
+def floor_seconds(backend: ContinuousBackend, steps: int = FLOOR_STEPS) -> float:
+    """Seconds of one raw pymunk step of the backend's scene as it is now (the floor)."""
+    from .backends.bodies import floor_step_seconds
+
+    items = np.zeros_like(backend.grid_items)
+    for cell in backend.bodies.items:  # the touchable items: those the run's space holds
+        items.ravel()[cell] = backend.grid_items.ravel()[cell]
+    eng = backend.engine
+    return floor_step_seconds(
+        items,
+        backend.cell,
+        backend.half,
+        eng.body,
+        eng.physics,
+        backend.poses(),
+        backend.tick_seconds,
+        steps,
+    )

@@ -290,6 +290,19 @@ class Physics:
             the body (radius 0.5 plus the item's half side 0.25), as a front gripper does.
         turn_margin: clearance kept around the farthest corner of a loaded robot's item
             when deciding whether it can turn on the spot (cells).
+        contact_margin: how far every shape reaches beyond the true body, as a fraction of
+            the robot radius; the allowed overlap (``collision_slop``) grows by twice this,
+            so contacts start that much before two bodies touch and push back only once
+            they overlap. Chipmunk makes a contact only once two shapes overlap, so without
+            a margin a first contact overshoots by one substep's relative travel.
+        collision_bias: the fraction of an overlap Chipmunk leaves uncorrected after one
+            second (its ``collision_bias``; the default is Chipmunk's own, 0.9^60 with 0.9
+            in single precision as Chipmunk computes it).
+        gear_joints: which robots turn through a gear joint of bounded torque
+            (``drive_torque``): ``loaded`` (default), the robots that carry an item, whose
+            square feels torques from its contacts; a bare disc's frictionless contacts
+            pass through its centre, so it feels none and is turned by setting its turn
+            rate. ``all`` gives every robot one.
         step_cells: the time mapping: one source step is the time a robot at cruise speed
             needs to cover this many cells. A grid step moves a robot to one of its 8
             neighbours, 1 cell away orthogonally and sqrt 2 diagonally, so over the
@@ -316,6 +329,9 @@ class Physics:
     reverse: str = "confined"
     carry_offset: float = 0.75
     turn_margin: float = 0.02
+    contact_margin: float = 0.0
+    collision_bias: float = 0.89999997615814208984375**60
+    gear_joints: str = "loaded"
     step_cells: float = (1.0 + math.sqrt(2.0)) / 2.0
 
     def __post_init__(self):
@@ -325,6 +341,27 @@ class Physics:
             self.reverse,
             self.reverse in ("confined", "never"),
             "confined or never",
+        )
+        _require(
+            "physics",
+            "gear_joints",
+            self.gear_joints,
+            self.gear_joints in ("loaded", "all"),
+            "loaded or all",
+        )
+        _require(
+            "physics",
+            "contact_margin",
+            self.contact_margin,
+            _is_number(self.contact_margin) and 0 <= self.contact_margin <= 0.5,
+            "a fraction of the radius in [0, 0.5]",
+        )
+        _require(
+            "physics",
+            "collision_bias",
+            self.collision_bias,
+            _is_number(self.collision_bias) and 0 < self.collision_bias < 1,
+            "(0, 1)",
         )
         for n in ("carry_offset", "turn_margin"):
             v = getattr(self, n)

@@ -5,7 +5,7 @@ Run with ``python -m epuck_swarm.stress`` (defaults: 500 robots, p = 0.9, Lambda
 checks, cheaply, the deepest overlap of a robot with an item, a wall or another robot (a
 fraction of the robot radius), whether a robot is outside the arena and whether a robot's
 centre is inside an item's square (tunnelled). Every ``--check-every`` ticks it also checks
-the items ledger and records the resident memory (RSS) and the full penetration measure.
+the items ledger and records the resident memory (RSS) and the overlap at that tick.
 It prints one JSON object; the exit code is 1 if a robot escaped or tunnelled, and 2 (one
 line on stderr) for a bad flag.
 """
@@ -20,8 +20,8 @@ import time
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from .backends.raycast import neighbour_pairs
 from .cli import os_error
 from .errors import ConfigError
 from .runspec import RunSpec
@@ -41,29 +41,55 @@ def rss_mb() -> float:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def _violations(backend) -> tuple[int, int]:
-    """Robots outside the arena, and robots whose centre lies inside an item's square."""
+def neighbour_pairs(centres: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """All ordered index pairs ``(i, j)``, ``i != j``, with centres at most ``radius`` apart."""
+    if len(centres) < 2:
+        e = np.zeros(0, dtype=np.int64)
+        return e, e
+    pairs = cKDTree(centres).query_pairs(radius, output_type="ndarray").astype(np.int64)
+    return np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])
+
+
+def overlap(backend) -> tuple[float, int, int]:
+    """The deepest overlap, the robots outside the arena and the robots tunnelled, now.
+
+    The overlap is that of any robot's disc with an item's square, a wall or another
+    robot's disc, as a fraction of the robot radius. An item that overlaps a robot has its
+    centre within r + h sqrt 2 < 1 cell of the robot's, so the robot's own cell and its 8
+    neighbours hold it; robot pairs come from a k-d tree. A robot is tunnelled when its
+    centre lies inside an item's square.
+
+    Returns:
+        ``(worst, outside, tunnelled)``.
+    """
     pose = backend.poses()
-    x, y = pose[:, 0], pose[:, 1]
-    outside = int(((x < 0) | (y < 0) | (x > backend.size) | (y > backend.size)).sum())
-    cx = np.clip(np.floor(x).astype(int), 0, backend.size - 1)
-    cy = np.clip(np.floor(y).astype(int), 0, backend.size - 1)
-    inside_item = (
-        (backend.lattice()[cx, cy] != 0)
-        & (np.abs(x - cx - 0.5) < backend.half)
-        & (np.abs(y - cy - 0.5) < backend.half)
-    )
-    return outside, int(inside_item.sum())
+    x, y, r, size = pose[:, 0], pose[:, 1], backend.radius, backend.size
+    if not backend.n_robots:
+        return 0.0, 0, 0
+    worst = np.maximum.reduce([r - x, r - y, x + r - size, y + r - size, np.zeros_like(x)])
+    d = np.array([-1, 0, 1])
+    dx, dy = (a.ravel() for a in np.meshgrid(d, d, indexing="ij"))
+    cx, cy = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+    nx, ny = cx[:, None] + dx[None, :], cy[:, None] + dy[None, :]
+    inside = (nx >= 0) & (ny >= 0) & (nx < size) & (ny < size)
+    lattice = backend.lattice()
+    item = np.zeros_like(inside)
+    item[inside] = lattice[nx[inside], ny[inside]] != 0
+    half = backend.half
+    gx = np.maximum(np.abs(x[:, None] - nx - 0.5) - half, 0.0)
+    gy = np.maximum(np.abs(y[:, None] - ny - 0.5) - half, 0.0)
+    worst = np.maximum(worst, np.where(item, r - np.hypot(gx, gy), 0.0).max(axis=1))
+    if backend.n_robots > 1:
+        i, j = neighbour_pairs(pose[:, :2], 2 * r)
+        if i.size:
+            np.maximum.at(worst, i, 2 * r - np.hypot(x[i] - x[j], y[i] - y[j]))
+    outside = (x < 0) | (y < 0) | (x > size) | (y > size)
+    centre = item & (np.abs(x[:, None] - nx - 0.5) < half) & (np.abs(y[:, None] - ny - 0.5) < half)
+    return float(worst.max() / r), int(outside.sum()), int(centre.any(axis=1).sum())
 
 
 class TickCheck:
-    """The per-tick check: overlaps, escapes and tunnelling from one pose read, in numpy.
-
-    The same measure as ``ContinuousBackend.penetration`` at half its cost (2.4 against
-    5.2 ms for 500 robots on Lambda = 500, 4 % of a 60 ms tick): an item that overlaps a
-    robot has its centre within r + h sqrt 2 < 1 cell of the robot's, so the robot's own
-    cell and its 8 neighbours hold it (penetration looks at 5 x 5); robot pairs come from a
-    k-d tree.
+    """The per-tick check: :func:`overlap` after every tick (about 4 % of a 500-robot tick).
 
     Attributes:
         worst: the deepest overlap seen (fraction of the robot radius).
@@ -78,38 +104,14 @@ class TickCheck:
         self.worst = 0.0
         self.escaped = self.tunnelled = self.ticks = 0
         self.seconds = 0.0
-        d = np.array([-1, 0, 1])
-        self._dx, self._dy = (a.ravel() for a in np.meshgrid(d, d, indexing="ij"))
 
     def __call__(self) -> None:
         """Check the swarm after one tick."""
         t0 = time.perf_counter()
-        b = self.b
-        pose = b.poses()
-        x, y, r, size = pose[:, 0], pose[:, 1], b.radius, b.size
-        worst = np.maximum.reduce([r - x, r - y, x + r - size, y + r - size, np.zeros_like(x)])
-        cx, cy = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
-        nx, ny = cx[:, None] + self._dx[None, :], cy[:, None] + self._dy[None, :]
-        inside = (nx >= 0) & (ny >= 0) & (nx < size) & (ny < size)
-        lattice = b.lattice()
-        item = np.zeros_like(inside)
-        item[inside] = lattice[nx[inside], ny[inside]] != 0
-        gx = np.maximum(np.abs(x[:, None] - nx - 0.5) - b.half, 0.0)
-        gy = np.maximum(np.abs(y[:, None] - ny - 0.5) - b.half, 0.0)
-        worst = np.maximum(worst, np.where(item, r - np.hypot(gx, gy), 0.0).max(axis=1))
-        if b.n_robots > 1:
-            i, j = neighbour_pairs(pose[:, :2], 2 * r)
-            if i.size:
-                np.maximum.at(worst, i, 2 * r - np.hypot(x[i] - x[j], y[i] - y[j]))
-        self.worst = max(self.worst, float(worst.max() / r) if b.n_robots else 0.0)
-        outside = (x < 0) | (y < 0) | (x > size) | (y > size)
-        self.escaped += int(outside.sum())
-        centre = (
-            item
-            & (np.abs(x[:, None] - nx - 0.5) < b.half)
-            & (np.abs(y[:, None] - ny - 0.5) < b.half)
-        )
-        self.tunnelled += int(centre.any(axis=1).sum())
+        worst, outside, tunnelled = overlap(self.b)
+        self.worst = max(self.worst, worst)
+        self.escaped += outside
+        self.tunnelled += tunnelled
         self.ticks += 1
         self.seconds += time.perf_counter() - t0
 
@@ -157,8 +159,7 @@ def stress(
         trial.step()
         if s % every == 0 or s == steps:
             backend.ledger.check(backend.world_counts())
-            pen = backend.penetration()
-            out, inside = _violations(backend)
+            pen, out, inside = overlap(backend)
             worst, escaped, tunnelled = max(worst, pen), escaped + out, tunnelled + inside
             samples.append(
                 {

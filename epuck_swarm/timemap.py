@@ -143,7 +143,7 @@ def _place_at(trial: Trial, x: int, y: int) -> None:
     if hasattr(b, "place"):  # the grid
         b.place(np.array([(x, y)]), [2])
         return
-    cast("ContinuousBackend", b).teleport(0, x + 0.5, y + 0.5, math.pi / 2)
+    cast("ContinuousBackend", b).place_robot(0, x + 0.5, y + 0.5, math.pi / 2)
 
 
 def nest(backend: str, seed: int = 1) -> float:

@@ -19,7 +19,7 @@ def hand_world(size: int, items: dict[tuple[int, int], int] | None = None) -> Wo
 
 def place(backend, i: int, x: float, y: float, theta: float) -> None:
     """Put robot i at (x, y) cells with heading theta, resetting its odometry there."""
-    backend.teleport(i, x, y, theta)
+    backend.place_robot(i, x, y, theta)
 
 
 def engine(**physics) -> Engine:

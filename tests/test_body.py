@@ -88,7 +88,7 @@ def test_facing_a_wall_with_the_goal_behind_a_boxed_in_loaded_robot_reverses():
 
 
 def scene_of(b):
-    return b._scene(b.poses())
+    return b.scene()
 
 
 def test_turning_room_counts_items_and_walls_not_robots():

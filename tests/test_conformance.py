@@ -24,6 +24,7 @@ from epuck_swarm.config import Engine
 from epuck_swarm.contract import PROXIMITY_BEARINGS, STOP, Action, Kind
 from epuck_swarm.errors import ConfigError
 from epuck_swarm.runspec import RunSpec
+from epuck_swarm.stress import overlap
 from epuck_swarm.trial import Trial
 from epuck_swarm.world import World, nest_layout, sink_width
 from tests.helpers import place
@@ -220,7 +221,7 @@ def test_a_blocked_move_never_enters_the_obstacle(backend, robot, items):
     if backend == "grid":
         assert pose[:2].tolist() == start[:2].tolist()
         return
-    assert b.penetration() < 0.05
+    assert overlap(b)[0] < 0.05
     assert abs(pose[1] - start[1]) < 1e-6  # straight at it: no sideways slip
     if items:  # the front of the body is at the item's near face
         assert pose[0] + RADIUS == pytest.approx(10.5 - HALF, abs=0.03)

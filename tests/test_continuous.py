@@ -9,6 +9,7 @@ from epuck_swarm.backends.continuous import ContinuousBackend
 from epuck_swarm.config import engine_with
 from epuck_swarm.contract import PROXIMITY_BEARINGS, Action, Kind
 from epuck_swarm.runspec import RunSpec
+from epuck_swarm.stress import overlap
 from epuck_swarm.trial import Trial
 from tests.helpers import engine, hand_world, place
 
@@ -194,7 +195,7 @@ def test_no_tunnelling_and_items_conserved_in_a_crowded_run():
     for _ in range(spec.steps):
         trial.step()
         b.ledger.check(b.world_counts())
-        worst = max(worst, b.penetration())
+        worst = max(worst, overlap(b)[0])
         pose = b.poses()
         assert ((pose[:, :2] > 0) & (pose[:, :2] < spec.size)).all()
     assert b.ticks >= 10_000

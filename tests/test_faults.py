@@ -11,6 +11,7 @@ from epuck_swarm.design import parse_design
 from epuck_swarm.errors import ConfigError
 from epuck_swarm.faults import Destroyed, FaultInjector, Faults
 from epuck_swarm.runspec import RunSpec
+from epuck_swarm.stress import overlap
 from epuck_swarm.trial import Trial
 from tests.perceptions import perceive, rng
 
@@ -97,7 +98,7 @@ def test_destroyed_robot_returns_its_item_and_never_moves(backend):
     # 20 steps are 20 cells of driving; a braked wreck is only nudged by robots pushing it.
     assert moved < (0.5 if backend == "continuous" else 1e-12)
     if backend == "continuous":
-        assert b.penetration() < 0.05
+        assert overlap(b)[0] < 0.05
     else:
         occ = b.occupancy()
         assert (occ == Kind.ROBOT).sum() == b.n_robots  # one object per cell, wrecks too

@@ -14,6 +14,7 @@ from epuck_swarm.cli import main
 from epuck_swarm.contract import Kind
 from epuck_swarm.errors import ConfigError
 from epuck_swarm.runspec import RunSpec
+from epuck_swarm.stress import overlap
 from epuck_swarm.trial import Trial
 from worlds import generate
 
@@ -147,7 +148,7 @@ def _check_invariants(trial: Trial) -> None:
         assert int((occ == Kind.ROBOT).sum()) == b.n_robots
         assert not b.lattice()[cells[:, 0], cells[:, 1]].any()
     else:
-        assert b.penetration() < 0.05
+        assert overlap(b)[0] < 0.05
         assert ((pose[:, :2] > 0) & (pose[:, :2] < b.size)).all()
 
 

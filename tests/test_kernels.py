@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from epuck_swarm.backends import kernels
-from epuck_swarm.backends.raycast import march_lattice
+from epuck_swarm.backends.kernels import march_lattice
 from epuck_swarm.backends.sensing import Scene, _circles_first
 
 
@@ -117,3 +117,51 @@ def test_kernels_compile_without_fast_math():
     # Bit-for-bit results across machines need IEEE arithmetic: no fast-math flags.
     for f in (kernels.march, kernels.circles_first):
         assert not f.targetoptions.get("fastmath", False)
+
+
+@pytest.mark.parametrize("crowd", [False, True])
+def test_neighbours_are_the_nearest_circles_within_reach(crowd):
+    rng = np.random.default_rng(3)
+    size, n, reach, k = 200, 120, 7.0, 16
+    spread = 8.0 if crowd else size  # a crowd: more than k circles within reach
+    xy = rng.uniform(0, spread, (n, 2))
+    carried = rng.choice(n, 30, replace=False)
+    cx = np.concatenate([xy[:, 0], xy[carried, 0] + 0.75])
+    cy = np.concatenate([xy[:, 1], xy[carried, 1]])
+    owner = np.concatenate([np.arange(n), carried])
+    j, d2, count = kernels.neighbours(cx, cy, owner, n, k, reach, float(size))
+    for i in range(n):
+        d = (cx - cx[i]) ** 2 + (cy - cy[i]) ** 2
+        others = [c for c in np.argsort(d, kind="stable").tolist() if owner[c] != i]
+        want = [c for c in others if d[c] <= reach * reach][:k]
+        assert count[i] == len(want)
+        assert j[i, : count[i]].tolist() == want
+        assert np.allclose(d2[i, : count[i]], d[want])
+    assert crowd == bool((count == k).any())
+
+
+@pytest.mark.parametrize("full", [True, False])
+def test_circles_along_tests_only_the_rays_a_circle_can_meet(full):
+    # The windowed search finds exactly what testing every ray against every circle finds.
+    from epuck_swarm.backends.sensing import circles_along
+
+    rng = np.random.default_rng(5)
+    m, k = 40, 72 if full else 9
+    cx, cy = rng.uniform(0, 12, m), rng.uniform(0, 12, m)
+    cr = rng.choice([0.5, 0.25], m)
+    x, y = 6.0, 6.0
+    d2 = (cx - x) ** 2 + (cy - y) ** 2
+    nj = np.argsort(d2, kind="stable")
+    nd2 = d2[nj]
+    include = rng.random(m) < 0.8
+    for base in rng.uniform(-math.pi, math.pi, 20):
+        step = 2 * math.pi / k if full else math.pi / (k - 1)
+        a = base + step * np.arange(k)
+        ux, uy = np.cos(a), np.sin(a)
+        got_t, got_c = np.empty(k), np.empty(k, dtype=np.int64)
+        want_t, want_c = np.empty(k), np.empty(k, dtype=np.int64)
+        args = (cx, cy, cr, nj, nd2, m, 36.0, 0.5, include, True)
+        circles_along(x, y, base, step, full, ux, uy, *args, got_t, got_c)
+        circles_along(x, y, base, 0.0, False, ux, uy, *args, want_t, want_c)
+        assert np.array_equal(got_t, want_t) and np.array_equal(got_c, want_c)
+        assert np.isfinite(got_t).any()

@@ -348,7 +348,7 @@ def test_the_stress_check_watches_every_tick():
     assert r["worst_overlap_every_tick"] < 0.05
 
 
-def test_the_tick_check_measures_what_penetration_does():
+def test_the_tick_check_measures_overlaps_escapes_and_tunnelling():
     from epuck_swarm.backends.continuous import ContinuousBackend
     from epuck_swarm.stress import TickCheck
     from tests.helpers import engine, hand_world, place
@@ -359,7 +359,6 @@ def test_the_tick_check_measures_what_penetration_does():
     place(b, 2, 6.5, 5.4, 0.0)  # 0.35 below the item's square: overlap 0.15 = 0.3 r
     check = TickCheck(b)
     check()
-    assert check.worst == pytest.approx(b.penetration(), abs=1e-9)
     assert check.worst == pytest.approx(0.4, abs=1e-6)
     assert (check.escaped, check.tunnelled, check.ticks) == (0, 0, 1)
     place(b, 2, 6.5, 6.4, 0.0)  # its centre inside the item's square

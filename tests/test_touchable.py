@@ -8,7 +8,7 @@ from epuck_swarm.backends.continuous import ContinuousBackend
 from epuck_swarm.backends.touchable import Touchable
 from epuck_swarm.contract import Action, Kind
 from epuck_swarm.runspec import RunSpec
-from epuck_swarm.stress import TickCheck
+from epuck_swarm.stress import TickCheck, overlap
 from epuck_swarm.trial import Trial
 from tests.helpers import engine, hand_world, place
 
@@ -53,13 +53,13 @@ def test_a_dense_world_builds_few_shapes_and_a_pick_adds_the_ones_it_exposes():
     items = {(x, y): 1 for x in range(20, 26) for y in range(10, 16)}
     b = ContinuousBackend(hand_world(40, items), engine(), 1, seed=1)
     # of the 6 x 6 block only its rim of 20 items can be touched
-    assert len(b._item_shapes) == 20
+    assert len(b.bodies.items) == 20
     place(b, 0, 19.5, 12.5, 0.0)  # facing the block's west face at (20, 12)
     b.sense()
     b.step([Action(heading=0.0, avoid=False, grip=Kind.P)])
     assert b.carried()[0] == Kind.P
-    assert 21 * 40 + 12 in b._item_shapes  # the item behind the picked one is in now
-    assert 20 * 40 + 12 not in b._item_shapes
+    assert 21 * 40 + 12 in b.bodies.items  # the item behind the picked one is in now
+    assert 20 * 40 + 12 not in b.bodies.items
     b.world_counts()  # checks every touchable item has a shape and no shape is stale
 
 
@@ -74,7 +74,7 @@ def test_a_crowd_in_a_dense_world_never_enters_an_item_the_physics_left_out():
     )
     trial = Trial.build(spec, 4)
     b = trial.backend
-    assert len(b._item_shapes) < 0.3 * np.count_nonzero(b.lattice())
+    assert len(b.bodies.items) < 0.3 * np.count_nonzero(b.lattice())
     check = b.after_tick = TickCheck(b)  # overlaps against every item of the lattice
     for _ in range(120):
         trial.step()
@@ -82,4 +82,4 @@ def test_a_crowd_in_a_dense_world_never_enters_an_item_the_physics_left_out():
     assert check.worst < 0.1
     trial.check_items()
     assert sum(b.ledger.delivered.values()) + sum(b.ledger.carried.values()) > 0
-    assert math.isfinite(b.penetration())
+    assert math.isfinite(overlap(b)[0])

@@ -1,15 +1,18 @@
-"""The ray kernels of continuous sensing, compiled with numba: one loop per ray.
+"""The ray and neighbour primitives of continuous sensing, compiled with numba.
 
-Each robot casts a few dozen rays a step (the clearance fan, 8 distance sensors, the camera),
-and each ray is a short walk through a handful of lattice cells or a test against the 16
-nearest bodies. In numpy every walk step was a dozen array operations over all rays still
-alive, whose Python overhead, not their arithmetic, set the cost (``march_lattice`` alone was
-a quarter of a 50-robot tick). Compiled, a ray costs what its cells cost. The arithmetic is
-IEEE double without fast-math (no reassociation, no fused multiply-add), so the results are
-those of the numpy formulas the kernels replaced, to the last bit.
+Every sensor and the flocking attractors ask the same three questions along a ray from a
+robot: where it first meets an item square of the lattice (an Amanatides-Woo walk through
+the cells it crosses, so its cost is its length in cells, never the number of items), where
+it meets the arena's walls, and where it meets one of the robot's nearest bodies (robot
+discs and carried items, as circles). The bodies come from one neighbour index a step
+(:func:`neighbours`): a bucket grid over the arena, each robot's ``K`` nearest circles
+within a reach, nearest first, so a nearer body is found before a farther one and the cost
+per robot stays flat however dense the swarm.
 
-``cache=True`` keeps the compiled code in ``__pycache__``: the first run on a machine compiles
-(a few seconds, once), every later process loads it.
+All lengths are in cells. The arithmetic is IEEE double without fast-math (no
+reassociation, no fused multiply-add), so a kernel gives the same bits in every process.
+``cache=True`` keeps the compiled code in ``__pycache__``: the first run on a machine
+compiles (once), every later process loads it.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from numba import njit
 INF = math.inf
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _slab(o, inv, c, half):  # pragma: no cover
     """Where a ray enters and leaves the slab ``|u - c| <= half`` along one axis.
 
@@ -38,57 +41,139 @@ def _slab(o, inv, c, half):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def march(flat, size, ox, oy, dx, dy, t_max, half, max_iter, out_t, out_cell):  # pragma: no cover
-    """Amanatides-Woo through the lattice for every ray; see ``raycast.march_lattice``.
+def march_one(flat, size, sx, sy, ux, uy, tm, half):  # pragma: no cover
+    """The first item square of half side ``half`` along one ray, within ``tm``.
 
-    ``max_iter`` bounds the cells visited per ray (the caller's bound over all rays).
-    Writes ``out_t`` (inf if no hit) and ``out_cell`` (-1).
+    Args:
+        flat: the lattice, raveled (``x * size + y``); 0 is an empty cell.
+        size: Lambda.
+        sx: ray origin x,
+        sy: and y (cells; inside the arena).
+        ux: unit direction x,
+        uy: and y.
+        tm: ray length (cells).
+        half: half the side of the square each item blocks the ray with.
+
+    Returns:
+        ``(t, cell)``: distance to the hit (inf if none) and its flat cell index (-1).
     """
+    inv_x = 1.0 / ux if ux != 0 else INF
+    inv_y = 1.0 / uy if uy != 0 else INF
+    ix = int(math.floor(sx))
+    iy = int(math.floor(sy))
+    step_x = 1 if ux > 0 else -1
+    step_y = 1 if uy > 0 else -1
+    delta_x = abs(inv_x)
+    delta_y = abs(inv_y)
+    if ux == 0:
+        next_x = INF
+    elif ux > 0:
+        next_x = (ix + 1 - sx) * delta_x
+    else:
+        next_x = (sx - ix) * delta_x
+    if uy == 0:
+        next_y = INF
+    elif uy > 0:
+        next_y = (iy + 1 - sy) * delta_y
+    else:
+        next_y = (sy - iy) * delta_y
+    # A ray of length L crosses at most |ux| L + |uy| L + 2 cell borders.
+    for _ in range(int(math.ceil(math.sqrt(2.0) * tm)) + 3):
+        inside = 0 <= ix < size and 0 <= iy < size
+        if inside and flat[ix * size + iy] != 0:
+            tx_lo, tx_hi = _slab(sx, inv_x, ix + 0.5, half)
+            ty_lo, ty_hi = _slab(sy, inv_y, iy + 0.5, half)
+            t_in = max(tx_lo, ty_lo)
+            t_out = min(tx_hi, ty_hi)
+            if t_in <= t_out and t_out >= 0 and t_in <= tm:
+                return max(t_in, 0.0), ix * size + iy
+        go_x = next_x < next_y
+        t_next = next_x if go_x else next_y
+        if go_x:
+            ix += step_x
+            next_x += delta_x
+        else:
+            iy += step_y
+            next_y += delta_y
+        if not (t_next <= tm and inside):
+            break
+    return INF, -1
+
+
+@njit(cache=True, nogil=True)
+def march(flat, size, ox, oy, dx, dy, t_max, half, out_t, out_cell):  # pragma: no cover
+    """:func:`march_one` for every ray; writes ``out_t`` and ``out_cell``."""
     for r in range(ox.shape[0]):
-        sx, sy, ux, uy, tm = ox[r], oy[r], dx[r], dy[r], t_max[r]
-        inv_x = 1.0 / ux if ux != 0 else INF
-        inv_y = 1.0 / uy if uy != 0 else INF
-        ix = int(math.floor(sx))
-        iy = int(math.floor(sy))
-        step_x = 1 if ux > 0 else -1
-        step_y = 1 if uy > 0 else -1
-        delta_x = abs(inv_x)
-        delta_y = abs(inv_y)
-        if ux == 0:
-            next_x = INF
-        elif ux > 0:
-            next_x = (ix + 1 - sx) * delta_x
-        else:
-            next_x = (sx - ix) * delta_x
-        if uy == 0:
-            next_y = INF
-        elif uy > 0:
-            next_y = (iy + 1 - sy) * delta_y
-        else:
-            next_y = (sy - iy) * delta_y
-        for _ in range(max_iter):
-            inside = 0 <= ix < size and 0 <= iy < size
-            if inside and flat[ix * size + iy] != 0:
-                cx = ix + 0.5
-                cy = iy + 0.5
-                tx_lo, tx_hi = _slab(sx, inv_x, cx, half)
-                ty_lo, ty_hi = _slab(sy, inv_y, cy, half)
-                t_in = max(tx_lo, ty_lo)
-                t_out = min(tx_hi, ty_hi)
-                if t_in <= t_out and t_out >= 0 and t_in <= tm:
-                    out_t[r] = max(t_in, 0.0)
-                    out_cell[r] = ix * size + iy
-                    break
-            go_x = next_x < next_y
-            t_next = next_x if go_x else next_y
-            if go_x:
-                ix += step_x
-                next_x += delta_x
-            else:
-                iy += step_y
-                next_y += delta_y
-            if not (t_next <= tm and inside):
-                break
+        out_t[r], out_cell[r] = march_one(flat, size, ox[r], oy[r], dx[r], dy[r], t_max[r], half)
+
+
+def march_lattice(lattice, ox, oy, dx, dy, t_max, half):
+    """The first item square hit by each ray (:func:`march_one` over arrays).
+
+    Args:
+        lattice: ``(size, size)`` item kinds (0 = empty), indexed ``[x, y]``.
+        ox: ray origins, x (cells).
+        oy: ray origins, y (cells).
+        dx: unit directions, x.
+        dy: unit directions, y.
+        t_max: ray lengths (cells), scalar or per ray.
+        half: half the side of an item square (cells).
+
+    Returns:
+        ``(t, cell)``: distance to the hit (``inf`` if none within ``t_max``) and the flat
+        index ``x * size + y`` of the hit cell (-1 if none).
+    """
+    n = np.shape(ox)[0]
+    out_t = np.full(n, INF)
+    out_cell = np.full(n, -1, dtype=np.int64)
+    f64 = np.float64
+    t_max = np.broadcast_to(np.asarray(t_max, dtype=f64), (n,))
+    march(
+        np.ascontiguousarray(lattice).ravel(),
+        lattice.shape[0],
+        np.ascontiguousarray(ox, f64),
+        np.ascontiguousarray(oy, f64),
+        np.ascontiguousarray(dx, f64),
+        np.ascontiguousarray(dy, f64),
+        np.ascontiguousarray(t_max),
+        float(half),
+        out_t,
+        out_cell,
+    )
+    return out_t, out_cell
+
+
+@njit(cache=True, nogil=True)
+def wall_one(ox, oy, ux, uy, size, inset):  # pragma: no cover
+    """Distance along a ray to the walls ``[inset, size - inset]^2`` (cells, >= 0)."""
+    if ux > 0:
+        tx = (size - inset - ox) / ux
+    elif ux < 0:
+        tx = (inset - ox) / ux
+    else:
+        tx = INF
+    if uy > 0:
+        ty = (size - inset - oy) / uy
+    elif uy < 0:
+        ty = (inset - oy) / uy
+    else:
+        ty = INF
+    return max(min(tx, ty), 0.0)
+
+
+@njit(cache=True, nogil=True)
+def circle_one(fx, fy, rr, ux, uy):  # pragma: no cover
+    """Distance along a ray from the origin to a circle of radius ``rr`` centred at f.
+
+    Returns inf when the ray misses it or the circle lies behind; 0 when the origin is
+    inside it and the centre ahead.
+    """
+    along = fx * ux + fy * uy
+    perp2 = (fx * fx + fy * fy) - along * along
+    r2 = rr**2
+    if perp2 <= r2 and along > 0:
+        return max(along - math.sqrt(max(r2 - perp2, 0.0)), 0.0)
+    return INF
 
 
 @njit(cache=True, nogil=True)
@@ -123,14 +208,83 @@ def circles_first(cx, cy, cr, x, y, j, ok, ux, uy, inflate):  # pragma: no cover
             fx = cx[jc] - x[i]
             fy = cy[jc] - y[i]
             rr = cr[jc] + inflate
-            r2 = rr**2
-            d2 = fx * fx + fy * fy
             for a in range(k):
-                along = fx * ux[i, a] + fy * uy[i, a]
-                perp2 = d2 - along * along
-                if perp2 <= r2 and along > 0:
-                    t = max(along - math.sqrt(max(r2 - perp2, 0.0)), 0.0)
-                    if t < out_t[i, a]:
-                        out_t[i, a] = t
-                        out_a[i, a] = c
+                t = circle_one(fx, fy, rr, ux[i, a], uy[i, a])
+                if t < out_t[i, a]:
+                    out_t[i, a] = t
+                    out_a[i, a] = c
     return out_t, out_a
+
+
+@njit(cache=True, nogil=True)
+def neighbours(cx, cy, owner, n, k, reach, size):  # pragma: no cover
+    """Each robot's ``k`` nearest circles within ``reach`` (centre to centre), not its own.
+
+    One bucket grid over the arena, buckets ``reach`` wide, so a robot looks in the 3 x 3
+    buckets around its own; each candidate is inserted into its robot's list by distance.
+    Equal distances keep the order of the circles' indices.
+
+    Args:
+        cx: ``(m,)`` circle centres x,
+        cy: and y; the first ``n`` circles are the robots' discs (circle i is robot i).
+        owner: ``(m,)`` the robot each circle belongs to.
+        n: number of robots.
+        k: list length.
+        reach: the largest centre distance kept (cells).
+        size: Lambda.
+
+    Returns:
+        ``(j, d2, count)``: ``(n, k)`` circle indices and squared distances, nearest
+        first, and ``(n,)`` how many of each row are real.
+    """
+    m = cx.shape[0]
+    nb = max(int(size / reach) + 1, 1)
+    bucket = np.empty(m, dtype=np.int64)
+    start = np.zeros(nb * nb + 1, dtype=np.int64)
+    for c in range(m):
+        bx = min(max(int(cx[c] / reach), 0), nb - 1)
+        by = min(max(int(cy[c] / reach), 0), nb - 1)
+        bucket[c] = bx * nb + by
+        start[bucket[c] + 1] += 1
+    for b in range(nb * nb):
+        start[b + 1] += start[b]
+    fill = start.copy()
+    order = np.empty(m, dtype=np.int64)
+    for c in range(m):
+        order[fill[bucket[c]]] = c
+        fill[bucket[c]] += 1
+    j = np.zeros((n, k), dtype=np.int64)
+    d2 = np.full((n, k), INF)
+    count = np.zeros(n, dtype=np.int64)
+    r2 = reach * reach
+    for i in range(n):
+        px, py = cx[i], cy[i]
+        bx = min(max(int(px / reach), 0), nb - 1)
+        by = min(max(int(py / reach), 0), nb - 1)
+        for ax in range(max(bx - 1, 0), min(bx + 2, nb)):
+            for ay in range(max(by - 1, 0), min(by + 2, nb)):
+                b = ax * nb + ay
+                for s in range(start[b], start[b + 1]):
+                    c = order[s]
+                    if owner[c] == i:
+                        continue
+                    dx = cx[c] - px
+                    dy = cy[c] - py
+                    dd = dx * dx + dy * dy
+                    if dd > r2:
+                        continue
+                    cnt = count[i]
+                    if cnt == k and (dd > d2[i, k - 1] or (dd == d2[i, k - 1] and c > j[i, k - 1])):
+                        continue
+                    # insertion: shift the farther ones (or equal ones of higher index) back
+                    p = cnt if cnt < k else k - 1
+                    while p > 0 and (d2[i, p - 1] > dd or (d2[i, p - 1] == dd and j[i, p - 1] > c)):
+                        if p < k:
+                            d2[i, p] = d2[i, p - 1]
+                            j[i, p] = j[i, p - 1]
+                        p -= 1
+                    d2[i, p] = dd
+                    j[i, p] = c
+                    if cnt < k:
+                        count[i] = cnt + 1
+    return j, d2, count

@@ -1,25 +1,41 @@
-"""Continuous sensing for all robots at once: clearance fan, distance sensors, camera, gripper.
+"""Continuous sensing for all robots at once: clearance, distance sensors, camera, gripper.
 
-Pure numpy over the robots' true poses, the item lattice and the circles of robots and
-carried items; all lengths in cells. The continuous backend calls it; tests check it against
+A :class:`Scene` is what the sensors look at in one instant: the item lattice, the robots'
+true poses and the circles of every body a ray can hit (robot discs, then carried items),
+with one neighbour index (:func:`.kernels.neighbours`) that every query of the instant
+shares. The sensors are compiled loops over the robots (numba); each robot's rays are
+marched through the lattice, tested against the walls and against its nearest bodies.
+All lengths are in cells. The continuous backend calls :func:`sense` once a step and the
+flocking attractors (``steering.py``) use :func:`disc_clearance`; tests check both against
 analytic geometry.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import Literal, overload
 
 import numpy as np
-from scipy.spatial import cKDTree
+from numba import njit
 
 from ..contract import Kind
 from . import kernels
-from .raycast import march_lattice, walls
+from .kernels import INF, circle_one, march_one, wall_one
 
 #: Lateral offsets of the parallel rays that sweep the robot's disc, as fractions of its
 #: radius: with items of half a cell (the radius) no item can fall between them.
 SWEEP_OFFSETS = (0.0, -0.8, 0.8)
+#: Lateral offsets of the rays that sweep a carried item, as fractions of its half width.
+ITEM_SWEEP = (0.0, -0.9, 0.9)
+#: How many of its nearest bodies a robot's rays are tested against: nearer bodies occlude
+#: farther ones, so the nearest few decide every ray in a crowd, and a fixed count keeps
+#: the cost per robot flat however dense the swarm.
+NEIGHBOURS = 16
+#: Lattice cells around a robot's own that its gripper can possibly reach (a 5 x 5 window).
+GRIP_WINDOW = 2
+
+_NOTHING, _P, _NP, _ROBOT, _WALL = (int(k) for k in Kind)
+_TWO_PI = 2.0 * math.pi
 
 
 @dataclass
@@ -34,6 +50,8 @@ class Scene:
         circles: ``(m, 3)`` x, y, radius of every body a ray can hit other than items and
             walls: the robots first (row i = robot i), then carried items.
         owner: ``(m,)`` the robot each circle belongs to.
+        reach: how far (centre to centre) the neighbour index looks; a query beyond it
+            rebuilds the index.
     """
 
     lattice: np.ndarray
@@ -44,92 +62,685 @@ class Scene:
     radius: float
     circles: np.ndarray
     owner: np.ndarray
-    neighbours: int = 16
-    _knn: dict = field(default_factory=dict, repr=False)
+    reach: float = 0.0
+    neighbours: int = NEIGHBOURS
+    _index: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
-    def near(self, reach: float) -> tuple[np.ndarray, np.ndarray]:
-        """The ``neighbours`` nearest bodies of each robot within ``reach``, not its own.
-
-        Nearer bodies occlude farther ones, so the nearest few decide every ray in a crowd;
-        a fixed count keeps the cost per robot flat however dense the swarm.
-
-        Returns:
-            ``(j, ok)`` each ``(n, neighbours)``: circle indices and which are real.
-        """
-        if reach not in self._knn:
-            n = self.x.shape[0]
-            m = len(self.circles)
-            want = min(self.neighbours + 2, m)  # room for the robot itself and its item
-            if want == 0 or m < 2:
-                self._knn[reach] = (np.zeros((n, 0), dtype=np.int64), np.zeros((n, 0), bool))
-            else:
-                tree = cKDTree(self.circles[:, :2])
-                _, j = tree.query(
-                    np.column_stack([self.x, self.y]), k=want, distance_upper_bound=reach
-                )
-                j = j.reshape(n, want)
-                ok = j < m
-                jj = np.where(ok, j, 0)
-                ok &= self.owner[jj] != np.arange(n)[:, None]
-                # Keep the first `neighbours` real ones per row (query sorts by distance).
-                rank = np.cumsum(ok, axis=1)
-                ok &= rank <= self.neighbours
-                self._knn[reach] = (jj, ok)
-        return self._knn[reach]
+    def __post_init__(self) -> None:
+        self.flat = np.ascontiguousarray(self.lattice).ravel()
+        self.x = np.ascontiguousarray(self.x, dtype=np.float64)
+        self.y = np.ascontiguousarray(self.y, dtype=np.float64)
+        self.theta = np.ascontiguousarray(self.theta, dtype=np.float64)
+        c = np.ascontiguousarray(self.circles, dtype=np.float64).reshape(-1, 3)
+        self.cx, self.cy, self.cr = (np.ascontiguousarray(c[:, k]) for k in range(3))
+        self.owner = np.ascontiguousarray(self.owner, dtype=np.int64)
 
     @property
     def size(self) -> int:
         """Lambda."""
-        return self.lattice.shape[0]
+        return int(self.lattice.shape[0])
+
+    def index(self, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The shared neighbour index, built once for at least ``reach``.
+
+        Returns:
+            ``(j, d2, count)`` of :func:`.kernels.neighbours`.
+        """
+        if self._index is None or reach > self.reach:
+            self.reach = max(reach, self.reach)
+            n = self.x.shape[0]
+            # The index is over circle centres; the robots' own are rows 0..n-1 of it.
+            self._index = kernels.neighbours(
+                self.cx, self.cy, self.owner, n, self.neighbours, self.reach, float(self.size)
+            )
+        return self._index
+
+    def near(self, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """The ``neighbours`` nearest bodies of each robot within ``reach``, not its own.
+
+        Returns:
+            ``(j, ok)`` each ``(n, neighbours)``: circle indices and which are real.
+        """
+        j, d2, _ = self.index(reach)
+        return j, d2 < reach * reach
 
 
-def _circles_first(
-    scene: Scene, j: np.ndarray, ok: np.ndarray, ux: np.ndarray, uy: np.ndarray, inflate: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """The nearest of each robot's neighbour circles along each of its rays.
+# --------------------------------------------------------------------------- compiled core
+@njit(cache=True, nogil=True)
+def wrap(a):  # pragma: no cover
+    """An angle folded into [-pi, pi)."""
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+@njit(cache=True, nogil=True)
+def rotate(angle, cos_rel, sin_rel, ux, uy):  # pragma: no cover
+    """Unit vectors of the rays at ``angle`` + each relative angle (given by cos and sin)."""
+    c = math.cos(angle)
+    s = math.sin(angle)
+    for q in range(cos_rel.shape[0]):
+        ux[q] = c * cos_rel[q] - s * sin_rel[q]
+        uy[q] = s * cos_rel[q] + c * sin_rel[q]
+
+
+@njit(cache=True, nogil=True)
+def circles_along(
+    x,
+    y,
+    base,
+    step,
+    full,
+    ux,
+    uy,
+    cx,
+    cy,
+    cr,
+    nj,
+    nd2,
+    nc,
+    reach2,
+    inflate,
+    include,
+    use_include,
+    out_t,
+    out_c,
+):  # pragma: no cover
+    """The nearest of a robot's neighbour circles along each of its rays.
+
+    The rays leave (x, y) at angles ``base + q * step``, q = 0 .. n-1 (``ux``, ``uy``);
+    ``full`` when they go round the whole circle. A circle of radius R at distance d can
+    meet only the rays within asin(R / d) of its centre's direction, so each circle tests
+    those (and one more on each side, against rounding), not every ray; ``step <= 0``, or
+    an arc wider than half a turn, tests every ray. Circles are grown by ``inflate`` (a
+    disc swept along the ray), only those whose centres lie nearer than ``sqrt(reach2)``
+    count, and with ``use_include`` only those ``include`` marks. On equal distances the
+    nearer circle of the index wins.
+
+    Writes ``out_t`` (distance, inf if none) and ``out_c`` (circle index, -1) per ray.
+    """
+    n = ux.shape[0]
+    for q in range(n):
+        out_t[q] = INF
+        out_c[q] = -1
+    span = (n - 1) * step
+    windowed = step > 0 and (full or span <= math.pi + 1e-9)
+    for c in range(nc):
+        if nd2[c] >= reach2:
+            break
+        jc = nj[c]
+        if use_include and not include[jc]:
+            continue
+        fx = cx[jc] - x
+        fy = cy[jc] - y
+        rr = cr[jc] + inflate
+        d2 = fx * fx + fy * fy
+        lo = 0
+        hi = n - 1
+        if windowed and d2 > rr * rr:
+            alpha = math.asin(rr / math.sqrt(d2))
+            if full:
+                b = (math.atan2(fy, fx) - base) % _TWO_PI
+                lo = int(math.floor((b - alpha) / step)) - 1
+                hi = int(math.ceil((b + alpha) / step)) + 1
+                if hi - lo + 1 >= n:
+                    lo = 0
+                    hi = n - 1
+            else:
+                b = wrap(math.atan2(fy, fx) - base - span / 2.0) + span / 2.0
+                lo = max(int(math.floor((b - alpha) / step)) - 1, 0)
+                hi = min(int(math.ceil((b + alpha) / step)) + 1, n - 1)
+        for kk in range(lo, hi + 1):
+            q = kk % n
+            t = circle_one(fx, fy, rr, ux[q], uy[q])
+            if t < out_t[q]:
+                out_t[q] = t
+                out_c[q] = jc
+
+
+@njit(cache=True, nogil=True)
+def nearest(flat, t_item, cell, t_wall, t_circ, circ, tmax):  # pragma: no cover
+    """What a thin ray meets first, from its item, wall and body distances.
+
+    On equal distances an item wins over a body, and a body over a wall.
 
     Returns:
-        ``(t, arg)`` each ``(n, k)``: distance along the ray (inf if it hits none) and the
-        column of ``j`` that it hits.
+        ``(t, kind, cell, circle)``: distance (inf if nothing within ``tmax``), Kind value,
+        flat lattice cell (-1) and circle index (-1).
     """
-    c = scene.circles
-    return kernels.circles_first(
-        np.ascontiguousarray(c[:, 0]),
-        np.ascontiguousarray(c[:, 1]),
-        np.ascontiguousarray(c[:, 2]),
-        np.ascontiguousarray(scene.x, np.float64),
-        np.ascontiguousarray(scene.y, np.float64),
-        np.ascontiguousarray(j, np.int64),
-        np.ascontiguousarray(ok),
-        np.ascontiguousarray(ux),
-        np.ascontiguousarray(uy),
-        float(inflate),
+    if t_wall > tmax:
+        t_wall = INF
+    if t_circ > tmax:
+        t_circ = INF
+    t = min(t_item, t_wall, t_circ)
+    if t == INF:
+        return INF, _NOTHING, -1, -1
+    if t == t_item:
+        return t, int(flat[cell]), cell, -1
+    if t == t_circ:
+        return t, _ROBOT, -1, circ
+    return t, _WALL, -1, -1
+
+
+@njit(cache=True, nogil=True)
+def static_clearance(flat, size, half, x, y, r, ux, uy, depth):  # pragma: no cover
+    """How far a robot's disc can travel along a direction before it meets an item or a wall.
+
+    Three parallel rays sweep the disc through the lattice; the walls are met by its edge.
+    Returns a distance in [0, depth] (cells).
+    """
+    static = INF
+    for k in range(3):
+        o = SWEEP_OFFSETS[k] * r
+        surface = math.sqrt(r * r - o * o)
+        t, _ = march_one(flat, size, x - o * uy, y + o * ux, ux, uy, depth + surface, half)
+        static = min(static, t - surface)
+    static = min(static, depth)
+    static = min(static, wall_one(x, y, ux, uy, size, r))
+    return min(max(static, 0.0), depth)
+
+
+@njit(cache=True, nogil=True)
+def item_static(flat, size, half, x, y, ux, uy, depth, front, hw):  # pragma: no cover
+    """How far a carried item can travel along a direction before it meets an item or a wall.
+
+    A loaded robot that drives along a direction ahead of it pushes its carried item
+    first. The item is taken as lying across the direction of travel, its front ``front``
+    from the robot's centre and ``hw`` to each side (it sits inside the disc's corridor, so
+    the disc's rays see everything beside it); against walls its leading edge is a disc of
+    radius ``hw`` centred that far behind its front. Against bodies, see
+    :func:`item_lead`. Not yet capped at [0, depth].
+    """
+    best = INF
+    for k in range(3):
+        o = ITEM_SWEEP[k] * hw
+        t, _ = march_one(flat, size, x - o * uy, y + o * ux, ux, uy, depth + front, half)
+        best = min(best, t)
+    best -= front
+    return min(best, wall_one(x, y, ux, uy, size, hw) - item_lead(front, hw))
+
+
+@njit(cache=True, nogil=True)
+def item_lead(front, hw):  # pragma: no cover
+    """How far behind a carried item's front its leading edge's disc is centred (cells)."""
+    return front - hw
+
+
+@njit(cache=True, nogil=True)
+def turn_clear(flat, size, half, x, y, radius):  # pragma: no cover
+    """Whether a robot can turn on the spot: no item or wall within ``radius``.
+
+    Other robots do not count: a turning robot only nudges a neighbour, which gives way.
+    """
+    if x < radius or y < radius or x > size - radius or y > size - radius:
+        return False
+    w = int(math.ceil(radius + half))
+    fx = int(math.floor(x))
+    fy = int(math.floor(y))
+    for ax in range(fx - w, fx + w + 1):
+        for ay in range(fy - w, fy + w + 1):
+            if ax < 0 or ax >= size or ay < 0 or ay >= size or flat[ax * size + ay] == 0:
+                continue
+            gx = max(abs(ax + 0.5 - x) - half, 0.0)
+            gy = max(abs(ay + 0.5 - y) - half, 0.0)
+            if math.hypot(gx, gy) < radius:
+                return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def grip_cell(flat, size, x, y, th, kind, reach, half_angle):  # pragma: no cover
+    """The nearest item of ``kind`` the gripper could take now, or -1.
+
+    Within the cone of ``half_angle`` around the heading and with its centre within
+    ``reach`` (body radius plus gripper reach) of the robot's centre; on equal distances
+    the first cell of the window in x-major order.
+    """
+    best = -1
+    best_d = INF
+    fx = int(math.floor(x))
+    fy = int(math.floor(y))
+    for ax in range(fx - GRIP_WINDOW, fx + GRIP_WINDOW + 1):
+        for ay in range(fy - GRIP_WINDOW, fy + GRIP_WINDOW + 1):
+            if ax < 0 or ax >= size or ay < 0 or ay >= size:
+                continue
+            k = flat[ax * size + ay]
+            if k == 0 or (kind != 0 and k != kind):
+                continue
+            dx = ax + 0.5 - x
+            dy = ay + 0.5 - y
+            d = math.hypot(dx, dy)
+            if d <= reach and abs(wrap(math.atan2(dy, dx) - th)) <= half_angle and d < best_d:
+                best = ax * size + ay
+                best_d = d
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _sense(
+    flat,
+    size,
+    half,
+    occ_half,
+    x,
+    y,
+    th,
+    radius,
+    cx,
+    cy,
+    cr,
+    nj,
+    nd2,
+    nc,
+    prox_c,
+    prox_s,
+    prox_step,
+    prox_full,
+    prox_range,
+    cam_c,
+    cam_s,
+    cam_step,
+    cam_full,
+    cam_range,
+    grip_reach,
+    grip_half_angle,
+    sinks,
+    sink_reach,
+    prox_k,
+    prox_kind,
+    cam_kind,
+    cam_bear,
+    cam_dist,
+    cam_n,
+    grip,
+    beacon,
+):  # pragma: no cover
+    n = x.shape[0]
+    prox_t = prox_range + radius
+    prox_reach2 = (prox_t + radius) ** 2
+    cam_t = cam_range + half * math.sqrt(2.0)
+    cam_reach2 = (cam_t + radius) ** 2
+    n_prox = prox_c.shape[0]
+    n_rays = cam_c.shape[0]
+    none = np.ones(0, dtype=np.bool_)
+    pux = np.empty(n_prox)
+    puy = np.empty(n_prox)
+    pt = np.empty(n_prox)
+    pc = np.empty(n_prox, dtype=np.int64)
+    ux = np.empty(n_rays)
+    uy = np.empty(n_rays)
+    ct = np.empty(n_rays)
+    cc = np.empty(n_rays, dtype=np.int64)
+    keys = np.empty(n_rays, dtype=np.int64)
+    dist = np.empty(n_rays)
+    bear = np.empty(n_rays)
+    kinds = np.empty(n_rays, dtype=np.int64)
+    n_cells = size * size
+    p_base = math.atan2(prox_s[0], prox_c[0]) if n_prox else 0.0
+    c_base = math.atan2(cam_s[0], cam_c[0]) if n_rays else 0.0
+    for i in range(n):
+        xi, yi, ti = x[i], y[i], th[i]
+        row_j, row_d, row_c = nj[i], nd2[i], nc[i]
+        # the distance sensors, from the body's surface
+        rotate(ti, prox_c, prox_s, pux, puy)
+        circles_along(
+            xi,
+            yi,
+            ti + p_base,
+            prox_step,
+            prox_full,
+            pux,
+            puy,
+            cx,
+            cy,
+            cr,
+            row_j,
+            row_d,
+            row_c,
+            prox_reach2,
+            0.0,
+            none,
+            False,
+            pt,
+            pc,
+        )
+        for s in range(n_prox):
+            t_item, cell = march_one(flat, size, xi, yi, pux[s], puy[s], prox_t, half)
+            t_wall = wall_one(xi, yi, pux[s], puy[s], size, 0.0)
+            t, kind, _, _ = nearest(flat, t_item, cell, t_wall, pt[s], pc[s], prox_t)
+            if t == INF:
+                prox_k[i, s] = 0.0
+                prox_kind[i, s] = _NOTHING
+            else:
+                prox_k[i, s] = min(max(1.0 - (t - radius) / prox_range, 0.0), 1.0)
+                prox_kind[i, s] = kind
+        # the camera: every object some ray meets first, once
+        rotate(ti, cam_c, cam_s, ux, uy)
+        circles_along(
+            xi,
+            yi,
+            ti + c_base,
+            cam_step,
+            cam_full,
+            ux,
+            uy,
+            cx,
+            cy,
+            cr,
+            row_j,
+            row_d,
+            row_c,
+            cam_reach2,
+            0.0,
+            none,
+            False,
+            ct,
+            cc,
+        )
+        nk = 0
+        for s in range(n_rays):
+            t_item, cell = march_one(flat, size, xi, yi, ux[s], uy[s], cam_t, occ_half)
+            t_wall = wall_one(xi, yi, ux[s], uy[s], size, 0.0)
+            t, kind, cell, circ = nearest(flat, t_item, cell, t_wall, ct[s], cc[s], cam_t)
+            if kind == _P or kind == _NP:
+                key = cell
+            elif kind == _ROBOT:
+                key = n_cells + circ
+            else:
+                continue
+            seen = False
+            for q in range(nk):
+                if keys[q] == key:
+                    seen = True
+                    break
+            if not seen:
+                keys[nk] = key
+                nk += 1
+        keys[:nk].sort()  # items by cell, then bodies by circle, as ties are resolved
+        m = 0
+        for q in range(nk):
+            key = keys[q]
+            if key < n_cells:
+                ox = key // size + 0.5
+                oy = key % size + 0.5
+                kind = int(flat[key])
+            else:
+                ox = cx[key - n_cells]
+                oy = cy[key - n_cells]
+                kind = _ROBOT
+            dx = ox - xi
+            dy = oy - yi
+            d = math.hypot(dx, dy)
+            if d > cam_range:
+                continue
+            # stable insertion by distance: nearest first, ties in key order
+            p = m
+            while p > 0 and dist[p - 1] > d:
+                dist[p] = dist[p - 1]
+                bear[p] = bear[p - 1]
+                kinds[p] = kinds[p - 1]
+                p -= 1
+            dist[p] = d
+            bear[p] = wrap(math.atan2(dy, dx) - ti)
+            kinds[p] = kind
+            m += 1
+        cam_n[i] = m
+        for q in range(m):
+            cam_kind[i, q] = kinds[q]
+            cam_bear[i, q] = bear[q]
+            cam_dist[i, q] = dist[q]
+        # the gripper: which kinds it could take now
+        reach = radius + grip_reach
+        grip[i, 0] = grip_cell(flat, size, xi, yi, ti, _P, reach, grip_half_angle) >= 0
+        grip[i, 1] = grip_cell(flat, size, xi, yi, ti, _NP, reach, grip_half_angle) >= 0
+        # the sink beacons: bearing and distance to the centre, and whether in reach
+        for s in range(sinks.shape[0]):
+            x0, y0, x1, y1 = sinks[s, 0], sinks[s, 1], sinks[s, 2], sinks[s, 3]
+            dx = (x0 + x1) / 2.0 - xi
+            dy = (y0 + y1) / 2.0 - yi
+            beacon[i, s, 0] = wrap(math.atan2(dy, dx) - ti)
+            beacon[i, s, 1] = math.hypot(dx, dy)
+            gx = max(max(x0 - xi, 0.0), xi - x1)
+            gy = max(max(y0 - yi, 0.0), yi - y1)
+            beacon[i, s, 2] = 1.0 if math.hypot(gx, gy) <= sink_reach else 0.0
+
+
+# ------------------------------------------------------------------------------ the sensors
+@dataclass
+class Readings:
+    """Every robot's raw sensor readings of one instant, as arrays.
+
+    The backend builds the Perceptions from them.
+
+    Attributes:
+        proximity: ``(n, 8)`` k_j in [0, 1].
+        proximity_kinds: ``(n, 8)`` Kind values of what each distance sensor sees.
+        camera_kind: ``(n, d)`` Kind values of the camera's detections, nearest first,
+        camera_bearing: their bearings (rad),
+        camera_distance: and distances (cells),
+        camera_count: ``(n,)`` and how many of each row are real.
+        grip: ``(n, 2)`` whether the gripper could take a P item, an NP item.
+        beacons: ``(n, sinks, 3)`` bearing, distance and at-sink (0 or 1) per sink.
+    """
+
+    proximity: np.ndarray
+    proximity_kinds: np.ndarray
+    camera_kind: np.ndarray
+    camera_bearing: np.ndarray
+    camera_distance: np.ndarray
+    camera_count: np.ndarray
+    grip: np.ndarray
+    beacons: np.ndarray
+
+
+def camera_bearings(n_rays: int, fov: float) -> np.ndarray:
+    """The camera's ray bearings: every fov / n_rays round the circle, or across a cone."""
+    if fov >= 2 * np.pi - 1e-9:
+        return np.arange(n_rays) * (2 * np.pi / n_rays)
+    return np.linspace(-fov / 2, fov / 2, n_rays)
+
+
+def index_reach(
+    sensor_range: float,
+    camera_range: float,
+    depth: float,
+    radius: float,
+    half: float,
+    carry_front: float,
+) -> float:
+    """The farthest any query of a step looks for bodies (centre to centre, cells).
+
+    Distance sensors reach range + 2 radii, the camera its range + an item's half
+    diagonal + a radius, the disc's clearance depth + 3 radii and a carried item's
+    depth + 2 radii + its front: one index at the largest serves them all.
+    """
+    return max(
+        sensor_range + 2 * radius,
+        camera_range + half * math.sqrt(2.0) + radius,
+        depth + 3 * radius,
+        depth + 2 * radius + carry_front,
     )
 
 
-@overload
-def clearance(
+@dataclass(frozen=True)
+class Rays:
+    """A fan of rays at fixed angles relative to a robot's heading (or any base direction).
+
+    Attributes:
+        cos: ``(k,)`` cosines of the relative angles,
+        sin: and sines.
+        step: their spacing when it is uniform (rad), else 0 (then every body is tested
+            against every ray).
+        full: whether they go round the whole circle.
+    """
+
+    cos: np.ndarray
+    sin: np.ndarray
+    step: float
+    full: bool
+
+    @classmethod
+    def at(cls, rel: np.ndarray) -> Rays:
+        """The rays at relative angles ``rel`` (rad, increasing)."""
+        rel = np.asarray(rel, dtype=np.float64)
+        step, full = 0.0, False
+        if rel.size >= 2:
+            gaps = np.diff(rel)
+            if np.allclose(gaps, gaps[0], rtol=0, atol=1e-12) and gaps[0] > 0:
+                step = float(gaps[0])
+                full = abs(step * rel.size - 2 * math.pi) < 1e-9
+        return cls(np.cos(rel), np.sin(rel), step, full)
+
+
+def sense(
     scene: Scene,
-    angles: np.ndarray,
-    depth: float,
-    bodies: Literal[True] = ...,
-    include: np.ndarray | None = None,
-) -> np.ndarray: ...
-@overload
-def clearance(
-    scene: Scene,
-    angles: np.ndarray,
-    depth: float,
-    bodies: Literal[False],
-    include: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]: ...
+    proximity: Rays,
+    sensor_range: float,
+    camera: Rays,
+    camera_range: float,
+    occluder_half: float,
+    grip_reach: float,
+    grip_half_angle: float,
+    sinks: np.ndarray,
+    sink_reach: float,
+) -> Readings:
+    """Every sensor of every robot in one compiled pass.
+
+    Args:
+        scene: what the sensors look at.
+        proximity: the distance sensors' rays (relative to the heading).
+        sensor_range: distance-sensor range from the body's surface (cells).
+        camera: the camera's rays (:func:`camera_bearings`).
+        camera_range: centre to centre (cells).
+        occluder_half: half the side of the square an item hides what lies behind it with.
+        grip_reach: how far the gripper reaches beyond the body's surface (cells).
+        grip_half_angle: the gripper cone's half width (rad).
+        sinks: ``(s, 4)`` each sink's x0, y0, x1, y1 (cells).
+        sink_reach: distance from a sink's rectangle within which a robot is at it.
+    """
+    n = scene.x.shape[0]
+    k = proximity.cos.shape[0]
+    d = camera.cos.shape[0]
+    j, d2, count = scene.index(
+        max(
+            sensor_range + 2 * scene.radius,
+            camera_range + scene.half * math.sqrt(2.0) + scene.radius,
+        )
+    )
+    r = Readings(
+        np.zeros((n, k)),
+        np.zeros((n, k), dtype=np.int64),
+        np.zeros((n, d), dtype=np.int64),
+        np.zeros((n, d)),
+        np.zeros((n, d)),
+        np.zeros(n, dtype=np.int64),
+        np.zeros((n, 2), dtype=np.bool_),
+        np.zeros((n, sinks.shape[0], 3)),
+    )
+    _sense(
+        scene.flat,
+        scene.size,
+        scene.half,
+        float(occluder_half),
+        scene.x,
+        scene.y,
+        scene.theta,
+        scene.radius,
+        scene.cx,
+        scene.cy,
+        scene.cr,
+        j,
+        d2,
+        count,
+        proximity.cos,
+        proximity.sin,
+        proximity.step,
+        proximity.full,
+        float(sensor_range),
+        camera.cos,
+        camera.sin,
+        camera.step,
+        camera.full,
+        float(camera_range),
+        float(grip_reach),
+        float(grip_half_angle),
+        np.ascontiguousarray(sinks, np.float64),
+        float(sink_reach),
+        r.proximity,
+        r.proximity_kinds,
+        r.camera_kind,
+        r.camera_bearing,
+        r.camera_distance,
+        r.camera_count,
+        r.grip,
+        r.beacons,
+    )
+    return r
+
+
+# -------------------------------------------------------- array views, for tests and tools
+@njit(cache=True, nogil=True)
+def _clearance(
+    flat,
+    size,
+    half,
+    x,
+    y,
+    r,
+    angles,
+    depth,
+    cx,
+    cy,
+    cr,
+    nj,
+    nd2,
+    nc,
+    reach2,
+    include,
+    use_include,
+    static,
+    bodies,
+):  # pragma: no cover
+    k = angles.shape[1]
+    ux = np.empty(k)
+    uy = np.empty(k)
+    t = np.empty(k)
+    c = np.empty(k, dtype=np.int64)
+    for i in range(angles.shape[0]):
+        for q in range(k):
+            ux[q] = math.cos(angles[i, q])
+            uy[q] = math.sin(angles[i, q])
+            static[i, q] = static_clearance(flat, size, half, x[i], y[i], r, ux[q], uy[q], depth)
+        circles_along(
+            x[i],
+            y[i],
+            0.0,
+            0.0,
+            False,
+            ux,
+            uy,
+            cx,
+            cy,
+            cr,
+            nj[i],
+            nd2[i],
+            nc[i],
+            reach2,
+            r,
+            include,
+            use_include,
+            t,
+            c,
+        )
+        for q in range(k):
+            bodies[i, q] = min(max(t[q], 0.0), depth)
+
+
 def clearance(
     scene: Scene,
     angles: np.ndarray,
     depth: float,
     bodies: bool = True,
     include: np.ndarray | None = None,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+):
     """How far each robot's disc can travel along each direction before touching (cells).
 
     Args:
@@ -137,185 +748,81 @@ def clearance(
         angles: ``(n, k)`` world directions.
         depth: eta; results are capped there.
         bodies: True: one array, the travel before the disc touches anything. False: the
-            pair ``(static, bodies)``, the travel before it touches an item or a wall and
-            before it touches another robot or a carried item, kept apart because robots
-            move out of the way and items do not.
+            pair ``(static, bodies)``: before it touches an item or a wall, and before it
+            touches another robot or a carried item, kept apart because robots move out of
+            the way and items do not.
         include: ``(m,)`` which circles of the scene count as obstacles (default all).
-
-    Returns:
-        ``(n, k)`` travel distances in [0, depth] (or two such arrays).
     """
-    n, k = angles.shape
-    r = scene.radius
-    ux, uy = np.cos(angles), np.sin(angles)
-    px, py = scene.x[:, None], scene.y[:, None]
-    offs = np.array(SWEEP_OFFSETS) * r
-    surface = np.sqrt(r * r - offs * offs)  # where the body's edge is along each parallel ray
-    ox = (px[None] - offs[:, None, None] * uy[None]).ravel()
-    oy = (py[None] + offs[:, None, None] * ux[None]).ravel()
-    reps = len(offs)
-    t_max = np.repeat(depth + surface, n * k)
-    t, _ = march_lattice(
-        scene.lattice,
-        ox,
-        oy,
-        np.tile(ux.ravel(), reps),
-        np.tile(uy.ravel(), reps),
-        t_max,
+    angles = np.ascontiguousarray(angles, dtype=np.float64)
+    reach = depth + 3 * scene.radius
+    j, d2, count = scene.index(reach)
+    static, others = np.zeros(angles.shape), np.zeros(angles.shape)
+    use = include is not None
+    inc = np.ascontiguousarray(include if use else np.ones(0, dtype=np.bool_), dtype=np.bool_)
+    _clearance(
+        scene.flat,
+        scene.size,
         scene.half,
-    )
-    static = (t.reshape(reps, n, k) - surface[:, None, None]).min(axis=0)
-    static = np.minimum(static, float(depth))
-    static = np.minimum(
+        scene.x,
+        scene.y,
+        scene.radius,
+        angles,
+        float(depth),
+        scene.cx,
+        scene.cy,
+        scene.cr,
+        j,
+        d2,
+        count,
+        reach * reach,
+        inc,
+        use,
         static,
-        walls(
-            np.broadcast_to(px, (n, k)), np.broadcast_to(py, (n, k)), ux, uy, scene.size, inset=r
-        ),
+        others,
     )
-    static = np.clip(static, 0.0, depth)
-    others = np.full((n, k), float(depth))
-    j, ok = scene.near(depth + 2 * r + scene.radius)
-    if include is not None:
-        ok = ok & include[j]
-    if j.shape[1] and ok.any():
-        others = np.clip(_circles_first(scene, j, ok, ux, uy, r)[0], 0.0, depth)
-    if not bodies:
-        return static, others
-    return np.minimum(static, others)
+    return np.minimum(static, others) if bodies else (static, others)
 
 
-def _first_hits(scene: Scene, angles: np.ndarray, t_max: float, half: float | None = None):
-    """Nearest hit along thin rays from robot centres: distance, kind, and what was hit.
-
-    ``half``: half the side of the square each item blocks the ray with (default: the
-    item's own, ``scene.half``).
-
-    Returns:
-        ``(t, kind, cell, circle)`` each ``(n, k)``: distance (inf if none), Kind value,
-        lattice cell index (-1) and circle index (-1).
-    """
-    n, k = angles.shape
-    ux, uy = np.cos(angles), np.sin(angles)
-    px = np.repeat(scene.x, k)
-    py = np.repeat(scene.y, k)
-    t_item, cell = march_lattice(
-        scene.lattice, px, py, ux.ravel(), uy.ravel(), t_max, scene.half if half is None else half
-    )
-    t_item = t_item.reshape(n, k)
-    cell = cell.reshape(n, k)
-    t_wall = walls(px, py, ux.ravel(), uy.ravel(), scene.size).reshape(n, k)
-    t_wall = np.where(t_wall <= t_max, t_wall, np.inf)
-    t_circ = np.full((n, k), np.inf)
-    circ = np.full((n, k), -1, dtype=np.int64)
-    j, ok = scene.near(t_max + scene.radius)
-    if j.shape[1]:
-        t_circ, nearest = _circles_first(scene, j, ok, ux, uy, 0.0)  # (n, k)
-        t_circ = np.where(t_circ <= t_max, t_circ, np.inf)
-        circ = np.where(np.isfinite(t_circ), np.take_along_axis(j, nearest, axis=1), -1)
-    flat_kinds = scene.lattice.ravel()
-    item_kind = np.where(cell >= 0, flat_kinds[np.maximum(cell, 0)], 0)
-    t = np.minimum(np.minimum(t_item, t_wall), t_circ)
-    kind = np.full((n, k), int(Kind.NOTHING), dtype=np.int64)
-    kind = np.where(np.isfinite(t) & (t == t_wall), int(Kind.WALL), kind)
-    kind = np.where(np.isfinite(t) & (t == t_circ), int(Kind.ROBOT), kind)
-    kind = np.where(np.isfinite(t) & (t == t_item), item_kind, kind)
-    cell = np.where((kind == int(Kind.P)) | (kind == int(Kind.NP)), cell, -1)
-    circ = np.where(kind == int(Kind.ROBOT), circ, -1)
-    return t, kind, cell, circ
-
-
-def proximity(scene: Scene, bearings: np.ndarray, sensor_range: float):
-    """The 8 distance sensors: k_j in [0, 1] and what each sees.
-
-    Rays start at the body surface; k = 1 touching, falling linearly to 0 at the range.
-
-    Returns:
-        ``(k, kind)`` each ``(n, len(bearings))``.
-    """
-    angles = scene.theta[:, None] + bearings[None, :]
-    t, kind, _, _ = _first_hits(scene, angles, sensor_range + scene.radius)
-    s = t - scene.radius
-    k = np.where(np.isfinite(t), np.clip(1.0 - s / sensor_range, 0.0, 1.0), 0.0)
-    kind = np.where(np.isfinite(t), kind, int(Kind.NOTHING))
-    return k, kind
-
-
-def camera(
-    scene: Scene, n_rays: int, fov: float, camera_range: float, occluder_half: float | None = None
-):
-    """Unoccluded objects within range of each robot's camera.
-
-    A ray is cast every fov / n_rays; an object is seen if some ray's first hit is on it
-    and its centre is within range. ``occluder_half``: half the side of the square an item
-    hides what lies behind it with (default its own half side; 0.5 is its whole cell).
-
-    Returns:
-        A list per robot of ``(kind, bearing, distance)`` tuples, nearest first.
-    """
-    n = scene.x.shape[0]
-    if fov >= 2 * np.pi - 1e-9:
-        rel = np.arange(n_rays) * (2 * np.pi / n_rays)
-    else:
-        rel = np.linspace(-fov / 2, fov / 2, n_rays)
-    angles = scene.theta[:, None] + rel[None, :]
-    reach = camera_range + scene.half * np.sqrt(2.0)
-    _, kind, cell, circ = _first_hits(scene, angles, reach, occluder_half)
-    size = scene.size
-    out: list[list[tuple[int, float, float]]] = [[] for _ in range(n)]
-    robot_idx = np.repeat(np.arange(n), n_rays)
-    for ids, is_item in ((cell.ravel(), True), (circ.ravel(), False)):
-        hit = ids >= 0
-        if not hit.any():
-            continue
-        span = int(ids.max()) + 1
-        key = np.unique(robot_idx[hit] * span + ids[hit])  # one int per (robot, object)
-        rob, obj = key // span, key % span
-        if is_item:
-            ox, oy = obj // size + 0.5, obj % size + 0.5
-            kinds = scene.lattice.ravel()[obj]
-        else:
-            ox, oy = scene.circles[obj, 0], scene.circles[obj, 1]
-            kinds = np.full(obj.size, int(Kind.ROBOT))
-        dx, dy = ox - scene.x[rob], oy - scene.y[rob]
-        dist = np.hypot(dx, dy)
-        bearing = (np.arctan2(dy, dx) - scene.theta[rob] + np.pi) % (2 * np.pi) - np.pi
-        ok = dist <= camera_range
-        for r, kd, b, d in zip(
-            rob[ok].tolist(),
-            kinds[ok].tolist(),
-            bearing[ok].tolist(),
-            dist[ok].tolist(),
-            strict=True,
-        ):
-            out[r].append((kd, b, d))
-    for lst in out:
-        lst.sort(key=lambda e: e[2])
-    return out
-
-
-#: Offsets of the lattice cells around a robot that the gripper can possibly reach.
-_GRIP_WINDOW = np.array([(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3)])
-
-
-def grippable(scene: Scene, reach: float, half_angle: float):
-    """Items the gripper could take: centre within ``radius + reach``, within the cone.
-
-    Returns:
-        ``(cells, kinds, dist)`` each ``(n, 25)``: flat cell index (-1 where nothing
-        grippable), Kind value (0) and centre distance (inf).
-    """
-    size = scene.size
-    cx = np.floor(scene.x).astype(np.int64)[:, None] + _GRIP_WINDOW[None, :, 0]
-    cy = np.floor(scene.y).astype(np.int64)[:, None] + _GRIP_WINDOW[None, :, 1]
-    inside = (cx >= 0) & (cx < size) & (cy >= 0) & (cy < size)
-    cell = np.where(inside, cx * size + cy, 0)
-    kinds = np.where(inside, scene.lattice.ravel()[cell], 0)
-    dx = cx + 0.5 - scene.x[:, None]
-    dy = cy + 0.5 - scene.y[:, None]
-    dist = np.hypot(dx, dy)
-    bearing = (np.arctan2(dy, dx) - scene.theta[:, None] + np.pi) % (2 * np.pi) - np.pi
-    ok = (kinds > 0) & (dist <= scene.radius + reach) & (np.abs(bearing) <= half_angle)
-    return np.where(ok, cell, -1), np.where(ok, kinds, 0), np.where(ok, dist, np.inf)
+@njit(cache=True, nogil=True)
+def _front(
+    flat, size, half, x, y, rows, angles, depth, front, hw, cx, cy, cr, nj, nd2, nc, reach2, out
+):  # pragma: no cover
+    k = angles.shape[1]
+    ux = np.empty(k)
+    uy = np.empty(k)
+    t = np.empty(k)
+    c = np.empty(k, dtype=np.int64)
+    none = np.ones(0, dtype=np.bool_)
+    for a in range(rows.shape[0]):
+        i = rows[a]
+        for q in range(k):
+            ux[q] = math.cos(angles[a, q])
+            uy[q] = math.sin(angles[a, q])
+        circles_along(
+            x[i],
+            y[i],
+            0.0,
+            0.0,
+            False,
+            ux,
+            uy,
+            cx,
+            cy,
+            cr,
+            nj[i],
+            nd2[i],
+            nc[i],
+            reach2,
+            hw,
+            none,
+            False,
+            t,
+            c,
+        )
+        for q in range(k):
+            best = item_static(flat, size, half, x[i], y[i], ux[q], uy[q], depth, front, hw)
+            best = min(best, t[q] - item_lead(front, hw))
+            out[a, q] = min(max(best, 0.0), depth)
 
 
 def front_clearance(
@@ -326,98 +833,61 @@ def front_clearance(
     front: float,
     half_width: float,
 ) -> np.ndarray:
-    """How far a carried item can travel along each direction before it touches (cells).
+    """How far each of ``rows``' carried items can travel along each direction (cells).
 
-    A loaded robot that drives along a direction ahead of it pushes its carried item first,
-    so its clearance is the smaller of its disc's (:func:`clearance`) and the item's. The
-    item is taken as lying across the direction of travel, its front ``front`` from the
-    robot's centre and ``half_width`` to each side (it sits inside the disc's corridor, so
-    the disc's rays see everything beside it).
-
-    Args:
-        scene: the bodies and items.
-        rows: ``(m,)`` the loaded robots.
-        angles: ``(m, k)`` world directions for those robots.
-        depth: eta; results are capped there.
-        front: distance from the robot's centre to the item's front face (cells).
-        half_width: half the carried item's width (cells).
-
-    Returns:
-        ``(m, k)`` travel distances in [0, depth].
+    See :func:`item_static`; ``angles`` is ``(len(rows), k)``; bodies count too.
     """
-    m, k = angles.shape
-    if m == 0:
-        return np.zeros((0, k))
-    ux, uy = np.cos(angles), np.sin(angles)
-    px, py = scene.x[rows][:, None], scene.y[rows][:, None]
-    offs = np.array([0.0, -0.9 * half_width, 0.9 * half_width])
-    ox = (px[None] - offs[:, None, None] * uy[None]).ravel()
-    oy = (py[None] + offs[:, None, None] * ux[None]).ravel()
-    reps = len(offs)
-    t, _ = march_lattice(
-        scene.lattice,
-        ox,
-        oy,
-        np.tile(ux.ravel(), reps),
-        np.tile(uy.ravel(), reps),
-        depth + front,
+    reach = depth + 2 * scene.radius + front
+    j, d2, count = scene.index(reach)
+    angles = np.ascontiguousarray(np.reshape(angles, (np.size(rows), -1)), dtype=np.float64)
+    out = np.zeros(angles.shape)
+    _front(
+        scene.flat,
+        scene.size,
         scene.half,
+        scene.x,
+        scene.y,
+        np.ascontiguousarray(rows, dtype=np.int64),
+        angles,
+        float(depth),
+        float(front),
+        float(half_width),
+        scene.cx,
+        scene.cy,
+        scene.cr,
+        j,
+        d2,
+        count,
+        reach * reach,
+        out,
     )
-    best = t.reshape(reps, m, k).min(axis=0) - front
-    # The item's leading edge as a disc of radius half_width, centred that far behind it.
-    lead = front - half_width
-    best = np.minimum(
-        best,
-        walls(
-            np.broadcast_to(px, (m, k)),
-            np.broadcast_to(py, (m, k)),
-            ux,
-            uy,
-            scene.size,
-            inset=half_width,
-        )
-        - lead,
-    )
-    j, ok = scene.near(depth + 2 * scene.radius + front)
-    if j.shape[1]:
-        sub = Scene(
-            scene.lattice,
-            scene.half,
-            scene.x[rows],
-            scene.y[rows],
-            scene.theta[rows],
-            scene.radius,
-            scene.circles,
-            scene.owner,
-        )
-        tc, _ = _circles_first(sub, j[rows], ok[rows], ux, uy, half_width)
-        best = np.minimum(best, tc - lead)
-    return np.clip(best, 0.0, depth)
+    return out
 
 
 def rotation_clear(scene: Scene, rows: np.ndarray, radius: float) -> np.ndarray:
-    """Whether each robot of ``rows`` can turn on the spot: nothing within ``radius``.
+    """Whether each robot of ``rows`` can turn on the spot (:func:`turn_clear`)."""
+    return np.array(
+        [
+            turn_clear(scene.flat, scene.size, scene.half, scene.x[i], scene.y[i], float(radius))
+            for i in np.asarray(rows).tolist()
+        ],
+        dtype=bool,
+    )
 
-    ``radius`` is the farthest point of the robot and its load from its centre (for a
-    loaded e-puck the outer corners of the carried item). Items and walls count; other
-    robots do not: a turning robot only nudges a neighbour, which gives way.
 
-    Returns:
-        ``(m,)`` bool.
-    """
-    m = rows.size
-    if m == 0:
-        return np.zeros(0, dtype=bool)
-    x, y = scene.x[rows], scene.y[rows]
-    size = scene.size
-    clear = (x >= radius) & (y >= radius) & (x <= size - radius) & (y <= size - radius)
-    w = int(np.ceil(radius + scene.half))
-    offs = np.arange(-w, w + 1)
-    cx = np.floor(x).astype(np.int64)[:, None, None] + offs[None, :, None]
-    cy = np.floor(y).astype(np.int64)[:, None, None] + offs[None, None, :]
-    inside = (cx >= 0) & (cx < size) & (cy >= 0) & (cy < size)
-    kinds = np.where(inside, scene.lattice[np.clip(cx, 0, size - 1), np.clip(cy, 0, size - 1)], 0)
-    gx = np.maximum(np.abs(cx + 0.5 - x[:, None, None]) - scene.half, 0.0)
-    gy = np.maximum(np.abs(cy + 0.5 - y[:, None, None]) - scene.half, 0.0)
-    clear &= ~((kinds > 0) & (np.hypot(gx, gy) < radius)).any(axis=(1, 2))
-    return clear
+def _circles_first(
+    scene: Scene, j: np.ndarray, ok: np.ndarray, ux: np.ndarray, uy: np.ndarray, inflate: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest of each robot's neighbour circles along each of its rays (tests)."""
+    return kernels.circles_first(
+        scene.cx,
+        scene.cy,
+        scene.cr,
+        scene.x,
+        scene.y,
+        np.ascontiguousarray(j, np.int64),
+        np.ascontiguousarray(ok),
+        np.ascontiguousarray(ux),
+        np.ascontiguousarray(uy),
+        float(inflate),
+    )

@@ -2,7 +2,7 @@
 
 Once per step (``physics.replan_every`` ticks) every moving robot gets a direction of travel,
 the room it has along it (for the brake) and whether it drives there forwards or backs
-towards it. Pure numpy over all robots at once, on the sensing :class:`~.sensing.Scene`;
+towards it: one compiled pass over the robots (numba) on the sensing :class:`~.sensing.Scene`;
 :mod:`.continuous` turns the result into wheel speeds every tick.
 
 The choices that the source leaves open for a body in continuous space, each a named
@@ -11,13 +11,12 @@ parameter (``navigation`` and ``physics`` sections):
 - **Which robots are obstacles** (``navigation.avoid_robots``). The source's grid robot
   treats every occupied cell alike. A driving e-puck is not a fixed obstacle: it is gone a
   moment later, and a crowd of robots each steering around all the others zig-zags and
-  jams (scenario B: 240 NP items delivered in 600 steps against 390 when robots avoid only
-  robots standing still; docs/continuous.md). By default robots avoid items, walls and
-  robots that are not driving (waiting, dancing, offloading, destroyed); driving robots
-  meet as bodies and slide past each other.
+  jams (docs/continuous.md). By default robots avoid items, walls and robots that are not
+  driving (waiting, dancing, offloading, destroyed); driving robots meet as bodies and
+  slide past each other.
 - **Blocked** (every direction of the fan has less than ``1 - stop_clarity`` of the depth
-  free): the robot turns to the clearest direction of the whole circle, unless it is
-  driving straight at an item to grip it.
+  free): the robot turns to the best way out over the whole circle, unless it is driving
+  straight at an item to grip it.
 - **Approaching a seen item** (``Action.avoid`` off with a target distance): the robot
   steers around obstacles nearer than the item's closest corner and ignores the rest,
   which may be the item itself.
@@ -32,16 +31,29 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..config import Navigation, Physics
-from ..navigation import candidate_offsets, local_attractor
+from ..navigation import candidate_offsets
 from . import sensing
-from .drive import wrap
+from .kernels import INF
+from .sensing import (
+    Rays,
+    circles_along,
+    item_lead,
+    item_static,
+    rotate,
+    static_clearance,
+    turn_clear,
+    wrap,
+)
 
 #: ``navigation.avoid_robots`` values.
 AVOID_ROBOTS = ("stopped", "all")
 #: ``physics.reverse`` values.
 REVERSE_MODES = ("confined", "never")
+#: ``navigation.escape`` values.
+ESCAPES = ("attractor", "clearest")
 
 
 @dataclass
@@ -77,6 +89,278 @@ class Body:
     carry_sweep: float
 
 
+@njit(cache=True, nogil=True)
+def _attractor(kappa, order, directness, weight):  # pragma: no cover
+    """The local attractor: the candidate of smallest d_q = lambda kappa + (1 - lambda) iota.
+
+    Both terms are penalties (SPEC 10); ties go to the first candidate in ``order``
+    (nearest the goal direction first), which keeps the choice deterministic.
+    """
+    best = order[0]
+    best_d = INF
+    for t in range(order.shape[0]):
+        q = order[t]
+        d = weight * kappa[q] + (1.0 - weight) * directness[q]
+        if d < best_d:
+            best_d = d
+            best = q
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _plan(
+    flat,
+    size,
+    half,
+    x,
+    y,
+    th,
+    r,
+    cx,
+    cy,
+    cr,
+    owner,
+    nj,
+    nd2,
+    nc,
+    goal,
+    moving,
+    avoid,
+    target,
+    carried,
+    off_c,
+    off_s,
+    off_step,
+    offsets,
+    order,
+    directness,
+    around_c,
+    around_s,
+    around_step,
+    centre,
+    depth,
+    weight,
+    stop_clarity,
+    approach_margin,
+    escape_attractor,
+    avoid_all,
+    reverse_confined,
+    carry_front,
+    carry_sweep,
+    direction,
+    free,
+    reverse,
+):  # pragma: no cover
+    n = x.shape[0]
+    k = offsets.shape[0]
+    m = around_c.shape[0]
+    reach_disc2 = (depth + 3.0 * r) ** 2
+    reach_item2 = (depth + 2.0 * r + carry_front) ** 2
+    lead = item_lead(carry_front, half)
+    include = np.ones(cx.shape[0], dtype=np.bool_)
+    if not avoid_all:  # robots that drive are not obstacles to steer around
+        for c in range(cx.shape[0]):
+            include[c] = not moving[owner[c]]
+    none = np.ones(0, dtype=np.bool_)
+    ux, uy, tb = np.empty(k), np.empty(k), np.empty(k)
+    ti_, cb = np.empty(k), np.empty(k, dtype=np.int64)
+    static, clear, kappa = np.empty(k), np.empty(k), np.empty(k)
+    eux, euy, et, room = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    ec = np.empty(m, dtype=np.int64)
+    for i in range(n):
+        reverse[i] = False
+        if not moving[i]:
+            direction[i] = goal[i]
+            free[i] = 0.0
+            continue
+        xi, yi, ti = x[i], y[i], th[i]
+        row_j, row_d, row_c = nj[i], nd2[i], nc[i]
+        rotate(goal[i], off_c, off_s, ux, uy)
+        circles_along(
+            xi,
+            yi,
+            goal[i] + offsets[0],
+            off_step,
+            False,
+            ux,
+            uy,
+            cx,
+            cy,
+            cr,
+            row_j,
+            row_d,
+            row_c,
+            reach_disc2,
+            r,
+            include,
+            not avoid_all,
+            tb,
+            cb,
+        )
+        for q in range(k):
+            static[q] = static_clearance(flat, size, half, xi, yi, r, ux[q], uy[q], depth)
+        confined = False
+        if carried[i] != 0:  # a loaded robot pushes its item ahead: the item needs room too
+            confined = reverse_confined and not turn_clear(flat, size, half, xi, yi, carry_sweep)
+            circles_along(
+                xi,
+                yi,
+                goal[i] + offsets[0],
+                off_step,
+                False,
+                ux,
+                uy,
+                cx,
+                cy,
+                cr,
+                row_j,
+                row_d,
+                row_c,
+                reach_item2,
+                half,
+                none,
+                False,
+                ti_,
+                cb,
+            )
+            for q in range(k):
+                if confined and abs(wrap(goal[i] + offsets[q] - ti)) > math.pi / 2:
+                    # It cannot turn where it stands, so it travels the directions behind
+                    # it backwards, its body leading: there the item needs no room.
+                    continue
+                item = item_static(flat, size, half, xi, yi, ux[q], uy[q], depth, carry_front, half)
+                item = min(max(min(item, ti_[q] - lead), 0.0), depth)
+                static[q] = min(static[q], item)
+        for q in range(k):
+            clear[q] = min(static[q], min(max(tb[q], 0.0), depth))
+            kappa[q] = 1.0 - clear[q] / depth
+        choice = _attractor(kappa, order, directness, weight) if avoid[i] else centre
+        if not avoid[i] and target[i] < INF:
+            # Driving at a seen object: steer around what lies nearer than its corner.
+            horizon = target[i] - r - half * math.sqrt(2.0) - approach_margin
+            if horizon > 0:
+                for q in range(k):
+                    kappa[q] = 1.0 - clear[q] / depth if clear[q] < horizon else 0.0
+                choice = _attractor(kappa, order, directness, weight)
+            else:
+                choice = centre
+            blocked = False
+        else:
+            blocked = avoid[i] and kappa[choice] >= stop_clarity
+        direction[i] = goal[i] + offsets[choice]
+        free[i] = clear[choice]
+        if blocked:
+            # The flocking attractors again, over the whole circle (directness against the
+            # goal over half a turn), among directions not blocked themselves; the clearest
+            # when all are. Waiting would never clear a crowd that blocks itself, and the
+            # plain clearest direction leads back into a tunnel's dead end.
+            rotate(ti, around_c, around_s, eux, euy)
+            circles_along(
+                xi,
+                yi,
+                ti,
+                around_step,
+                True,
+                eux,
+                euy,
+                cx,
+                cy,
+                cr,
+                row_j,
+                row_d,
+                row_c,
+                reach_disc2,
+                r,
+                include,
+                not avoid_all,
+                et,
+                ec,
+            )
+            best_d = INF
+            best = -1
+            widest = 0
+            for q in range(m):
+                s = static_clearance(flat, size, half, xi, yi, r, eux[q], euy[q], depth)
+                room[q] = min(s, min(max(et[q], 0.0), depth))
+                if room[q] > room[widest]:
+                    widest = q
+                kap = 1.0 - room[q] / depth
+                if escape_attractor and kap < stop_clarity:
+                    off = abs(wrap(ti + q * around_step - goal[i])) / math.pi
+                    d = weight * kap + (1.0 - weight) * off
+                    if d < best_d:
+                        best_d = d
+                        best = q
+            if best < 0:
+                best = widest
+            direction[i] = ti + best * around_step
+            free[i] = room[best]
+        if confined:
+            reverse[i] = abs(wrap(direction[i] - ti)) > math.pi / 2
+
+
+@njit(cache=True, nogil=True)
+def _way_out(
+    flat,
+    size,
+    half,
+    x,
+    y,
+    th,
+    r,
+    cx,
+    cy,
+    cr,
+    nj,
+    nd2,
+    nc,
+    rows,
+    around_c,
+    around_s,
+    around_step,
+    depth,
+    out,
+):  # pragma: no cover
+    reach2 = (depth + 3.0 * r) ** 2
+    m = around_c.shape[0]
+    none = np.ones(0, dtype=np.bool_)
+    ux, uy, t = np.empty(m), np.empty(m), np.empty(m)
+    c = np.empty(m, dtype=np.int64)
+    for a in range(rows.shape[0]):
+        i = rows[a]
+        rotate(th[i], around_c, around_s, ux, uy)
+        circles_along(
+            x[i],
+            y[i],
+            th[i],
+            around_step,
+            True,
+            ux,
+            uy,
+            cx,
+            cy,
+            cr,
+            nj[i],
+            nd2[i],
+            nc[i],
+            reach2,
+            r,
+            none,
+            False,
+            t,
+            c,
+        )
+        best = 0
+        best_room = -1.0
+        for q in range(m):
+            s = static_clearance(flat, size, half, x[i], y[i], r, ux[q], uy[q], depth)
+            room = min(s, min(max(t[q], 0.0), depth))
+            if room > best_room:
+                best_room = room
+                best = q
+        out[a] = th[i] + best * around_step
+
+
 class Steering:
     """The per-step choice of direction for a swarm of continuous e-pucks."""
 
@@ -86,8 +370,18 @@ class Steering:
         self.body = body
         self.offsets = candidate_offsets(nav.field_of_view, nav.candidates)
         self.centre = int(np.argmin(np.abs(self.offsets)))
+        self.order = np.argsort(np.abs(self.offsets), kind="stable").astype(np.int64)
+        self.directness = np.minimum(
+            np.abs(self.offsets) / max(nav.field_of_view / 2.0, 1e-12), 1.0
+        )
+        self.fan = Rays.at(self.offsets)
         n_around = nav.candidates * 2
-        self.around = np.arange(n_around) * (2 * math.pi / n_around)
+        self.around = Rays.at(np.arange(n_around) * (2 * math.pi / n_around))
+
+    def reach(self) -> float:
+        """How far (centre to centre) the plan looks for bodies."""
+        b = self.body
+        return max(self.nav.depth + 3 * b.radius, self.nav.depth + 2 * b.radius + b.carry_front)
 
     def plan(
         self,
@@ -98,54 +392,64 @@ class Steering:
         target: np.ndarray,
         carried: np.ndarray,
     ) -> Plan:
-        """Choose every robot's direction, room and drive sense.
+        """Choose every moving robot's direction, room and drive sense.
 
         Args:
             scene: where everything is now.
             goal: ``(n,)`` world direction of each global attractor (rad).
-            moving: ``(n,)`` which robots asked to move.
+            moving: ``(n,)`` which robots asked to move (the others keep ``goal``).
             avoid: ``(n,)`` which steer around obstacles (``Action.avoid``).
             target: ``(n,)`` distance to what a robot drives at (inf: not known).
             carried: ``(n,)`` Kind value of each robot's carried item (0 for none).
         """
-        nav = self.nav
+        nav, b = self.nav, self.body
         n = goal.shape[0]
-        rows = np.arange(n)
-        angles = goal[:, None] + self.offsets[None, :]
-        include = None if nav.avoid_robots == "all" else ~moving[scene.owner]
-        static, others = sensing.clearance(scene, angles, nav.depth, bodies=False, include=include)
-        loaded = np.flatnonzero(carried)
-        confined = np.zeros(0, dtype=np.int64)
-        if self.phys.reverse == "confined" and loaded.size:
-            confined = loaded[~sensing.rotation_clear(scene, loaded, self.body.carry_sweep)]
-        if loaded.size:  # a loaded robot pushes its item ahead: the item needs room too
-            item = sensing.front_clearance(
-                scene, loaded, angles[loaded], nav.depth, self.body.carry_front, self.body.half
-            )
-            if confined.size:
-                # A robot that cannot turn where it stands travels the directions behind
-                # it backwards, its body leading: there the item needs no room of its own.
-                back = np.abs(wrap(angles[loaded] - scene.theta[loaded][:, None])) > math.pi / 2
-                back &= np.isin(loaded, confined)[:, None]
-                item = np.where(back, nav.depth, item)
-            static = static.copy()
-            static[loaded] = np.minimum(static[loaded], item)
-        clear = np.minimum(static, others)
-        kappa = 1.0 - clear / nav.depth
-        choice = local_attractor(kappa, self.offsets, nav.field_of_view, nav.avoid_weight)
-        choice = np.where(avoid, choice, self.centre)
-        self._approach(choice, clear, moving & ~avoid & np.isfinite(target), target)
-        direction = angles[rows, choice]
-        free = clear[rows, choice]
-        blocked = moving & avoid & (kappa[rows, choice] >= nav.stop_clarity)
-        if blocked.any():
-            self._escape(scene, np.flatnonzero(blocked), include, goal, direction, free)
-        reverse = np.zeros(n, dtype=bool)
-        if confined.size:
-            reverse[confined] = (
-                np.abs(wrap(direction[confined] - scene.theta[confined])) > math.pi / 2
-            )
-        return Plan(direction, free, reverse)
+        j, d2, count = scene.index(self.reach())
+        plan = Plan(np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.bool_))
+        _plan(
+            scene.flat,
+            scene.size,
+            scene.half,
+            scene.x,
+            scene.y,
+            scene.theta,
+            b.radius,
+            scene.cx,
+            scene.cy,
+            scene.cr,
+            scene.owner,
+            j,
+            d2,
+            count,
+            np.ascontiguousarray(goal, dtype=np.float64),
+            np.ascontiguousarray(moving),
+            np.ascontiguousarray(avoid),
+            np.ascontiguousarray(target, dtype=np.float64),
+            np.ascontiguousarray(carried, dtype=np.int64),
+            self.fan.cos,
+            self.fan.sin,
+            self.fan.step,
+            self.offsets,
+            self.order,
+            self.directness,
+            self.around.cos,
+            self.around.sin,
+            self.around.step,
+            self.centre,
+            float(nav.depth),
+            float(nav.avoid_weight),
+            float(nav.stop_clarity),
+            float(nav.approach_margin),
+            nav.escape == "attractor",
+            nav.avoid_robots == "all",
+            self.phys.reverse == "confined",
+            float(b.carry_front),
+            float(b.carry_sweep),
+            plan.direction,
+            plan.free,
+            plan.reverse,
+        )
+        return plan
 
     def way_out(self, scene: sensing.Scene, rows: np.ndarray) -> np.ndarray:
         """The direction with the most room over the whole circle, every robot an obstacle.
@@ -153,83 +457,27 @@ class Steering:
         For robots that drove and stayed put for ``navigation.backoff_after`` steps: the
         crowd they push against is no longer taken to move out of their way.
         """
-        sub, _ = subset(scene, rows)
-        around = scene.theta[rows][:, None] + self.around[None, :]
-        room = sensing.clearance(sub, around, self.nav.depth)
-        return around[np.arange(rows.size), np.argmax(room, axis=1)]
-
-    def _approach(
-        self, choice: np.ndarray, clear: np.ndarray, mask: np.ndarray, target: np.ndarray
-    ) -> None:
-        """Steer robots driving at a seen object around what lies nearer than it."""
-        rows = np.flatnonzero(mask)
-        if not rows.size:
-            return
-        b = self.body
-        horizon = target[rows] - b.radius - b.half * math.sqrt(2.0) - self.nav.approach_margin
-        c = clear[rows]
-        kappa = np.where(c < horizon[:, None], 1.0 - c / self.nav.depth, 0.0)
-        around = local_attractor(kappa, self.offsets, self.nav.field_of_view, self.nav.avoid_weight)
-        choice[rows] = np.where(horizon > 0, around, self.centre)
-
-    def _escape(
-        self,
-        scene: sensing.Scene,
-        rows: np.ndarray,
-        include: np.ndarray | None,
-        goal: np.ndarray,
-        direction: np.ndarray,
-        free: np.ndarray,
-    ) -> None:
-        """Send blocked robots the best way out over the whole circle.
-
-        The flocking attractors again, over all directions (directness measured against the
-        goal over half a turn), among the directions that are not blocked themselves; the
-        clearest direction when all are. Waiting instead would never clear a crowd that
-        blocks itself, and the plain clearest direction leads back into the dead end of a
-        tunnel rather than on round its bend.
-        """
-        nav = self.nav
-        sub, keep = subset(scene, rows, include)
-        around = scene.theta[rows][:, None] + self.around[None, :]
-        c = sensing.clearance(sub, around, nav.depth, include=keep)
-        kappa = 1.0 - c / nav.depth
-        if nav.escape == "attractor":
-            off = np.abs(wrap(around - goal[rows][:, None])) / math.pi
-            d = nav.avoid_weight * kappa + (1.0 - nav.avoid_weight) * off
-            d = np.where(kappa < nav.stop_clarity, d, np.inf)
-            best = np.where(np.isfinite(d).any(axis=1), np.argmin(d, axis=1), np.argmax(c, axis=1))
-        else:
-            best = np.argmax(c, axis=1)
-        k = np.arange(rows.size)
-        direction[rows] = around[k, best]
-        free[rows] = c[k, best]
-
-
-def subset(
-    scene: sensing.Scene, rows: np.ndarray, include: np.ndarray | None = None
-) -> tuple[sensing.Scene, np.ndarray | None]:
-    """The same scene with rays cast from some robots only (all bodies still obstacles).
-
-    The chosen robots' circles move to the front so that row i of the subset is robot
-    ``rows[i]``; owners are renumbered to match, and ``include`` (one flag per circle) is
-    reordered with them.
-    """
-    n = scene.x.shape[0]
-    order = np.concatenate([rows, np.setdiff1d(np.arange(len(scene.circles)), rows)])
-    remap = np.full(n, -1, dtype=np.int64)
-    remap[rows] = np.arange(rows.size)
-    owner = scene.owner[order]
-    # Bodies of robots outside the subset keep a distinct owner id that is never a ray row.
-    new_owner = np.where(remap[owner] >= 0, remap[owner], rows.size + owner)
-    sub = sensing.Scene(
-        scene.lattice,
-        scene.half,
-        scene.x[rows],
-        scene.y[rows],
-        scene.theta[rows],
-        scene.radius,
-        scene.circles[order],
-        new_owner,
-    )
-    return sub, None if include is None else include[order]
+        j, d2, count = scene.index(self.nav.depth + 3 * self.body.radius)
+        out = np.zeros(rows.size)
+        _way_out(
+            scene.flat,
+            scene.size,
+            scene.half,
+            scene.x,
+            scene.y,
+            scene.theta,
+            self.body.radius,
+            scene.cx,
+            scene.cy,
+            scene.cr,
+            j,
+            d2,
+            count,
+            np.ascontiguousarray(rows, dtype=np.int64),
+            self.around.cos,
+            self.around.sin,
+            self.around.step,
+            float(self.nav.depth),
+            out,
+        )
+        return out

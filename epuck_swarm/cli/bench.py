@@ -15,8 +15,10 @@ def add_parser(sub) -> None:
         help="measure robot-ticks per second (continuous) or robot-steps per second (grid)",
         description="Time a window of a real run (Recorder included) after the swarm has "
         "left the nest, split into physics, avoidance, sensing, controllers and observers; "
-        "for the continuous backend also the floor, one raw pymunk step of the same scene, "
-        "and floor_ratio = tick / floor. World building and set-up are timed apart "
+        "for the continuous backend also substeps_per_tick, substep_seconds (one space.step "
+        "of the run's own space) and overhead_ratio = tick / (substeps x substep), and for "
+        "information floor_ratio = tick / one raw pymunk step of the same scene. World "
+        "building and set-up are timed apart "
         "(setup_seconds). With no size flags: the standard table (50 and 500 robots, "
         "p = 0.2 and 0.9, Lambda = 500).",
     )
@@ -113,11 +115,15 @@ def cmd_bench(args) -> int:
 def _line(row: dict) -> str:
     unit = "tick" if row["backend"] == "continuous" else "step"
     parts = ", ".join(f"{k[:-6]} {v:.0%}" for k, v in row.items() if k.endswith("_share"))
-    floor = (
-        ""
-        if row["floor_ratio"] is None
-        else (f", floor {row['floor_seconds'] * 1e3:.2f} ms, floor_ratio {row['floor_ratio']:.1f}")
-    )
+    floor = ""
+    if row.get("overhead_ratio") is not None:
+        floor = (
+            f", {row['substeps_per_tick']} substeps x "
+            f"{row['substep_seconds'] * 1e6:.0f} us, overhead_ratio "
+            f"{row['overhead_ratio']:.2f}"
+        )
+    if row["floor_ratio"] is not None:
+        floor += f", floor_ratio {row['floor_ratio']:.1f}"
     lo, hi = row["window_steps"]
     return (
         f"{row['backend']:>10} {row['algorithm']:>10} size {row['size']:4d} "
