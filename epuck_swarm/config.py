@@ -12,31 +12,13 @@ import math
 import types
 import typing
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
 
 from .errors import ConfigError
+from .validation import above, at_least, between, check, one_of
 
-
-def _require(section: str, name: str, value: object, ok: bool, allowed: str) -> None:
-    if not ok:
-        raise ConfigError(f"{section}.{name}", value, allowed)
-
-
-def _is_number(v: object) -> bool:
-    """A real number, not a bool (``True`` is an int, and ``x = true`` in TOML is no length)."""
-    return isinstance(v, int | float) and not isinstance(v, bool)
-
-
-def _positive(section: str, obj: Any, *names: str) -> None:
-    for n in names:
-        v = getattr(obj, n)
-        _require(section, n, v, isinstance(v, int | float) and v > 0 and math.isfinite(v), "> 0")
-
-
-def _unit(section: str, obj: Any, *names: str) -> None:
-    for n in names:
-        v = getattr(obj, n)
-        _require(section, n, v, isinstance(v, int | float) and 0 <= v <= 1, "[0, 1]")
+#: A field of view (rad): (0, 2 pi], a value a rounding error above 2 pi counting as 2 pi.
+_TURN = above(0, high=2 * math.pi, unit="radians", slack=1e-9)
 
 
 @dataclass(frozen=True)
@@ -51,14 +33,14 @@ class Body:
         mass: (kg); 0.152 as in Enki.
     """
 
-    radius: float = 0.035
-    axle: float = 0.053
-    wheel_radius: float = 0.0205
-    max_wheel_speed: float = 0.129
-    mass: float = 0.152
+    radius: Annotated[float, above(0)] = 0.035
+    axle: Annotated[float, above(0)] = 0.053
+    wheel_radius: Annotated[float, above(0)] = 0.0205
+    max_wheel_speed: Annotated[float, above(0)] = 0.129
+    mass: Annotated[float, above(0)] = 0.152
 
     def __post_init__(self):
-        _positive("body", self, "radius", "axle", "wheel_radius", "max_wheel_speed", "mass")
+        check(self, "body")
 
 
 @dataclass(frozen=True)
@@ -85,45 +67,16 @@ class Sensors:
             timed out (scenario B, 3,000 steps: E_P 0.011 with 0.5, 0.136 with 1).
     """
 
-    proximity_range: float = 5.0
-    camera_range: float = 5.0
-    camera_fov: float = 2 * math.pi
-    camera_rays: int = 72
-    comm_radius: float = 5.0
-    proximity_noise: float = 0.0
-    camera_occluder: float = 1.0
+    proximity_range: Annotated[float, above(0)] = 5.0
+    camera_range: Annotated[float, above(0)] = 5.0
+    camera_fov: Annotated[float, _TURN] = 2 * math.pi
+    camera_rays: Annotated[int, between(1, 4096)] = 72
+    comm_radius: Annotated[float, above(0)] = 5.0
+    proximity_noise: Annotated[float, at_least(0)] = 0.0
+    camera_occluder: Annotated[float, above(0)] = 1.0
 
     def __post_init__(self):
-        _positive(
-            "sensors",
-            self,
-            "proximity_range",
-            "camera_range",
-            "camera_fov",
-            "comm_radius",
-            "camera_occluder",
-        )
-        _require(
-            "sensors",
-            "camera_fov",
-            self.camera_fov,
-            self.camera_fov <= 2 * math.pi + 1e-9,
-            "(0, 2 pi]",
-        )
-        _require(
-            "sensors",
-            "camera_rays",
-            self.camera_rays,
-            isinstance(self.camera_rays, int) and 1 <= self.camera_rays <= 4096,
-            "an integer in [1, 4096]",
-        )
-        _require(
-            "sensors",
-            "proximity_noise",
-            self.proximity_noise,
-            isinstance(self.proximity_noise, int | float) and self.proximity_noise >= 0,
-            ">= 0",
-        )
+        check(self, "sensors")
 
 
 @dataclass(frozen=True)
@@ -176,72 +129,20 @@ class Navigation:
             into its dead end.
     """
 
-    avoid_weight: float = 0.5
-    field_of_view: float = math.pi
-    depth: float = 5.0
-    candidates: int = 9
-    stop_clarity: float = 0.97
-    avoid_robots: str = "stopped"
-    still_distance: float = 0.1
-    backoff_after: int = 2
-    backoff_steps: int = 20
-    approach_margin: float = 0.1
-    escape: str = "attractor"
+    avoid_weight: Annotated[float, between(0, 1)] = 0.5
+    field_of_view: Annotated[float, _TURN] = math.pi
+    depth: Annotated[float, above(0)] = 5.0
+    candidates: Annotated[int, at_least(1, odd=True)] = 9
+    stop_clarity: Annotated[float, between(0, 1)] = 0.97
+    avoid_robots: Annotated[str, one_of("stopped", "all")] = "stopped"
+    still_distance: Annotated[float, above(0, high=1, unit="cells")] = 0.1
+    backoff_after: Annotated[int, between(0, 1000, unit="steps")] = 2
+    backoff_steps: Annotated[int, between(0, 1000, unit="steps")] = 20
+    approach_margin: Annotated[float, between(0, 5, unit="cells")] = 0.1
+    escape: Annotated[str, one_of("attractor", "clearest")] = "attractor"
 
     def __post_init__(self):
-        _unit("navigation", self, "avoid_weight", "stop_clarity")
-        _positive("navigation", self, "field_of_view", "depth")
-        _require(
-            "navigation",
-            "avoid_robots",
-            self.avoid_robots,
-            self.avoid_robots in ("stopped", "all"),
-            "stopped or all",
-        )
-        _require(
-            "navigation",
-            "still_distance",
-            self.still_distance,
-            _is_number(self.still_distance) and 0 < self.still_distance <= 1,
-            "a number of cells in (0, 1]",
-        )
-        for name in ("backoff_after", "backoff_steps"):
-            v = getattr(self, name)
-            _require(
-                "navigation",
-                name,
-                v,
-                _is_number(v) and isinstance(v, int) and 0 <= v <= 1000,
-                "a whole number of steps in [0, 1000]",
-            )
-        _require(
-            "navigation",
-            "escape",
-            self.escape,
-            self.escape in ("attractor", "clearest"),
-            "attractor or clearest",
-        )
-        _require(
-            "navigation",
-            "approach_margin",
-            self.approach_margin,
-            _is_number(self.approach_margin) and 0 <= self.approach_margin <= 5,
-            "a number of cells in [0, 5]",
-        )
-        _require(
-            "navigation",
-            "field_of_view",
-            self.field_of_view,
-            self.field_of_view <= 2 * math.pi + 1e-9,
-            "(0, 2 pi]",
-        )
-        _require(
-            "navigation",
-            "candidates",
-            self.candidates,
-            isinstance(self.candidates, int) and self.candidates >= 1 and self.candidates % 2 == 1,
-            "an odd integer >= 1",
-        )
+        check(self, "navigation")
 
 
 @dataclass(frozen=True)
@@ -298,66 +199,31 @@ class Physics:
             ``epuck-swarm bench --time-mapping``). 1 is one cell per step.
     """
 
-    cruise_speed: float = 0.1
-    ticks_per_step: int = 7
-    solver_iterations: int = 10
-    collision_slop: float = 0.0002
-    item_size: float = 0.5
-    gripper_reach: float = 0.6
-    gripper_half_angle: float = 0.6
-    sink_reach: float = 1.0
-    turn_gain: float = 4.0
-    replan_every: int = 7
-    drive_force: float = 2.0
-    drive_torque: float = 0.05
-    brake_horizon: float = 0.3
-    substep_travel: float = 0.025
-    odometry_noise: float = 0.0
-    reverse: str = "confined"
-    carry_offset: float = 0.75
-    turn_margin: float = 0.02
-    step_cells: float = (1.0 + math.sqrt(2.0)) / 2.0
+    cruise_speed: Annotated[float, above(0)] = 0.1
+    ticks_per_step: Annotated[int, between(1, 1000)] = 7
+    solver_iterations: Annotated[int, between(1, 1000)] = 10
+    collision_slop: Annotated[float, above(0)] = 0.0002
+    item_size: Annotated[float, above(0, high=1, high_open=True)] = 0.5
+    gripper_reach: Annotated[float, above(0)] = 0.6
+    gripper_half_angle: Annotated[float, above(0)] = 0.6
+    sink_reach: Annotated[float, above(0)] = 1.0
+    turn_gain: Annotated[float, above(0)] = 4.0
+    replan_every: Annotated[int, between(1, 1000)] = 7
+    drive_force: Annotated[float, above(0)] = 2.0
+    drive_torque: Annotated[float, above(0)] = 0.05
+    brake_horizon: Annotated[float, above(0)] = 0.3
+    substep_travel: Annotated[float, above(0)] = 0.025
+    odometry_noise: Annotated[float, at_least(0)] = 0.0
+    reverse: Annotated[str, one_of("confined", "never")] = "confined"
+    carry_offset: Annotated[float, between(0, 1, unit="cells")] = 0.75
+    turn_margin: Annotated[float, between(0, 1, unit="cells")] = 0.02
+    step_cells: Annotated[float, above(0)] = (1.0 + math.sqrt(2.0)) / 2.0
 
     def __post_init__(self):
-        _require(
-            "physics",
-            "reverse",
-            self.reverse,
-            self.reverse in ("confined", "never"),
-            "confined or never",
-        )
-        for n in ("carry_offset", "turn_margin"):
-            v = getattr(self, n)
-            _require("physics", n, v, _is_number(v) and 0 <= v <= 1, "a number of cells in [0, 1]")
-        _positive("physics", self, "step_cells")
-        _positive(
-            "physics",
-            self,
-            "cruise_speed",
-            "collision_slop",
-            "item_size",
-            "gripper_reach",
-            "gripper_half_angle",
-            "sink_reach",
-            "turn_gain",
-            "brake_horizon",
-            "substep_travel",
-            "drive_force",
-            "drive_torque",
-        )
-        for n in ("ticks_per_step", "solver_iterations", "replan_every"):
-            v = getattr(self, n)
-            _require(
-                "physics", n, v, isinstance(v, int) and 1 <= v <= 1000, "an integer in [1, 1000]"
-            )
-        _require("physics", "item_size", self.item_size, self.item_size < 1, "(0, 1)")
-        _require(
-            "physics",
-            "odometry_noise",
-            self.odometry_noise,
-            isinstance(self.odometry_noise, int | float) and self.odometry_noise >= 0,
-            ">= 0",
-        )
+        check(self, "physics")
+
+
+_TIE = "a tie-break must never outweigh a real difference of d_q"
 
 
 @dataclass(frozen=True)
@@ -391,42 +257,13 @@ class GridOptions:
     """
 
     skip_blocked: bool = True
-    tie_break: float = 1e-6
-    beacon_cache: int = 200_000
+    tie_break: Annotated[float, between(0, 1e-3, note=_TIE)] = 1e-6
+    beacon_cache: Annotated[int, at_least(1)] = 200_000
     swap: bool = True
     cut_corners: bool = True
 
     def __post_init__(self):
-        _require("grid", "swap", self.swap, isinstance(self.swap, bool), "true or false")
-        _require(
-            "grid",
-            "cut_corners",
-            self.cut_corners,
-            isinstance(self.cut_corners, bool),
-            "true or false",
-        )
-        _require(
-            "grid",
-            "skip_blocked",
-            self.skip_blocked,
-            isinstance(self.skip_blocked, bool),
-            "true or false",
-        )
-        _require(
-            "grid",
-            "tie_break",
-            self.tie_break,
-            isinstance(self.tie_break, int | float) and 0 <= self.tie_break <= 1e-3,
-            "[0, 0.001] (a tie-break must never outweigh a real difference of d_q)",
-        )
-        v = self.beacon_cache
-        _require(
-            "grid",
-            "beacon_cache",
-            v,
-            isinstance(v, int) and not isinstance(v, bool) and v >= 1,
-            "an integer >= 1",
-        )
+        check(self, "grid")
 
 
 @dataclass(frozen=True)
