@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
+from typing import Annotated
 
 import numpy as np
 
@@ -18,8 +19,9 @@ from epuck_swarm.navigation import to_compass
 from epuck_swarm.registry import ControllerSpec
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
+from epuck_swarm.validation import above, at_least, check, one_of
 
-from . import checks, moves
+from . import moves
 from .walking import WalkParams
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
@@ -75,17 +77,14 @@ class DesertAntParams(WalkParams):
             there.
     """
 
-    arrival_radius: float = 1.5
-    t_load: int = 15
-    t_forage: int = 1000
-    home_by: str = "pi"
-    pi_handover: float = 2.0
+    arrival_radius: Annotated[float, above(0)] = 1.5
+    t_load: Annotated[int, at_least(1, unit="steps")] = 15
+    t_forage: Annotated[int, at_least(1, unit="steps")] = 1000
+    home_by: Annotated[str, one_of(*HOME_BY)] = "pi"
+    pi_handover: Annotated[float, above(0)] = 2.0
 
     def __post_init__(self):
-        self.check_walk(SECTION)
-        checks.positive(SECTION, self, "arrival_radius", "pi_handover")
-        checks.steps(SECTION, self, "t_load", "t_forage")
-        checks.choice(SECTION, self, "home_by", HOME_BY)
+        check(self, SECTION)
 
 
 class State(Enum):

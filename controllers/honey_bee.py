@@ -19,7 +19,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 import numpy as np
 
@@ -37,8 +37,9 @@ from epuck_swarm.navigation import to_compass
 from epuck_swarm.registry import ControllerSpec, FaultHooks, Recruitment
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
+from epuck_swarm.validation import above, at_least, between, check, one_of
 
-from . import checks, moves
+from . import moves
 from .walking import WalkParams
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
@@ -153,45 +154,31 @@ class HoneyBeeParams(WalkParams):
             P, and it goes for the item it saw); False keeps omega.
     """
 
-    t_wait: int = 200
-    f_max: int = 100
-    phi: float = 0.8
-    rho: float = 0.1
-    t_explore: int = 300
-    t_dance: int = 20
-    alpha: float = 0.05
-    t_ls: int = 40
-    t_forage: int = 1000
-    t_load: int = 15
-    scout_share: float = 0.9
-    search_max_length: float = 5.0
-    arrival_radius: float = 1.5
-    quality_model: str = "front"
-    quality_reading: float = 0.8
-    quality_fov: float = math.pi / 2
-    make_way_touch: float = 0.9
+    t_wait: Annotated[int, at_least(1, unit="steps")] = 200
+    f_max: Annotated[int, at_least(1, unit="steps")] = 100
+    phi: Annotated[float, between(0, 1)] = 0.8
+    rho: Annotated[float, between(0, 1)] = 0.1
+    t_explore: Annotated[int, at_least(1, unit="steps")] = 300
+    t_dance: Annotated[int, at_least(1, unit="steps")] = 20
+    alpha: Annotated[float, between(0, 1)] = 0.05
+    t_ls: Annotated[int, at_least(1, unit="steps")] = 40
+    t_forage: Annotated[int, at_least(1, unit="steps")] = 1000
+    t_load: Annotated[int, at_least(1, unit="steps")] = 15
+    scout_share: Annotated[float, between(0, 1)] = 0.9
+    search_max_length: Annotated[float, above(0)] = 5.0
+    arrival_radius: Annotated[float, above(0)] = 1.5
+    quality_model: Annotated[str, one_of(*QUALITY_MODELS)] = "front"
+    quality_reading: Annotated[float, between(0, 1)] = 0.8
+    quality_fov: Annotated[float, above(0, high=2 * math.pi, unit="radians")] = math.pi / 2
+    make_way_touch: Annotated[float, between(0, 1)] = 0.9
     make_way: bool = True
-    empty_scout_role: str = "unemployed"
+    empty_scout_role: Annotated[str, one_of(*EMPTY_SCOUT_ROLES)] = "unemployed"
     empty_scout_p: bool = True
     refresh_site: bool = True
     rule2_site: bool = True
 
     def __post_init__(self):
-        self.check_walk(SECTION)
-        checks.steps(
-            SECTION, self, "t_wait", "f_max", "t_explore", "t_dance", "t_ls", "t_forage", "t_load"
-        )
-        checks.unit(
-            SECTION, self, "phi", "rho", "alpha", "scout_share", "make_way_touch", "quality_reading"
-        )
-        checks.positive(SECTION, self, "search_max_length", "arrival_radius", "quality_fov")
-        checks.choice(SECTION, self, "quality_model", QUALITY_MODELS)
-        checks.choice(SECTION, self, "empty_scout_role", EMPTY_SCOUT_ROLES)
-        checks.flag(SECTION, self, "empty_scout_p", "refresh_site", "rule2_site", "make_way")
-        if self.quality_fov > 2 * math.pi:
-            checks.fail(
-                SECTION, "quality_fov", self.quality_fov, "a number of radians in (0, 2 pi]"
-            )
+        check(self, SECTION)
 
 
 class Role(Enum):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
+from typing import Annotated
 
 import numpy as np
 
@@ -16,8 +17,9 @@ from epuck_swarm.contract import STOP, Action, Controller, Kind, Perception, ste
 from epuck_swarm.registry import ControllerSpec
 from epuck_swarm.seeding import UniformDraws
 from epuck_swarm.statemachine import StateMachine
+from epuck_swarm.validation import at_least, check
 
-from . import checks, moves
+from . import moves
 from .walking import WalkParams
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
@@ -40,11 +42,10 @@ class NaiveParams(WalkParams):
             an item it cannot reach drives at it for ever.
     """
 
-    t_load: int = 15
+    t_load: Annotated[int, at_least(1, unit="steps")] = 15
 
     def __post_init__(self):
-        self.check_walk(SECTION)
-        checks.steps(SECTION, self, "t_load")
+        check(self, SECTION)
 
 
 class State(Enum):

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated
 
 from epuck_swarm.navigation import RandomWalk
 from epuck_swarm.seeding import UniformDraws
-
-from . import checks
+from epuck_swarm.validation import above, between, check
 
 
 @dataclass(frozen=True)
@@ -35,18 +35,17 @@ class WalkParams:
             see a wall the robot walks along.
     """
 
-    walk_max_length: float = 10.0
-    walk_wall_clarity: float = 0.6
-    walk_wall_window: float = math.pi / 3
+    walk_max_length: Annotated[float, above(0)] = 10.0
+    walk_wall_clarity: Annotated[float, between(0, 1)] = 0.6
+    walk_wall_window: Annotated[float, above(0, high=math.pi, unit="radians")] = math.pi / 3
 
     def check_walk(self, section: str) -> None:
-        """Validate the walk's fields as ``section.<name>`` ConfigErrors."""
-        checks.positive(section, self, "walk_max_length", "walk_wall_window")
-        checks.unit(section, self, "walk_wall_clarity")
-        if self.walk_wall_window > math.pi:
-            checks.fail(
-                section, "walk_wall_window", self.walk_wall_window, "a number of radians in (0, pi]"
-            )
+        """Validate every field as ``section.<name>`` ConfigErrors: ``check(self, section)``.
+
+        A subclass's ``__post_init__`` may call either; this name is kept for those that
+        call it.
+        """
+        check(self, section)
 
     def random_walk(self, draw: UniformDraws, max_length: float | None = None) -> RandomWalk:
         """A random walk with these parameters (``max_length`` overrides M)."""

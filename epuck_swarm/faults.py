@@ -15,14 +15,13 @@ picked for the other, and a fault-free run draws nothing.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 from . import registry
 from .contract import STOP, Action, Kind, Perception
-from .errors import ConfigError
 from .seeding import FAULTS, stream
+from .validation import at_least, between, check, one_of
 
 if TYPE_CHECKING:
     from .trial import Trial
@@ -68,24 +67,14 @@ class Faults:
             it changes nothing. 0 is none.
     """
 
-    destroy_fraction: float = 0.0
-    destroy_step: int = 5000
-    destroy_target: str = "any"
-    faulty_scout_fraction: float = 0.0
+    destroy_fraction: Annotated[float, between(0, 1)] = 0.0
+    destroy_step: Annotated[int, at_least(0, unit="steps")] = 5000
+    # a role is looked up only when named: that imports every controller's module
+    destroy_target: Annotated[str, one_of(ANY, *ITEM_TYPES, full=destroy_targets)] = "any"
+    faulty_scout_fraction: Annotated[float, between(0, 1)] = 0.0
 
     def __post_init__(self):
-        for name in ("destroy_fraction", "faulty_scout_fraction"):
-            v = getattr(self, name)
-            ok = isinstance(v, int | float) and not isinstance(v, bool) and 0 <= v <= 1
-            if not ok or not math.isfinite(v):
-                raise ConfigError(f"{SECTION}.{name}", v, "a number in [0, 1]")
-        s = self.destroy_step
-        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-            raise ConfigError(f"{SECTION}.destroy_step", s, "an integer >= 0")
-        target = self.destroy_target
-        # a role is looked up only when named: that imports every controller's module
-        if target not in (ANY, *ITEM_TYPES) and target not in destroy_targets():
-            raise ConfigError(f"{SECTION}.destroy_target", target, ", ".join(destroy_targets()))
+        check(self, SECTION)
 
     @property
     def active(self) -> bool:
