@@ -9,13 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import types
-import typing
 from dataclasses import dataclass, field
 from typing import Annotated, Any
 
 from .errors import ConfigError
-from .validation import above, at_least, between, check, one_of
+from .validation import above, at_least, between, check, field_kind, one_of
 
 #: A field of view (rad): (0, 2 pi], a value a rounding error above 2 pi counting as 2 pi.
 _TURN = above(0, high=2 * math.pi, unit="radians", slack=1e-9)
@@ -281,54 +279,16 @@ class Engine:
         return self.physics.step_cells * cell_size / self.physics.cruise_speed
 
 
-def parse_value(text: str, annotation: Any, field_name: str) -> Any:
-    """Turn ``text`` from a ``--param`` flag into the field's type."""
-    hint = annotation
-    if isinstance(hint, str):
-        hint = {"float": float, "int": int, "bool": bool, "str": str}.get(hint, hint)
-    origin = typing.get_origin(hint)
-    if origin in (typing.Union, types.UnionType):
-        hint = next(a for a in typing.get_args(hint) if a is not type(None))
-    try:
-        if hint is bool:
-            low = text.strip().lower()
-            if low in ("true", "1", "yes"):
-                return True
-            if low in ("false", "0", "no"):
-                return False
-            raise ValueError
-        if hint is int:
-            return int(text)
-        if hint is float:
-            return float(text)
-        if isinstance(hint, type) and issubclass(hint, str):
-            return hint(text)
-        return type(hint)(text) if not isinstance(hint, type) else hint(text)
-    except (ValueError, TypeError):
-        raise ConfigError(field_name, text, f"a {getattr(hint, '__name__', hint)}") from None
-
-
 def replace_fields(obj: Any, section: str, values: dict[str, Any]) -> Any:
-    """``dataclasses.replace`` with unknown names and unparsable values as ConfigErrors.
+    """``dataclasses.replace`` with unknown names as ConfigErrors; the dataclass checks values.
 
-    String values are parsed to the field's type, so ``--param`` text and TOML values share
-    one path.
+    ``values`` are typed (TOML, a design, a tuning space, code): strings are parsed only from
+    ``--param`` text (:func:`epuck_swarm.runspec.params_from_text`), never here.
     """
-    fields = {f.name: f for f in dataclasses.fields(obj)}
-    parsed = {}
     for name, value in values.items():
-        if name not in fields:
-            raise ConfigError(
-                f"{section}.{name}", value, f"a field of {section}: {', '.join(sorted(fields))}"
-            )
-        hint = typing.get_type_hints(type(obj)).get(name, fields[name].type)
-        if isinstance(value, str) and hint is not str:
-            value = parse_value(value, hint, f"{section}.{name}")
-        elif hint is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        parsed[name] = value
+        field_kind(type(obj), section, name, value)
     try:
-        return dataclasses.replace(obj, **parsed)
+        return dataclasses.replace(obj, **values)
     except TypeError as e:
         raise ConfigError(section, values, str(e)) from None
 

@@ -4,41 +4,58 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
 
 from . import registry
 from .backends import BACKENDS
-from .config import ENGINE_SECTIONS, SHARED_SECTIONS, Engine, engine_with, replace_fields
+from .config import (
+    ENGINE_SECTIONS,
+    SHARED_SECTIONS,
+    Engine,
+    engine_with,
+    replace_fields,
+    split_params,
+)
 from .errors import ConfigError
 from .faults import SECTION as FAULTS_SECTION
 from .faults import Faults
+from .validation import above, as_flag, at_least, between, check, one_of, parse_field
 from .world import World, load_world
 
 
-def _number(name: str, value: object, lo: float, hi: float, lo_open: bool = False) -> float:
-    if (
-        not isinstance(value, int | float)
-        or isinstance(value, bool)
-        or not ((lo < value if lo_open else lo <= value) and value <= hi)
-    ):
-        bracket = "(" if lo_open else "["
-        raise ConfigError(f"--{name}", value, f"a number in {bracket}{lo}, {hi}]")
-    return float(value)
+def known_sections() -> list[str]:
+    """Every ``params`` section: the shared ones and each controller's, sorted."""
+    return sorted(set(SHARED_SECTIONS) | set(registry.names()))
 
 
-def _integer(name: str, value: object, lo: int, hi: int | None = None) -> int:
-    if (
-        not isinstance(value, int)
-        or isinstance(value, bool)
-        or not value >= lo
-        or not (hi is None or value <= hi)
-    ):
-        raise ConfigError(
-            f"--{name}",
-            value,
-            f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]",
-        )
-    return int(value)
+def section_type(section: str) -> type:
+    """The parameter dataclass of a ``params`` section.
+
+    Raises:
+        ConfigError: naming ``--param``, for a section that is none of :func:`known_sections`.
+    """
+    if section in ENGINE_SECTIONS:
+        return type(getattr(Engine(), section))
+    if section == FAULTS_SECTION:
+        return Faults
+    if section in registry.names():
+        return registry.get(section).params_type
+    raise ConfigError("--param", section, "a section among " + ", ".join(known_sections()))
+
+
+def params_from_text(pairs: list[str], field: str = "--param") -> dict[str, dict[str, Any]]:
+    """``section.name=value`` flags as typed ``params``, each value read as its field's kind.
+
+    The one place text becomes a parameter value; everything else (scenario files, designs,
+    tuning spaces) gives typed values, and a string where a number belongs is refused.
+    """
+    return {
+        section: {
+            name: parse_field(section_type(section), section, name, text)
+            for name, text in values.items()
+        }
+        for section, values in split_params(pairs, field).items()
+    }
 
 
 @dataclass(frozen=True)
@@ -60,39 +77,35 @@ class RunSpec:
             density and ratio come from the file).
         params: overrides by section: engine sections (body, sensors, navigation, physics, grid),
             ``faults`` (:class:`~epuck_swarm.faults.Faults`) or a controller name, e.g.
-            ``{"honey_bee": {"t_wait": 300}}``.
+            ``{"honey_bee": {"t_wait": 300}}``; typed values (``--param`` text is read by
+            :func:`params_from_text`).
     """
 
-    algorithm: str = "naive"
-    backend: str = "continuous"
+    algorithm: Annotated[str, one_of(full=registry.names)] = "naive"
+    backend: Annotated[str, one_of(*BACKENDS)] = "continuous"
     distribution: str = "uniform"
-    size: int = 50
-    density: float = 0.2
-    ratio: float = 0.5
-    tau: float = 0.5
-    swarm_density: float = 0.5
-    steps: int = 10_000
-    record_every: int = 200
+    size: Annotated[int, at_least(8)] = 50
+    density: Annotated[float, above(0, high=1)] = 0.2
+    ratio: Annotated[float, between(0, 1)] = 0.5
+    tau: Annotated[float, between(0, 1)] = 0.5
+    swarm_density: Annotated[float, above(0, high=1)] = 0.5
+    steps: Annotated[int, at_least(1)] = 10_000
+    record_every: Annotated[int, at_least(1)] = 200
     world: str | None = None
     params: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self):
+        check(self, "run", label=as_flag)
         registry.get(self.algorithm)
-        if self.backend not in BACKENDS:
-            raise ConfigError("--backend", self.backend, ", ".join(BACKENDS))
-        _integer("size", self.size, 8)
-        _number("density", self.density, 0, 1, lo_open=True)
-        _number("ratio", self.ratio, 0, 1)
-        _number("tau", self.tau, 0, 1)
-        _number("swarm-density", self.swarm_density, 0, 1, lo_open=True)
-        _integer("steps", self.steps, 1)
-        _integer("record-every", self.record_every, 1)
-        known = set(SHARED_SECTIONS) | set(registry.names())
+        known = known_sections()
         for section in self.params:
             if section not in known:
-                raise ConfigError("--param", section, "a section among " + ", ".join(sorted(known)))
+                raise ConfigError("--param", section, "a section among " + ", ".join(known))
         self.engine()
         self.controller_params()
+        for section, values in self.params.items():  # another algorithm's: checked, unused
+            if section not in SHARED_SECTIONS and section != self.algorithm:
+                replace_fields(registry.get(section).params_type(), section, values)
         faults = self.faults()
         if faults.destroy_fraction > 0 and faults.destroy_step >= self.steps:
             raise ConfigError(

@@ -18,7 +18,7 @@ from epuck_swarm.backends.grid_tables import first_hit_table, linear_reading, re
 from epuck_swarm.cli import main
 from epuck_swarm.config import Engine, engine_with
 from epuck_swarm.contract import STOP, Action, Beacon, Kind, Perception
-from epuck_swarm.runspec import RunSpec
+from epuck_swarm.runspec import RunSpec, params_from_text
 from epuck_swarm.trial import Trial
 from epuck_swarm.world import World, nest_layout
 
@@ -275,7 +275,8 @@ def test_literal_minimum_waits_behind_an_obstacle():
 
 
 def test_grid_options_are_a_param_section(capsys):
-    spec = RunSpec(backend="grid", size=20, steps=5, params={"grid": {"skip_blocked": "false"}})
+    params = params_from_text(["grid.skip_blocked=false"])  # --param text, read as a bool
+    spec = RunSpec(backend="grid", size=20, steps=5, params=params)
     trial = Trial.build(spec, 1)
     assert trial.backend.options == GridOptions(skip_blocked=False)
     assert spec.resolved()["grid"]["skip_blocked"] is False

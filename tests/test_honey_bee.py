@@ -944,22 +944,19 @@ def test_new_parameter_defaults():
 
 
 def test_params_reach_the_dataclass_through_runspec_and_bad_ones_fail():
-    from epuck_swarm.runspec import RunSpec
+    from epuck_swarm.runspec import RunSpec, params_from_text
 
-    spec = RunSpec(
-        algorithm="honey_bee",
-        params={
-            "honey_bee": {
-                "t_wait": "300",
-                "refresh_site": "false",
-                "quality_model": "linear",
-                "quality_reading": "0.5",
-                "quality_fov": "3.14",
-                "make_way": "false",
-                "rule2_site": "false",
-            }
-        },
-    )
+    text = {
+        "t_wait": "300",
+        "refresh_site": "false",
+        "quality_model": "linear",
+        "quality_reading": "0.5",
+        "quality_fov": "3.14",
+        "make_way": "false",
+        "rule2_site": "false",
+    }
+    params = params_from_text([f"honey_bee.{k}={v}" for k, v in text.items()])
+    spec = RunSpec(algorithm="honey_bee", params=params)
     prm = spec.controller_params()
     assert (prm.t_wait, prm.refresh_site, prm.f_max) == (300, False, 100)
     assert (prm.quality_model, prm.quality_reading, prm.quality_fov) == ("linear", 0.5, 3.14)
@@ -972,7 +969,8 @@ def test_params_reach_the_dataclass_through_runspec_and_bad_ones_fail():
         {"t_dance": "0"},
     ):
         with pytest.raises(ConfigError, match="honey_bee"):
-            RunSpec(algorithm="honey_bee", params={"honey_bee": bad})
+            flags = [f"honey_bee.{k}={v}" for k, v in bad.items()]
+            RunSpec(algorithm="honey_bee", params=params_from_text(flags))
 
 
 @pytest.mark.parametrize(
@@ -994,10 +992,11 @@ def test_params_reach_the_dataclass_through_runspec_and_bad_ones_fail():
     ],
 )
 def test_bad_new_params_fail_naming_the_field(name, value):
-    from epuck_swarm.runspec import RunSpec
+    from epuck_swarm.runspec import RunSpec, params_from_text
 
     with pytest.raises(ConfigError, match=f"honey_bee.{name}"):
-        RunSpec(algorithm="honey_bee", params={"honey_bee": {name: value}})
+        params = params_from_text([f"honey_bee.{name}={value}"])
+        RunSpec(algorithm="honey_bee", params=params)
 
 
 @pytest.mark.parametrize(

@@ -11,9 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from .. import catalogue
-from ..config import split_params
 from ..errors import ConfigError
-from ..runspec import RunSpec
+from ..runspec import RunSpec, params_from_text
 from ..seeding import check_seed
 
 
@@ -101,14 +100,14 @@ _FLAG_KEYS = (
 
 
 def spec_from_args(args: argparse.Namespace, base: dict[str, Any] | None = None) -> RunSpec:
-    """A RunSpec from defaults < ``base`` (a scenario file) < flags."""
+    """A RunSpec from defaults < ``base`` (a scenario file) < flags (``--param`` text parsed)."""
     kw: dict[str, Any] = dict(base or {})
     params = {k: dict(v) for k, v in kw.pop("params", {}).items()}
     for key in _FLAG_KEYS:
         value = getattr(args, key, None)
         if value is not None:
             kw[key] = value
-    for section, values in split_params(getattr(args, "param", []) or []).items():
+    for section, values in params_from_text(getattr(args, "param", []) or []).items():
         params.setdefault(section, {}).update(values)
     if getattr(args, "world_file", None):
         kw["world"] = str(args.world_file)
