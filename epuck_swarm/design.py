@@ -35,6 +35,7 @@ from .config import SHARED_SECTIONS
 from .errors import ConfigError, read_toml
 from .runspec import RunSpec
 from .seeding import check_seed
+from .validation import is_integer
 
 #: The SPEC 6 factors: always part of a configuration's identity (defaults filled in), so a
 #: design that leaves one out and one that lists its default describe the same runs.
@@ -85,7 +86,7 @@ def _normalise(key: str, value: Any, where: str) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(where, value, "a finite number")
     hint = _HINTS.get(key)
-    if hint is float and isinstance(value, int) and not isinstance(value, bool):
+    if hint is float and is_integer(value):
         return float(value)
     return value
 
@@ -337,7 +338,7 @@ def _positive_int(data: dict, key: str, default: int | None, where: str) -> int:
     value = data.get(key, default)
     if value is None:
         raise ConfigError(f"{where}: {key}", "missing", "an integer >= 1")
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+    if not is_integer(value) or value < 1:
         raise ConfigError(f"{where}: {key}", value, "an integer >= 1")
     return value
 

@@ -15,11 +15,11 @@ refuses fails before any run, with the dataclass's own message.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Any, TypeGuard
+from typing import Any
 
 from ..errors import ConfigError
+from ..validation import is_integer, is_number
 
 KINDS = ("int", "float", "log", "categorical")
 #: Integer ranges of at most this many inner values are checked at every value.
@@ -32,10 +32,6 @@ _KEYS = {
     "log": ("low", "high"),
     "categorical": ("choices",),
 }
-
-
-def _is_number(v: object) -> TypeGuard[int | float]:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 @dataclass(frozen=True)
@@ -96,7 +92,7 @@ class Dimension:
         """Whether ``value`` (a default) lies in the range, and its value as Optuna holds it."""
         if self.kind == "categorical":
             return value in self.choices, value
-        if not _is_number(value) or not self.low <= value <= self.high:
+        if not is_number(value) or not self.low <= value <= self.high:
             return False, value
         if self.kind == "int":
             if value != int(value):
@@ -156,11 +152,11 @@ def parse_dimension(key: str, table: object, field: str) -> Dimension:
     for end in ("low", "high"):
         v = table.get(end)
         if kind == "int":
-            if not (isinstance(v, int) and not isinstance(v, bool)):
+            if not is_integer(v):
                 raise ConfigError(f"{field}.{end}", "missing" if v is None else v, "an integer")
             bounds[end] = v
         else:
-            if not _is_number(v):
+            if not is_number(v):
                 raise ConfigError(
                     f"{field}.{end}", "missing" if v is None else v, "a finite number"
                 )
@@ -179,11 +175,7 @@ def parse_dimension(key: str, table: object, field: str) -> Dimension:
     if step is not None:
         if log:
             raise ConfigError(f"{field}.step", step, "nothing on a log range")
-        ok = (
-            (isinstance(step, int) and not isinstance(step, bool))
-            if kind == "int"
-            else _is_number(step)
-        )
+        ok = is_integer(step) if kind == "int" else is_number(step)
         if not ok or step <= 0:
             raise ConfigError(f"{field}.step", step, f"a positive {kind}")
         k = (high - low) / step

@@ -32,6 +32,7 @@ from ..design import Configuration, Run, configuration_of
 from ..errors import ConfigError, read_toml
 from ..runspec import RunSpec
 from ..seeding import check_seed
+from ..validation import is_integer
 from .objective import Objective, parse_objective
 from .space import Dimension, parse_dimension
 
@@ -160,7 +161,7 @@ def _int_at_least(data: dict, key: str, lo: int, where: str) -> int | None:
     v = data.get(key)
     if v is None:
         return None
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+    if not is_integer(v) or v < lo:
         raise ConfigError(f"{where}: {key}", v, f"an integer >= {lo}")
     return v
 
