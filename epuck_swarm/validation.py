@@ -9,14 +9,14 @@ rule, and its ``__post_init__`` calls :func:`check`::
         cruise_speed: Annotated[float, above(0)] = 0.1
         ticks_per_step: Annotated[int, between(1, 1000)] = 7
         reverse: Annotated[str, one_of("confined", "never")] = "confined"
-        swap: bool = True
 
         def __post_init__(self):
             check(self, "physics")
 
-The type alone says what a value must be: a ``bool`` field takes only true or false; an
-``int`` field an integer that is not a bool; a ``float`` field a finite integer or float that
-is not a bool (kept as a float); a ``str`` field a string. Scenario files, designs, tuning
+A field without a rule (``swap: bool = True``) is checked by its type alone, which says what
+a value must be: a ``bool`` field takes only true or false; an ``int`` field an integer that
+is not a bool; a ``float`` field a finite integer or float that is not a bool (kept as a
+float); a ``str`` field a string. Scenario files, designs, tuning
 spaces and code all reach the dataclass with typed values; ``--param`` text is the only input
 read from strings, at that boundary (:func:`parse_field`), so a TOML string where a number
 belongs is the wrong type. Every refusal is one :class:`~epuck_swarm.errors.ConfigError`
@@ -54,6 +54,9 @@ __all__ = [
 ]
 
 
+_BIG = sys.float_info.max
+
+
 def is_number(v: object) -> TypeGuard[int | float]:
     """A finite real number, not a bool (``True`` is an int, and ``x = true`` is no length).
 
@@ -62,9 +65,6 @@ def is_number(v: object) -> TypeGuard[int | float]:
     if isinstance(v, float):
         return math.isfinite(v)
     return isinstance(v, int) and not isinstance(v, bool) and -_BIG <= v <= _BIG
-
-
-_BIG = sys.float_info.max
 
 
 def is_integer(v: object) -> TypeGuard[int]:
