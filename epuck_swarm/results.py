@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
+from . import files
 from .trial import TrialResult
 
 #: Bumped whenever the meaning or layout of a column changes.
@@ -71,18 +71,8 @@ def to_row(result: TrialResult, **extra: Any) -> dict[str, Any]:
 
 def write_parquet(rows: Iterable[dict[str, Any]], path: str | os.PathLike) -> Path:
     """Write rows to ``path`` atomically (a temporary file, then a rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     frame = pd.DataFrame(list(rows))
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        frame.to_parquet(tmp, index=False)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return files.write_with(path, lambda f: frame.to_parquet(f, index=False))
 
 
 def read_results(directory: str | os.PathLike, kind: str = "parts") -> pd.DataFrame:

@@ -27,6 +27,7 @@ from typing import Any
 
 import pandas as pd
 
+from . import files
 from .design import Design, Run, load_design
 from .results import read_results, to_row, write_parquet
 from .trial import run_one
@@ -311,12 +312,6 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def prepare(design: Design, out: Path, source: Path | None = None) -> list[str]:
     """Create ``out`` and copy the design into it; notes if it held a different design."""
     out = Path(out)
@@ -328,13 +323,13 @@ def prepare(design: Design, out: Path, source: Path | None = None) -> list[str]:
             f"{out} held a different design; it is replaced (finished runs that the "
             "new design shares are kept and skipped)"
         )
-    _write_text(
+    files.write_text(
         copy,
         "# The design of this sweep, canonical form (written by epuck-swarm "
         "sweep).\n" + design.to_toml(),
     )
     if source is not None:
-        _write_text(out / "design.source.toml", Path(source).read_text(encoding="utf-8"))
+        files.write_text(out / "design.source.toml", Path(source).read_text(encoding="utf-8"))
     for tmp in out.glob("*/*/.*.tmp"):  # left by a killed sweep mid-write
         tmp.unlink(missing_ok=True)
     return notes

@@ -12,7 +12,6 @@ import io
 import json
 import math
 import os
-import tempfile
 import zipfile
 import zlib
 from dataclasses import dataclass, field
@@ -21,6 +20,7 @@ from typing import cast
 
 import numpy as np
 
+from . import files
 from .contract import Kind
 from .errors import ConfigError
 
@@ -154,23 +154,7 @@ class World:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the world file atomically (a crash never leaves half a file)."""
-        path = Path(path)
-        atomic_write_bytes(path, self.to_bytes())
-        return path
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        return files.write_bytes(path, self.to_bytes())
 
 
 def load_world(path: str | os.PathLike, field_name: str = "world file") -> World:

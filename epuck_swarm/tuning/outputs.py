@@ -8,13 +8,13 @@ or the new one, never half of one.
 from __future__ import annotations
 
 import json
-import os
 import warnings
 from pathlib import Path
 from typing import Any, cast
 
 import pandas as pd
 
+from .. import files
 from ..results import write_parquet
 from .study import Study
 
@@ -26,12 +26,6 @@ IMPORTANCES_PNG = "importances.png"
 
 #: Trial user attributes a tuner sets (see :mod:`epuck_swarm.tuning.runner`).
 ATTRS = ("values", "E_P", "E_NP", "config_id", "start", "retry_of", "error")
-
-
-def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
 
 
 def toml_value(v: Any) -> str:
@@ -119,8 +113,7 @@ def scenario_toml(study: Study, values: dict[str, Any], header: list[str], what:
 def write_scenario(out: Path, name: str, text: str) -> Path:
     """Write ``best.toml`` or ``defaults.toml`` atomically."""
     path = Path(out) / name
-    _write_text(path, text)
-    return path
+    return files.write_text(path, text)
 
 
 def trials_frame(study: Study, trials: list, superseded: set[int]) -> pd.DataFrame:

@@ -38,6 +38,7 @@ import pandas as pd
 
 from ..design import Run
 from ..errors import ConfigError
+from ..files import write_text
 from ..sweep import LOCAL_DASK, default_workers, executor, part_path, store
 from . import outputs
 from .study import Study
@@ -469,9 +470,7 @@ class Tuner:
         t0 = time.perf_counter()
         with locked(self.out):
             if self.source is not None:
-                outputs._write_text(
-                    self.out / SOURCE, Path(self.source).read_text(encoding="utf-8")
-                )
+                write_text(self.out / SOURCE, Path(self.source).read_text(encoding="utf-8"))
             for tmp in self.out.glob("*/*/.*.tmp"):  # left by a killed tuner mid-write
                 tmp.unlink(missing_ok=True)
             self._open_study()

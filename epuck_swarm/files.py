@@ -1,0 +1,65 @@
+"""Files written whole: atomic replacement (a temporary file, fsync, then a rename).
+
+A reader, a crash or a killed process sees either the old file or the new one, never half
+of one. The temporary file sits beside the target (a rename is atomic only within one file
+system), is named ``.<name>.<random>.tmp`` (the pattern the sweep and the tuner clear after
+a kill) and is removed when the write fails. A new file gets the mode a plain ``open`` would
+give it (0o666 less the umask).
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+from collections.abc import Callable
+from pathlib import Path
+from typing import BinaryIO
+
+#: A temporary file's name: ``.<target name>.<random hex>.tmp``.
+TMP_SUFFIX = ".tmp"
+
+
+def _create_temporary(path: Path) -> tuple[int, Path]:
+    """An open descriptor on a new, empty temporary file beside ``path``."""
+    while True:
+        tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}{TMP_SUFFIX}")
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), tmp
+        except FileExistsError:  # pragma: no cover - 32 random bits collided
+            continue
+
+
+def write_with(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -> Path:
+    """Replace ``path`` atomically with what ``write`` writes to the binary file it is given.
+
+    Args:
+        path: the file to (re)write; its folder is created if needed.
+        write: called once with the open temporary file; whatever it raises leaves ``path``
+            as it was and no temporary file behind.
+
+    Returns:
+        ``path`` as a Path.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = _create_temporary(path)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Replace ``path`` atomically with ``data``."""
+    return write_with(path, lambda f: f.write(data))
+
+
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    """Replace ``path`` atomically with ``text`` in UTF-8."""
+    return write_bytes(path, text.encode("utf-8"))
