@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from . import files
 from .config import SHARED_SECTIONS
 from .errors import ConfigError, read_toml
 from .runspec import RunSpec
@@ -309,28 +310,17 @@ class Design:
 
     def to_toml(self) -> str:
         """The design as canonical TOML (what a sweep directory keeps as ``design.toml``)."""
-        lines = [
-            f"runs = {self.runs}",
-            f"steps = {self.steps}",
-            f"seed = {self.seed}",
-            f"record_every = {self.record_every}",
-            f"description = {json.dumps(self.description)}",
-        ]
+        data: dict[str, Any] = {
+            "runs": self.runs,
+            "steps": self.steps,
+            "seed": self.seed,
+            "record_every": self.record_every,
+            "description": self.description,
+        }
         if self.same_seeds:
-            lines.append("same_seeds = [" + ", ".join(map(json.dumps, self.same_seeds)) + "]")
-        lines += ["", "[factors]"]
-        for key, values in self.factors:
-            items = ", ".join(_toml_scalar(v) for v in values)
-            lines.append(f"{json.dumps(key) if '.' in key else key} = [{items}]")
-        return "\n".join(lines) + "\n"
-
-
-def _toml_scalar(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int | float):
-        return repr(v)
-    return json.dumps(str(v))
+            data["same_seeds"] = list(self.same_seeds)
+        data["factors"] = {key: list(values) for key, values in self.factors}
+        return files.toml_text(data)
 
 
 def _positive_int(data: dict, key: str, default: int | None, where: str) -> int:

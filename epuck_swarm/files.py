@@ -1,4 +1,4 @@
-"""Files written whole: atomic replacement (a temporary file, fsync, then a rename).
+"""Files written whole: atomic replacement (a temporary file, fsync, a rename) and TOML text.
 
 A reader, a crash or a killed process sees either the old file or the new one, never half
 of one. The temporary file sits beside the target (a rename is atomic only within one file
@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import os
 import secrets
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
+
+import tomli_w
 
 #: A temporary file's name: ``.<target name>.<random hex>.tmp``.
 TMP_SUFFIX = ".tmp"
@@ -63,3 +65,18 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 def write_text(path: str | os.PathLike, text: str) -> Path:
     """Replace ``path`` atomically with ``text`` in UTF-8."""
     return write_bytes(path, text.encode("utf-8"))
+
+
+def toml_text(data: Mapping[str, Any], comments: Iterable[str] = ()) -> str:
+    """``data`` as a TOML document (tomli-w), after ``comments`` as ``# `` lines.
+
+    Scalars come before tables, then tables in the mapping's order; floats are written in
+    full precision, so ``tomllib.loads`` gives ``data`` back.
+    """
+    header = "".join(f"# {line}\n" if line else "#\n" for line in comments)
+    return header + tomli_w.dumps(data)
+
+
+def toml_scalar(value: Any) -> str:
+    """One value as TOML, the right-hand side of ``key = value``."""
+    return tomli_w.dumps({"v": value}).removeprefix("v = ").rstrip("\n")

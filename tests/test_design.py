@@ -158,3 +158,13 @@ def test_same_seeds_pairs_levels_and_keeps_ids_apart():
 def test_same_seeds_must_name_factors(value):
     with pytest.raises(ConfigError, match="same_seeds"):
         design({"algorithm": ["naive"]}, same_seeds=value)
+
+
+@pytest.mark.parametrize("path", sorted(DESIGNS.glob("*.toml")), ids=lambda p: p.name)
+def test_every_shipped_design_round_trips_through_its_canonical_toml(path):
+    d = load_design(path)
+    text = d.to_toml()
+    data = tomllib.loads(text)
+    assert data["factors"] == {k: list(v) for k, v in d.factors}
+    assert parse_design(data, root=path.parent) == d
+    assert tomllib.loads(parse_design(data, root=path.parent).to_toml()) == data

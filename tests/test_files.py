@@ -1,10 +1,15 @@
-"""Atomic writes (epuck_swarm/files.py)."""
+"""Atomic writes and TOML text (epuck_swarm/files.py)."""
 
 from __future__ import annotations
 
+import datetime
+import math
 import os
+import tomllib
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from epuck_swarm import files
 
@@ -79,3 +84,42 @@ def test_a_new_file_gets_the_umask_mode(tmp_path):
     finally:
         os.umask(old)
     assert (tmp_path / "x").stat().st_mode & 0o777 == 0o640
+
+
+def test_toml_text_has_the_comments_first_and_loads_back():
+    data = {"a": 1, "b": 0.1, "s": 'quote " é', "t": {"x": [1, 2]}}
+    text = files.toml_text(data, ["first line", "", "third"])
+    assert text.startswith("# first line\n#\n# third\n")
+    assert tomllib.loads(text) == data
+
+
+def test_toml_scalar():
+    assert files.toml_scalar(True) == "true"
+    assert files.toml_scalar(0.1) == "0.1"
+    assert files.toml_scalar(1e-7) == "1e-07"
+    assert files.toml_scalar('a "b"') == '"a \\"b\\""'
+
+
+_scalars = (
+    st.booleans()
+    | st.integers(min_value=-(2**63), max_value=2**63 - 1)
+    | st.floats(allow_nan=False)
+    | st.text()
+    | st.dates(min_value=datetime.date(1, 1, 1))
+)
+_values = st.recursive(
+    _scalars,
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(), inner, max_size=4),
+    max_leaves=12,
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.dictionaries(st.text(), _values, max_size=6))
+def test_what_is_written_loads_back_to_the_same_dict(data):
+    back = tomllib.loads(files.toml_text(data))
+    assert back == data
+    # floats keep every bit (the sign of a zero too)
+    for key, value in data.items():
+        if isinstance(value, float):
+            assert math.copysign(1.0, back[key]) == math.copysign(1.0, value)

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import optuna
@@ -97,6 +98,17 @@ def test_a_tiny_study_beats_a_bad_start(tiny):
     assert trials["values"].map(len).eq(2).all()  # one value per tuning seed
     assert (out / "history.png").stat().st_size > 0
     assert (out / "importances.png").stat().st_size > 0
+
+
+def test_best_toml_loads_back_to_the_tuned_values(tiny):
+    _, out, result = tiny
+    text = (out / "best.toml").read_text(encoding="utf-8")
+    assert text.startswith("# Written by epuck-swarm tune from ")
+    data = tomllib.loads(text)
+    assert data["tau"] == result["best_params"]["tau"]  # every bit of the float
+    walk = data["params"]["naive"]["walk_max_length"]
+    assert walk == result["best_params"]["param.naive.walk_max_length"]
+    assert (data["seed"], data["runs"], data["description"][:5]) == (1, 2, "Tuned")
 
 
 def test_best_toml_runs_and_reproduces_the_best_trial(tiny, capsys):

@@ -7,7 +7,6 @@ or the new one, never half of one.
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 from typing import Any, cast
@@ -28,17 +27,6 @@ IMPORTANCES_PNG = "importances.png"
 ATTRS = ("values", "E_P", "E_NP", "config_id", "start", "retry_of", "error")
 
 
-def toml_value(v: Any) -> str:
-    """A scalar as TOML (strings quoted, floats in full precision)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v)
-    return json.dumps(str(v))
-
-
 def best_toml(
     study: Study,
     values: dict[str, Any],
@@ -56,12 +44,12 @@ def best_toml(
     """
     default = "n/a" if default_value is None else f"{default_value:.6g}"
     header = [
-        f"# Written by epuck-swarm tune from {source}: its best trial, number {number}.",
-        f"# objective {study.objective.text()} = {value:.6g} on seeds {list(study.seeds)} "
+        f"Written by epuck-swarm tune from {source}: its best trial, number {number}.",
+        f"objective {study.objective.text()} = {value:.6g} on seeds {list(study.seeds)} "
         f"(the defaults: {default} on the same seeds).",
-        "# Tuned: " + ", ".join(f"{k} = {toml_value(v)}" for k, v in values.items()) + ".",
-        "# Score it on fresh seeds, not the tuning ones, beside defaults.toml, e.g.:",
-        f"#   epuck-swarm run {BEST} --seed 1000 --runs 30 --json",
+        "Tuned: " + ", ".join(f"{k} = {files.toml_scalar(v)}" for k, v in values.items()) + ".",
+        "Score it on fresh seeds, not the tuning ones, beside defaults.toml, e.g.:",
+        f"  epuck-swarm run {BEST} --seed 1000 --runs 30 --json",
     ]
     return scenario_toml(study, values, header, "Tuned")
 
@@ -70,44 +58,54 @@ def defaults_toml(study: Study, default_value: float | None, source: str) -> str
     """The same scenario at the study's defaults: what ``best.toml`` is compared with."""
     default = "n/a" if default_value is None else f"{default_value:.6g}"
     header = [
-        f"# Written by epuck-swarm tune from {source}: its defaults, untuned.",
-        f"# objective {study.objective.text()} = {default} on seeds {list(study.seeds)}.",
-        f"# Score it on the same fresh seeds as {BEST}, e.g.:",
-        f"#   epuck-swarm run {DEFAULTS} --seed 1000 --runs 30 --json",
+        f"Written by epuck-swarm tune from {source}: its defaults, untuned.",
+        f"objective {study.objective.text()} = {default} on seeds {list(study.seeds)}.",
+        f"Score it on the same fresh seeds as {BEST}, e.g.:",
+        f"  epuck-swarm run {DEFAULTS} --seed 1000 --runs 30 --json",
     ]
     return scenario_toml(study, study.defaults(), header, "Defaults")
 
 
+#: The scenario keys of a study's configuration that ``best.toml`` and ``defaults.toml`` set.
+SCENARIO_KEYS = (
+    "algorithm",
+    "backend",
+    "distribution",
+    "size",
+    "density",
+    "ratio",
+    "tau",
+    "swarm_density",
+    "steps",
+    "record_every",
+)
+
+
 def scenario_toml(study: Study, values: dict[str, Any], header: list[str], what: str) -> str:
-    """A scenario file of the study's configuration with the tuned keys at ``values``."""
+    """A scenario file of the study's configuration with the tuned keys at ``values``.
+
+    Args:
+        study: the study (its configuration and seeds).
+        values: the tuned keys' values.
+        header: the comment lines the file starts with (without ``#``).
+        what: the first word of the scenario's description.
+    """
     spec = study.configuration(values).spec()
     seeds = list(study.seeds)
     consecutive = seeds == list(range(seeds[0], seeds[0] + len(seeds)))
-    text = f"{what} ({study.description})" if study.description else what
-    lines = [*header, f"description = {json.dumps(text)}"]
-    for key in (
-        "algorithm",
-        "backend",
-        "distribution",
-        "size",
-        "density",
-        "ratio",
-        "tau",
-        "swarm_density",
-        "steps",
-        "record_every",
-    ):
-        lines.append(f"{key} = {toml_value(getattr(spec, key))}")
-    if spec.world is not None:
-        lines.append(f"world = {toml_value(str(Path(spec.world).resolve()))}")
-    lines.append(f"seed = {seeds[0]}")
     if not consecutive:
-        lines.append(f"# the tuning seeds {seeds} are not consecutive: one run of the first")
-    lines.append(f"runs = {len(seeds) if consecutive else 1}")
-    for section, names in sorted(spec.params.items()):
-        lines += ["", f"[params.{section}]"]
-        lines += [f"{name} = {toml_value(v)}" for name, v in sorted(names.items())]
-    return "\n".join(lines) + "\n"
+        header = [*header, f"the tuning seeds {seeds} are not consecutive: one run of the first"]
+    data: dict[str, Any] = {
+        "description": f"{what} ({study.description})" if study.description else what
+    }
+    data.update((key, getattr(spec, key)) for key in SCENARIO_KEYS)
+    if spec.world is not None:
+        data["world"] = str(Path(spec.world).resolve())
+    data["seed"] = seeds[0]
+    data["runs"] = len(seeds) if consecutive else 1
+    if spec.params:
+        data["params"] = {k: dict(sorted(v.items())) for k, v in sorted(spec.params.items())}
+    return files.toml_text(data, header)
 
 
 def write_scenario(out: Path, name: str, text: str) -> Path:
