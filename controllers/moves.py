@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from epuck_swarm.angles import wrap
 from epuck_swarm.contract import (
     PROXIMITY_BEARINGS,
     STOP,
@@ -18,7 +19,7 @@ from epuck_swarm.contract import (
     drive_at,
     steer,
 )
-from epuck_swarm.navigation import bearing_of, vector_to, wrap
+from epuck_swarm.navigation import bearing_of, vector_to
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
 # per-robot, per-step path (about 0.17 us each on Python 3.11).

@@ -11,19 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .angles import TAU, wrap
 from .contract import PROXIMITY_BEARINGS, Kind, Perception
 from .seeding import UniformDraws
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
 # per-robot, per-step path (about 0.17 us each on Python 3.11).
 _WALL = Kind.WALL
-
-TAU = 2.0 * math.pi
-
-
-def wrap(angle: float) -> float:
-    """An angle folded into [-pi, pi)."""
-    return (angle + math.pi) % TAU - math.pi
 
 
 def bearing_of(vector: tuple[float, float], heading: float) -> float:
@@ -103,7 +97,7 @@ class RandomWalk:
             self.direction = TAU * draw()
             self.remaining = self.max_length * draw()
         self.remaining -= 1.0
-        return (self.direction - perception.heading + math.pi) % TAU - math.pi  # wrap()
+        return wrap(self.direction - perception.heading)
 
     def restart(self) -> None:
         """Forget the current leg (the next call draws a new one)."""

@@ -46,6 +46,7 @@ from itertools import compress
 
 import numpy as np
 
+from ..angles import wrap_array
 from ..config import Engine, GridOptions
 from ..contract import STOP, Action, Kind, Perception
 from ..errors import ConfigError
@@ -53,13 +54,7 @@ from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
 from ..world import World
 from .grid_perception import PerceptionBuilder
-from .grid_tables import (
-    DIR_ANGLES,
-    EDGE_EPS,
-    N_DIR,
-    GridTables,
-    wrap_array,
-)
+from .grid_tables import DIR_ANGLES, EDGE_EPS, N_DIR, GridTables
 
 #: What a grid step is, for every result.
 TIME_MAPPING = "grid: one step = one cell move"

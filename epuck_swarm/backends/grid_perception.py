@@ -17,15 +17,14 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
+from ..angles import wrap, wrap_array
 from ..contract import Beacon, Kind, Message, Perception
-from ..navigation import wrap
 from .grid_tables import (
     CAMERA_KINDS,
     EDGE_EPS,
     N_DIR,
     SENSOR_DIRECTIONS,
     occluded,
-    wrap_array,
 )
 
 _new_tuple = tuple.__new__  # Perception is a NamedTuple: made from its fields in order

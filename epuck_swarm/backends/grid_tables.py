@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..angles import wrap_array
 from ..config import Sensors
 from ..contract import PROXIMITY_BEARINGS, Detection, Kind
 
@@ -50,11 +51,6 @@ SIGHT_SAMPLES_PER_CELL = 64
 #: Longest directional scan (cells) whose hit pattern is looked up in a table of
 #: ``2**steps`` entries; longer scans fall back to ``argmax``, about four times slower.
 MAX_TABLE_STEPS = 16
-
-
-def wrap_array(a: np.ndarray) -> np.ndarray:
-    """Angles folded into [-pi, pi)."""
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def scan_steps(sensors: Sensors, depth: float) -> int:
