@@ -16,18 +16,11 @@ from typing import Any, TypeGuard
 import numpy as np
 import pandas as pd
 
+from .bands import BANDS
 from .frame import SYMBOLS
 
 #: The measures drawn, in panel order, with their panel titles.
 MEASURES = {"E_P": "E_P(t)", "E_NP": "E_NP(t)", "tau": "τ(t)"}
-#: The bands around the mean: one standard deviation of the runs, the 95 % confidence
-#: interval of the mean (Student's t), the runs' range, or none.
-BANDS = {
-    "sd": "mean ± 1 SD of runs",
-    "ci95": "mean and its 95 % CI",
-    "range": "mean, band from min to max of runs",
-    "none": "mean of runs",
-}
 #: Group columns whose values are names, shown without ``column=``.
 PLAIN = ("variant", "algorithm", "backend")
 

@@ -23,13 +23,13 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from .recorder import Recorder
 from .runspec import RunSpec
-from .trial import Trial
-from .world import World
 
+# The trial and the recorder (scipy) are imported where a point runs: ``epuck-swarm bench``'s
+# parser reads this module's tables, and ``--help`` must not pay for the engine.
 if TYPE_CHECKING:
     from .backends.continuous import ContinuousBackend
+    from .world import World
 
 #: The standard table: 50 and 500 robots at p = 0.2 and 0.9 on Lambda = 500.
 STANDARD = [(500, 0.2, 50), (500, 0.9, 50), (500, 0.2, 500), (500, 0.9, 500)]
@@ -88,6 +88,8 @@ def bench_world(p: Point, seed: int) -> World:
     """
     from worlds import generate
 
+    from .world import World
+
     world = generate(p.distribution, p.size, p.density, 0.5, seed)
     if p.robots <= len(world.start_cells):
         return world
@@ -115,6 +117,9 @@ def bench_world(p: Point, seed: int) -> World:
 
 def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
     """Time one point and return its row."""
+    from .recorder import Recorder
+    from .trial import Trial
+
     t0 = time.perf_counter()
     world = bench_world(p, seed)
     spec = RunSpec(

@@ -3,6 +3,10 @@
 Every user error, a file that cannot be read or written (``OSError``) included, becomes one
 line on stderr and exit code 2; no traceback. An unexpected
 error (a bug) becomes one line naming the file its traceback was written to, and exit code 1.
+
+Building the parser imports none of the heavy libraries (pandas, pyarrow, scipy, matplotlib,
+numba, pymunk, rerun, optuna, dask): each subcommand imports what it needs in the function
+that runs it, so ``--help`` and a short run start fast (``tests/test_startup.py`` holds it).
 """
 
 from __future__ import annotations

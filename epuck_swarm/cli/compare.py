@@ -11,13 +11,16 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..backends import BACKENDS
 from ..errors import ConfigError
-from ..trial import TrialResult, run_one
 from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_from_args
 from .crossval import cmd_compare_design, is_design
 from .run import _mapping, _mean, _source, mean_series, motion_means
+
+if TYPE_CHECKING:  # the engine is imported when the runs start
+    from ..trial import TrialResult
 
 #: The measures compared, in table order.
 MEASURES = ("E_P", "E_NP", "tau")
@@ -94,6 +97,8 @@ def cmd_compare(args) -> int:
     """Run both backends on the same seeds, print the table, write the plot."""
     if is_design(args.source):
         return cmd_compare_design(args)
+    from ..trial import run_one
+
     for flag in ("out", "workers", "scheduler"):
         if getattr(args, flag) is not None:
             raise ConfigError(

@@ -16,7 +16,6 @@ from pathlib import Path
 from ..backends import PAIRED
 from ..design import Design, load_design
 from ..errors import ConfigError, read_toml
-from ..sweep import design_rows
 from .common import check_executor_args, print_json
 from .sweep import sweep_with_progress
 
@@ -75,6 +74,8 @@ def cmd_compare_design(args) -> int:
     """Run the paired design (resumable), print the comparison; exit 1 if a run failed."""
     from analysis.crossval import cross_validation
     from analysis.frame import tidy
+
+    from ..sweep import design_rows
 
     _check_flags(args)
     args.design = Path(args.source)

@@ -7,8 +7,6 @@ from pathlib import Path
 
 from ..design import load_design
 from ..errors import ConfigError
-from ..results import read_results
-from ..sweep import design_rows
 from .common import print_json
 
 
@@ -41,6 +39,9 @@ def add_parser(sub) -> None:
 def cmd_report(args) -> int:
     """Read the parts, the errors and the design; write the report."""
     from analysis.report import build_report
+
+    from ..results import read_results
+    from ..sweep import design_rows
 
     if not args.directory.is_dir():
         raise ConfigError("DIR", str(args.directory), "an existing sweep directory")

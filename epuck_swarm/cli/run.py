@@ -9,14 +9,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from ..crash import TrialCrashed, describe, write_report
 from ..errors import ConfigError
-from ..frames import FrameObserver, FrameOptions
-from ..results import to_row, write_parquet
-from ..trial import Observer, TrialResult, run_one
-from ..world import load_world
 from .common import (
     add_spec_flags,
     check_output_file,
@@ -26,7 +20,11 @@ from .common import (
     spec_from_args,
 )
 
+# The engine, numpy and the observers are imported by the functions that use them, not
+# here: building the parser (``--help``, or any other subcommand) must stay cheap.
 if TYPE_CHECKING:
+    from ..frames import FrameObserver
+    from ..trial import Observer, TrialResult
     from ..viz import RerunSession
 
 
@@ -146,6 +144,8 @@ def _source(args) -> tuple[dict, int | None, int | None, str]:
 
 
 def _mean(values: list[float]) -> float:
+    import numpy as np
+
     finite = [v for v in values if not math.isnan(v)]
     return float(np.mean(finite)) if finite else float("nan")
 
@@ -168,6 +168,8 @@ def motion_means(results: list[TrialResult]) -> dict[str, float]:
 
 def mean_series(results: list[TrialResult]) -> dict[str, list]:
     """The time series averaged over runs (all runs share the sample times)."""
+    import numpy as np
+
     keys = ["t", "E_P", "E_NP", "tau", "stuck_share"]
     out: dict[str, list] = {"t": list(results[0].series["t"])}
     for k in keys[1:]:
@@ -179,6 +181,8 @@ def mean_series(results: list[TrialResult]) -> dict[str, list]:
 
 def cmd_run(args) -> int:
     """Run the trials, print and write the results."""
+    from ..world import load_world
+
     base, file_seed, file_runs, description = _source(args)
     spec = spec_from_args(args, base)
     seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
@@ -202,11 +206,15 @@ def cmd_run(args) -> int:
         for s in seeds:
             observers: list[Observer] = [viewer.observer()] if viewer else []
             if pictures:
+                from ..frames import FrameObserver
+
                 painters.append(FrameObserver(pictures, len(seeds)))
                 observers.append(painters[-1])
             r = _run_reported(spec, s, observers, bar)
             results.append(r)
             if args.out:
+                from ..results import to_row, write_parquet  # pandas: only for --out
+
                 rows.append(to_row(r))
                 write_parquet(rows, args.out)
     finally:
@@ -240,6 +248,8 @@ def cmd_run(args) -> int:
 
 def _run_reported(spec, seed: int, observers: list[Observer], bar) -> TrialResult:
     """``run_one``, with an unexpected error turned into a crash report naming the run."""
+    from ..trial import run_one
+
     try:
         return run_one(spec, seed, observers, progress=bar.update if bar else None)
     except (ConfigError, KeyboardInterrupt):
@@ -251,6 +261,8 @@ def _run_reported(spec, seed: int, observers: list[Observer], bar) -> TrialResul
 
 def _pictures(args, spec):
     """The checked ``--frames`` / ``--movie`` options, or None when no picture is asked for."""
+    from ..frames import FrameOptions
+
     options = FrameOptions(
         frames=args.frames,
         every=args.frame_every,

@@ -11,7 +11,6 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..results import read_results
 from .common import print_json
 
 RESULTS_ALLOWED = "a run --out Parquet file, a sweep directory or a folder of Parquet files"
@@ -21,7 +20,7 @@ SUFFIXES = (".png", ".pdf", ".svg")
 
 def add_parser(sub) -> None:
     """Register the ``show`` subcommand."""
-    from analysis.timeseries import BANDS
+    from analysis.bands import BANDS
 
     p = sub.add_parser(
         "show",
@@ -61,7 +60,7 @@ def add_parser(sub) -> None:
         default="sd",
         metavar="|".join(BANDS),
         help="the band around the mean: "
-        + "; ".join(f"{k}: {v}" for k, v in BANDS.items())
+        + "; ".join(f"{k}: {v}" for k, v in BANDS.items()).replace("%", "%%")  # argparse
         + " (default sd)",
     )
     p.add_argument("--title", help="the figure title (default: what the runs cover)")
@@ -73,6 +72,8 @@ def add_parser(sub) -> None:
 def load_rows(paths: list[Path]):
     """All result rows of ``paths`` as one frame; a missing or unreadable path is an error."""
     import pandas as pd
+
+    from ..results import read_results
 
     frames = []
     for path in paths:

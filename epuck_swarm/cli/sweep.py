@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..design import Design, load_design
-from ..sweep import SweepSummary, run_sweep
 from .common import add_executor_flags, check_executor_args, print_json
+
+if TYPE_CHECKING:  # the sweep engine (pandas, process pools) is imported when a sweep runs
+    from ..sweep import SweepSummary
 
 
 def add_parser(sub) -> None:
@@ -81,6 +84,8 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
     Shared by ``sweep`` and ``compare DESIGN``; returns the summary and the failed runs'
     one-line descriptions.
     """
+    from ..sweep import run_sweep
+
     chatty = not (args.quiet or args.json)
     bar = None
     failures: list[str] = []

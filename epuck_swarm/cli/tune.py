@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..sweep import default_workers
 from .common import add_executor_flags, check_executor_args, print_json
 
 
@@ -58,6 +57,7 @@ def cmd_tune(args) -> int:
 
     study = load_study(args.study)
     n_trials = _check_args(args, study)
+    from ..sweep import default_workers
     from ..tuning.runner import Tuner  # imports optuna (about a second)
 
     chatty = not (args.quiet or args.json)
