@@ -12,9 +12,10 @@ system's chromedriver, and checks that
 
 The screenshot and what was found are saved as test artifacts (``test-artifacts/`` or
 ``$EPUCK_TEST_ARTIFACTS``). Where WebGL cannot render, the test says so and checks the
-connection only. A missing browser, driver or package fails the test, never skips it:
-``.ci/run`` installs them all (Debian's ``chromium`` and ``chromium-driver``, the ``test`` and
-``viz`` extras), and a machine without them has not checked the web viewer.
+connection only. A missing browser, driver or package skips the test with the command that
+installs it, and fails it under ``EPUCK_SWARM_REQUIRE_ALL=1`` (``tests/helpers.require``):
+``.ci/run`` sets that and installs them all (Debian's ``chromium`` and ``chromium-driver``,
+the ``test`` and ``viz`` extras), so CI always checks the web viewer.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ import pytest
 
 from epuck_swarm.contract import Kind
 from epuck_swarm.viz.scene import KIND_COLORS, WEB_PORT
+from tests.helpers import require
 
 CHROMIUM = Path(os.environ.get("EPUCK_CHROMIUM", "/usr/bin/chromium"))
 CHROMEDRIVER = Path(os.environ.get("EPUCK_CHROMEDRIVER", "/usr/bin/chromedriver"))
@@ -69,22 +71,11 @@ MIN_STREAM_BYTES = 20_000
 COLOR_TOLERANCE, MIN_ITEM_PIXELS = 40, 300
 
 
-def _missing(what: str) -> None:
-    pytest.fail(
-        f"{what} is missing: the web viewer cannot be checked in a browser "
-        "(apt-get install chromium chromium-driver; pip install -e '.[test,viz]')"
-    )
-
-
 def _require():
-    for path in (CHROMIUM, CHROMEDRIVER):
-        if not os.access(path, os.X_OK):
-            _missing(str(path))
-    for module in ("selenium", "rerun"):
-        try:
-            __import__(module)
-        except ImportError:
-            _missing(f"the Python package {module}")
+    require("chromium", CHROMIUM)
+    require("chromedriver", CHROMEDRIVER)
+    require("selenium")
+    require("rerun")
 
 
 def _port_taken(port: int) -> bool:

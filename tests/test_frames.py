@@ -26,7 +26,7 @@ from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial, run_one
 from epuck_swarm.viz.scene import KIND_COLORS
 from epuck_swarm.world import nest_layout
-from tests.helpers import hand_world
+from tests.helpers import hand_world, require
 
 #: Short runs per backend: (size, steps, frame period).
 SHORT = {"grid": (20, 40, 10), "continuous": (16, 12, 4)}
@@ -50,14 +50,6 @@ def _fingerprint(result) -> str:
     row = to_row(result)
     row.pop("wall_seconds")
     return json.dumps(row, sort_keys=True, default=str)
-
-
-def _needs(module: str):
-    """A package of the ``test`` extra (it holds the ``movie`` extra's): missing fails."""
-    try:
-        return __import__(module)
-    except ImportError:
-        pytest.fail(f"{module} is missing: pip install -e '.[test]' (MP4 movies are tested)")
 
 
 # --- rendering changes nothing --------------------------------------------------------------
@@ -255,7 +247,7 @@ def test_cli_frames_and_gif(tmp_path, backend):
 
 
 def test_cli_mp4(tmp_path):
-    _needs("imageio_ffmpeg")
+    require("imageio_ffmpeg")
     import imageio.v2 as iio
 
     movie = tmp_path / "run.mp4"
@@ -354,7 +346,7 @@ def test_frames_into_a_file_is_an_error(tmp_path, capsys):
 
 
 def test_mp4_without_ffmpeg_plugin_says_what_to_install(tmp_path, monkeypatch, capsys):
-    _needs("imageio")
+    require("imageio")
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import -> ImportError
     rc = main(
         [

@@ -10,6 +10,7 @@ from epuck_swarm.cli import main
 from epuck_swarm.design import load_design
 from epuck_swarm.results import read_results
 from epuck_swarm.sweep import finished_ids, run_sweep
+from tests.helpers import require
 
 TINY = """\
 description = "tiny sweep for the tests"
@@ -103,7 +104,7 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(tiny, tmp_path, monkeyp
 
 
 def test_dask_local_cluster_gives_the_same_rows(serial, tiny, tmp_path):
-    pytest.importorskip("distributed")
+    require("distributed")
     out1, _ = serial
     summary = run_sweep(load_design(tiny), tmp_path, workers=2, scheduler="local")
     assert summary.mode == "dask" and summary.ok == 4

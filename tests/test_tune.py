@@ -12,7 +12,6 @@ import time
 import tomllib
 from pathlib import Path
 
-import optuna
 import pandas as pd
 import pytest
 
@@ -21,6 +20,9 @@ from epuck_swarm.sweep import finished_ids
 from epuck_swarm.tuning.objective import parse_objective
 from epuck_swarm.tuning.runner import DB, STUDY_NAME, locked
 from epuck_swarm.tuning.study import load_study
+from tests.helpers import require
+
+optuna = require("optuna")  # the tune extra; without it this module is skipped (or fails in CI)
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -10,6 +10,7 @@ import pytest
 from epuck_swarm.cli import main
 from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import run_one
+from tests.helpers import require
 
 STEPS = 60
 RECORD_EVERY = 20
@@ -17,7 +18,7 @@ RECORD_EVERY = 20
 
 @pytest.fixture(scope="module")
 def rr():
-    return pytest.importorskip("rerun")
+    return require("rerun")
 
 
 class Snapshots:
