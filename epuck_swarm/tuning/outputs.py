@@ -150,6 +150,11 @@ def write_trials(out: Path, study: Study, trials: list, superseded: set[int]) ->
     return write_parquet(rows, Path(out) / TRIALS)
 
 
+def _save_png(fig, path: Path) -> None:
+    """A figure as a PNG, written atomically like the other outputs."""
+    files.write_with(path, lambda f: fig.savefig(f, format="png", dpi=120, bbox_inches="tight"))
+
+
 def write_plots(out: Path, ostudy, default_value: float | None) -> tuple[list[Path], list[str]]:
     """Optuna's optimisation history and parameter importances as PNGs (matplotlib).
 
@@ -177,7 +182,7 @@ def write_plots(out: Path, ostudy, default_value: float | None) -> tuple[list[Pa
         path = Path(out) / HISTORY_PNG
         fig = ax.figure
         assert isinstance(fig, Figure)  # optuna draws on a pyplot figure of its own
-        fig.savefig(path, dpi=120, bbox_inches="tight")
+        _save_png(fig, path)
         plt.close(fig)
         written.append(path)
         values = {
@@ -197,7 +202,7 @@ def write_plots(out: Path, ostudy, default_value: float | None) -> tuple[list[Pa
         path = Path(out) / IMPORTANCES_PNG
         fig = ax.figure
         assert isinstance(fig, Figure)
-        fig.savefig(path, dpi=120, bbox_inches="tight")
+        _save_png(fig, path)
         plt.close(fig)
         written.append(path)
     return written, notes
