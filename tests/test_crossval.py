@@ -1,6 +1,7 @@
 """``compare DESIGN``: a design on both backends with the same seeds, resumable, compared."""
 
 import json
+import tomllib
 
 import numpy as np
 import pandas as pd
@@ -84,7 +85,7 @@ def test_both_backends_run_the_same_seeds(compared):
     )
     assert (seeds["grid"] == seeds["continuous"]).all()
     assert seeds["grid"].nunique() == len(seeds)  # configurations still differ
-    assert 'same_seeds = ["backend"]' in (out / "design.toml").read_text()
+    assert tomllib.loads((out / "design.toml").read_text())["same_seeds"] == ["backend"]
 
 
 def test_an_interrupted_comparison_resumes_without_repeating(tiny, tmp_path, capsys):
