@@ -41,6 +41,9 @@ from epuck_swarm.contract import Kind
 from epuck_swarm.viz.scene import KIND_COLORS, WEB_PORT
 from tests.helpers import require
 
+#: A real browser on a served run: the slow lane (python -m pytest -m 'not slow' skips it).
+pytestmark = pytest.mark.slow
+
 CHROMIUM = Path(os.environ.get("EPUCK_CHROMIUM", "/usr/bin/chromium"))
 CHROMEDRIVER = Path(os.environ.get("EPUCK_CHROMEDRIVER", "/usr/bin/chromedriver"))
 ARTIFACTS = Path(

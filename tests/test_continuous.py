@@ -173,6 +173,7 @@ def test_delivery_counts_only_at_own_sink():
     b.ledger.check(b.world_counts())
 
 
+@pytest.mark.slow
 def test_path_integration_error_under_one_percent():
     spec = RunSpec(size=40, density=0.02, swarm_density=0.1, steps=400)
     trial = Trial.build(spec, 5)
@@ -186,6 +187,7 @@ def test_path_integration_error_under_one_percent():
     assert (err / b.travelled < 0.01).all(), err / b.travelled
 
 
+@pytest.mark.slow
 def test_no_tunnelling_and_items_conserved_in_a_crowded_run():
     spec = RunSpec(size=16, density=0.4, swarm_density=1.0, steps=10_000 // 7 + 1)
     trial = Trial.build(spec, 11)
@@ -201,6 +203,7 @@ def test_no_tunnelling_and_items_conserved_in_a_crowded_run():
     assert worst < 0.05, worst
 
 
+@pytest.mark.slow
 def test_naive_swarm_delivers_both_kinds():
     spec = RunSpec(size=24, density=0.2, ratio=0.5, swarm_density=0.5, steps=600)
     r = Trial.build(spec, 2).run()

@@ -52,6 +52,7 @@ def _json(tiny, out, capsys) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 def test_every_field_of_the_design_form(compared, tiny, capsys):
     out, code = compared
     assert code == 0
@@ -76,6 +77,7 @@ def test_every_field_of_the_design_form(compared, tiny, capsys):
         assert s["time_mapping"][b].startswith(f"{b}:")
 
 
+@pytest.mark.slow
 def test_both_backends_run_the_same_seeds(compared):
     out, _ = compared
     df = read_results(out)
@@ -88,6 +90,7 @@ def test_both_backends_run_the_same_seeds(compared):
     assert tomllib.loads((out / "design.toml").read_text())["same_seeds"] == ["backend"]
 
 
+@pytest.mark.slow
 def test_an_interrupted_comparison_resumes_without_repeating(tiny, tmp_path, capsys):
     design = paired_design(load_design(tiny))
     finished = []
@@ -106,6 +109,7 @@ def test_an_interrupted_comparison_resumes_without_repeating(tiny, tmp_path, cap
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps  # finished parts untouched
 
 
+@pytest.mark.slow
 def test_the_report_adds_the_comparison(compared, tmp_path):
     out, _ = compared
     assert main(["report", str(out), "--out", str(tmp_path)]) == 0

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from epuck_swarm.cli.common import clean_json
 from epuck_swarm.runspec import RunSpec
@@ -29,12 +30,14 @@ def fingerprint(seed: int) -> dict:
     )
 
 
+@pytest.mark.slow
 def test_same_seed_identical_and_other_seed_differs():
     a, b, c = fingerprint(4), fingerprint(4), fingerprint(5)
     assert a == b
     assert a["poses"] != c["poses"]
 
 
+@pytest.mark.slow
 def test_identical_in_another_process():
     code = (
         "import json; from tests.test_determinism import fingerprint; "

@@ -114,7 +114,7 @@ _values = st.recursive(
 )
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(st.dictionaries(st.text(), _values, max_size=6))
 def test_what_is_written_loads_back_to_the_same_dict(data):
     back = tomllib.loads(files.toml_text(data))

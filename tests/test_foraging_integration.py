@@ -16,6 +16,9 @@ from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
 from epuck_swarm.world import World
 
+#: Real trials of hundreds of steps: the slow lane.
+pytestmark = pytest.mark.slow
+
 #: Two pick-ups of one robot this close (cells) count as the same site.
 SAME_SITE = 3.0
 

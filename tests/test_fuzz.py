@@ -166,12 +166,14 @@ def _run_checked(spec: RunSpec, seed: int, every: int) -> None:
     _check_invariants(trial)
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None, derandomize=True)
 @given(spec=valid_specs("grid"), seed=st.integers(0, 2**32))
 def test_valid_grid_configurations_hold_invariants(spec, seed):
     _run_checked(spec, seed, every=1)
 
 
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None, derandomize=True)
 @given(spec=valid_specs("continuous"), seed=st.integers(0, 2**32))
 def test_valid_continuous_configurations_hold_invariants(spec, seed):
@@ -343,6 +345,7 @@ def world_bytes(draw):
     return _npz(**arrays)
 
 
+@pytest.mark.slow
 @settings(FUZZ, max_examples=60)
 @given(data=world_bytes())
 def test_world_files_refused_on_one_line_or_run(data, tmp_path, capsys):

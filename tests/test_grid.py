@@ -110,6 +110,7 @@ def test_same_seed_same_run_and_different_seeds_differ():
     assert _trace(5) != _trace(6)
 
 
+@pytest.mark.slow
 def test_identical_across_processes():
     here = Path(__file__).resolve().parent
     code = (
@@ -358,6 +359,7 @@ def test_scenario_b_honey_bee_beats_naive():
     assert e["honey_bee"] > e["naive"]
 
 
+@pytest.mark.slow
 def test_compare_runs_both_backends(tmp_path, capsys):
     from worlds.scenario import SCENARIO_DIR
 
@@ -467,6 +469,7 @@ def _delivered(swarm_density: float, swap: bool) -> float:
     return total / 2
 
 
+@pytest.mark.slow
 def test_a_nest_packed_to_c_1_does_not_jam():
     """Three times the robots deliver at least 90 % as much (measured: 2.2 times as much).
 
@@ -478,6 +481,7 @@ def test_a_nest_packed_to_c_1_does_not_jam():
     assert _delivered(1.0, False) < 0.5 * few  # the test sees a jam when there is one
 
 
+@pytest.mark.slow
 def test_corner_cuts_are_what_speeds_the_grid_home_in_a_half_full_world():
     # The cross-validation's finding (docs/cross-validation.md): without diagonal moves
     # between two items, which a body one cell wide cannot take, a loaded grid robot gets

@@ -96,7 +96,7 @@ def test_a_grip_with_nothing_in_reach_is_a_failed_grip(backend_name):
     assert m["pickups_per_robot_step"] == pytest.approx(1 / 6)
 
 
-@pytest.mark.parametrize("backend", ["grid", "continuous"])
+@pytest.mark.parametrize("backend", ["grid", pytest.param("continuous", marks=pytest.mark.slow)])
 def test_round_trips_are_delivery_to_delivery_and_add_up(backend):
     spec = RunSpec(
         backend=backend, size=20, density=0.15, swarm_density=0.5, steps=300, algorithm="naive"

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import controllers
 import worlds
 from epuck_swarm import catalogue, registry
@@ -46,6 +48,7 @@ def _fresh(code: str) -> str:
     return out.stdout.strip()
 
 
+@pytest.mark.slow
 def test_the_registry_imports_no_controller_and_a_controller_imports_alone():
     code = (
         "import sys; from epuck_swarm import registry, trial, recorder, faults; "

@@ -44,6 +44,7 @@ def _rows(out) -> pd.DataFrame:
     return df[[c for c in df.columns if c not in VOLATILE]]
 
 
+@pytest.mark.slow
 def test_bit_identical_with_one_and_two_workers_on_both_backends(tmp_path):
     path = tmp_path / "both.toml"
     path.write_text(BOTH)
@@ -91,6 +92,7 @@ def _sweep_cmd(design, out):
     ]
 
 
+@pytest.mark.slow
 def test_sigkill_midway_then_rerun_gives_exactly_the_designs_rows(tmp_path):
     design_path = tmp_path / "crash.toml"
     design_path.write_text(CRASH)
@@ -130,6 +132,7 @@ def test_sigkill_midway_then_rerun_gives_exactly_the_designs_rows(tmp_path):
     assert summary["executed"] == len(planned) - len(done_at_kill)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["continuous", "grid"])
 def test_same_seed_identical_in_another_process(backend):
     code = (
@@ -222,6 +225,7 @@ def test_an_os_error_while_writing_is_one_line_and_exit_2(tmp_path):
     assert err.startswith("epuck-swarm: error: ") and "name too long" in err.lower()
 
 
+@pytest.mark.slow
 def test_the_stress_script_reports_a_bad_flag_on_one_line():
     out = subprocess.run(
         [
@@ -260,6 +264,7 @@ size = [10]
 """
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_mid_run_fails_that_run_only(tmp_path):
     from tests.workers import die_on_second_run
 
@@ -299,6 +304,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc (Linux)")
 def test_workers_exit_soon_after_the_sweep_is_sigkilled(tmp_path):
     design_path = tmp_path / "long.toml"

@@ -101,6 +101,7 @@ def test_a_run_file_gives_the_mean_of_its_runs(results, tmp_path, capsys):
         assert im.format == "PNG" and im.size == (1200, 420)
 
 
+@pytest.mark.slow
 def test_a_folder_pools_algorithms_and_backends(results, tmp_path, capsys):
     rc, doc = _show(capsys, str(results), "--out", str(tmp_path / "all.png"))
     assert rc == 0 and doc["runs"] == 8 and doc["by"] == ["variant", "backend"]
@@ -116,6 +117,7 @@ def test_a_folder_pools_algorithms_and_backends(results, tmp_path, capsys):
     assert doc["groups"][0]["t_last"] == 20
 
 
+@pytest.mark.slow
 def test_a_sweep_directory(tmp_path, capsys):
     design = tmp_path / "tiny.toml"
     design.write_text(

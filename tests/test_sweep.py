@@ -12,6 +12,9 @@ from epuck_swarm.results import read_results
 from epuck_swarm.sweep import finished_ids, run_sweep
 from tests.helpers import require
 
+#: Every test here runs a real sweep: the slow lane.
+pytestmark = pytest.mark.slow
+
 TINY = """\
 description = "tiny sweep for the tests"
 runs = 2

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from epuck_swarm.backends.continuous import ContinuousBackend
 from epuck_swarm.backends.touchable import Touchable
@@ -63,6 +64,7 @@ def test_a_dense_world_builds_few_shapes_and_a_pick_adds_the_ones_it_exposes():
     b.world_counts()  # checks every touchable item has a shape and no shape is stale
 
 
+@pytest.mark.slow
 def test_a_crowd_in_a_dense_world_never_enters_an_item_the_physics_left_out():
     spec = RunSpec(
         algorithm="naive",

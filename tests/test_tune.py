@@ -83,6 +83,7 @@ def tiny(tmp_path_factory):
     return study, out, json.loads(buffer.getvalue())
 
 
+@pytest.mark.slow
 def test_a_tiny_study_beats_a_bad_start(tiny):
     _, out, result = tiny
     for key in ("best_value", "best_params", "trials", "default_value"):
@@ -102,6 +103,7 @@ def test_a_tiny_study_beats_a_bad_start(tiny):
     assert (out / "importances.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_best_toml_loads_back_to_the_tuned_values(tiny):
     _, out, result = tiny
     text = (out / "best.toml").read_text(encoding="utf-8")
@@ -113,6 +115,7 @@ def test_best_toml_loads_back_to_the_tuned_values(tiny):
     assert (data["seed"], data["runs"], data["description"][:5]) == (1, 2, "Tuned")
 
 
+@pytest.mark.slow
 def test_best_toml_runs_and_reproduces_the_best_trial(tiny, capsys):
     _, out, result = tiny
     assert main(["run", str(out / "best.toml"), "--json"]) == 0
@@ -127,6 +130,7 @@ def test_best_toml_runs_and_reproduces_the_best_trial(tiny, capsys):
     assert json.loads(capsys.readouterr().out)["E_P"] == result["default_value"]
 
 
+@pytest.mark.slow
 def test_a_rerun_continues_and_a_different_study_is_refused(tiny, tmp_path, capsys):
     study, out, result = tiny
     again = tune_json(capsys, str(study), "--out", str(out), "--workers", "1")
@@ -139,6 +143,7 @@ def test_a_rerun_continues_and_a_different_study_is_refused(tiny, tmp_path, caps
     assert finished_ids(out) == before
 
 
+@pytest.mark.slow
 def test_a_second_tuner_on_the_same_directory_is_refused(tiny, capsys):
     study, out, _ = tiny
     with locked(out):
@@ -165,6 +170,7 @@ def _complete_in_table(trials) -> int:
         return int((pd.read_parquet(f)["state"] == "COMPLETE").sum())
 
 
+@pytest.mark.slow
 def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path, capsys):
     study, _, whole = tiny
     out = tmp_path / "killed"
@@ -215,6 +221,7 @@ def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path
     ]
 
 
+@pytest.mark.slow
 def test_a_tuner_killed_while_storing_a_trial_resumes_the_same_sequence(tiny, tmp_path, capsys):
     """Optuna stores an asked trial's values one at a time: a kill can leave some unstored."""
     study, _, whole = tiny
@@ -374,6 +381,7 @@ def test_objectives_read_final_values_weighted_sums_and_recorded_steps():
             parse_objective(bad)
 
 
+@pytest.mark.slow
 def test_defaults_outside_the_space_are_scored_but_not_a_trial(tmp_path, capsys):
     study = write_study(
         tmp_path,
@@ -388,6 +396,7 @@ def test_defaults_outside_the_space_are_scored_but_not_a_trial(tmp_path, capsys)
     assert result["executed_runs"] == 3 * 2  # the defaults and two trials, two seeds each
 
 
+@pytest.mark.slow
 def test_cmaes_is_selectable_and_differs_from_random_search(tmp_path, capsys):
     sequences = {}
     for sampler in ("cmaes", "random"):
@@ -407,6 +416,7 @@ def test_cmaes_is_selectable_and_differs_from_random_search(tmp_path, capsys):
     assert sequences["cmaes"][2:] != sequences["random"][2:]  # then CMA-ES proposes
 
 
+@pytest.mark.slow
 def test_fresh_seed_comparison_of_a_study_directory(tiny, capsys):
     from analysis.tuned import load_study_dir, rank_test
     from analysis.tuned import main as tuned_main
@@ -443,6 +453,7 @@ def test_fresh_seed_comparison_of_a_study_directory(tiny, capsys):
     assert rank_test([0.1, 0.2], [0.2, 0.1]) == {"U": 2.0, "p": 1.0, "A12": 0.5}
 
 
+@pytest.mark.slow
 def test_every_shipped_study_loads_with_its_objective_on_recorded_steps():
     studies = sorted((REPO / "designs" / "tuning").glob("*.toml"))
     assert any(p.name == "b_honey_bee_tau.toml" for p in studies)

@@ -105,6 +105,7 @@ def _lattice_items(lattice):
     return {((int(x), int(y)), int(lattice[x, y])) for x, y in zip(xs, ys, strict=True)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend,steps", [("grid", STEPS), ("continuous", 12)])
 def test_recording_matches_the_trial(rr, tmp_path, backend, steps):
     store, snaps, result = _record(tmp_path, backend, steps)
@@ -150,6 +151,7 @@ def test_recording_matches_the_trial(rr, tmp_path, backend, steps):
         assert float(ev[steps][0]) == pytest.approx(s[f"state:{name}"][-1])
 
 
+@pytest.mark.slow
 def test_static_scene_and_detail(rr, tmp_path):
     store, snaps, _ = _record(tmp_path, "grid", 10, detail=True, algorithm="honey_bee")
     static = store.reader(index=None, contents="/world/**").to_pandas()
@@ -161,6 +163,7 @@ def test_static_scene_and_detail(rr, tmp_path):
     assert _events(store, "/world/detail/camera")
 
 
+@pytest.mark.slow
 def test_cli_runs_give_one_file_per_seed(rr, tmp_path):
     path = tmp_path / "rec.rrd"
     rc = main(
