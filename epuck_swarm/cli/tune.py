@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import platform
-import socket
 import sys
 from pathlib import Path
 
@@ -53,6 +51,9 @@ def _check_args(args, study) -> int:
 
 def cmd_tune(args) -> int:
     """Run the study; exit 1 if a trial failed in this invocation or none finished."""
+    import platform
+    import socket
+
     from ..tuning.study import load_study
 
     study = load_study(args.study)
