@@ -60,7 +60,7 @@ def add_parser(sub) -> None:
         default="sd",
         metavar="|".join(BANDS),
         help="the band around the mean: "
-        + "; ".join(f"{k}: {v}" for k, v in BANDS.items()).replace("%", "%%")  # argparse
+        + "; ".join(f"{k}: {v}" for k, v in BANDS.items()).replace("%", "%%")
         + " (default sd)",
     )
     p.add_argument("--title", help="the figure title (default: what the runs cover)")
