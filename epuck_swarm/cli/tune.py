@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import platform
-import socket
 import sys
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..sweep import default_workers
 from .common import add_executor_flags, check_executor_args, print_json
 
 
@@ -54,10 +51,14 @@ def _check_args(args, study) -> int:
 
 def cmd_tune(args) -> int:
     """Run the study; exit 1 if a trial failed in this invocation or none finished."""
+    import platform
+    import socket
+
     from ..tuning.study import load_study
 
     study = load_study(args.study)
     n_trials = _check_args(args, study)
+    from ..sweep import default_workers
     from ..tuning.runner import Tuner  # imports optuna (about a second)
 
     chatty = not (args.quiet or args.json)
