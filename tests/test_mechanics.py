@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from epuck_swarm.backends import mechanics
+from epuck_swarm.backends.grid import GridBackend
 from epuck_swarm.backends.mechanics import (
     EDGE_EPS,
     NO_BROADCASTS,
@@ -19,8 +20,10 @@ from epuck_swarm.backends.mechanics import (
     mask_perceptions,
     put_down_cell,
 )
+from epuck_swarm.config import Engine
 from epuck_swarm.contract import STOP, Action, Kind, Message
 from epuck_swarm.world import Sink
+from tests.helpers import hand_world
 from tests.perceptions import perceive
 
 SAY = Action(heading=None, broadcast="hi")
@@ -174,6 +177,17 @@ def test_bodies_block_by_their_reach_from_the_item_square():
     assert blocked(5, 5) and not blocked(6, 5)  # the next square's face is 0.75 away
     near = bodies_block(np.array([[5.5, 5.5]]), np.array([0.8]), half=0.25)
     assert near(6, 5) and not near(6, 6)  # the diagonal square's corner is 1.06 away
+
+
+def test_the_grid_puts_a_lost_item_down_by_the_shared_rule():
+    b = GridBackend(hand_world(20, {(10, 10): Kind.P}), Engine(), 2, seed=0)
+    b.place(np.array([(9, 10), (8, 10)]), [0, 0])  # a robot on the tie-winner (8, 10)
+    b.step([Action(heading=None, grip=Kind.P), STOP])
+    assert b.carried()[0] == Kind.P
+    b.disable([0])
+    # distance 1: (8, 10) a robot, (9, 9) before (9, 11) before (10, 10)
+    assert b.lattice()[9, 9] == Kind.P and b.carried()[0] == 0
+    b.ledger.check(b.world_counts())
 
 
 # --------------------------------------------------------------------- destroyed robots

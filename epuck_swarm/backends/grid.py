@@ -14,7 +14,8 @@ Discretisation choices (each a documented default, see :class:`GridOptions`):
   (1 + N(0, sigma)), so the position estimate drifts as the continuous robot's does; the
   heading stays exact (the grid's compass directions).
 - **Destroyed robots** (:meth:`GridBackend.disable`) stay on their cell as obstacles; a carried
-  item is put down on the nearest free non-sink cell within 3 cells (else the wreck keeps it).
+  item is put down on the nearest free non-sink cell within 3 cells, by the rule both
+  backends share (:func:`.mechanics.put_down_cell`); else the wreck keeps it.
 - **Distance sensors.** Sensor j reads neighbour direction j relative to the heading
   (:data:`.grid_tables.SENSOR_DIRECTIONS`): k = 1 for an adjacent obstacle, falling linearly
   with the gap between the cells to 0 at ``sensors.proximity_range``.
@@ -35,7 +36,8 @@ Discretisation choices (each a documented default, see :class:`GridOptions`):
   wins; a robot whose target was vacated by a move of this round tries again in the next
   round, so a queue of robots advances together. Nothing ever shares a cell.
 - **Broadcasts** made in a step are heard in the next ``sense()`` by every other robot within
-  ``sensors.comm_radius`` (centre to centre), with the sender's bearing and distance.
+  ``sensors.comm_radius`` of the centre of the cell the sender broadcast from (before its
+  move), with that cell's bearing and distance (:func:`.mechanics.deliver`).
 """
 
 from __future__ import annotations
@@ -47,11 +49,12 @@ from itertools import compress
 import numpy as np
 
 from ..config import Engine, GridOptions
-from ..contract import STOP, Action, Kind, Perception
+from ..contract import Action, Kind, Perception
 from ..errors import ConfigError
 from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
 from ..world import World
+from . import mechanics
 from .grid_perception import PerceptionBuilder
 from .grid_tables import (
     DIR_ANGLES,
@@ -157,7 +160,7 @@ class GridBackend:
         self._carry = np.zeros(self.n_robots, dtype=np.int8)
         self.ledger = ItemLedger({Kind.P: world.count(Kind.P), Kind.NP: world.count(Kind.NP)})
         self._sinks = {s.kind: s for s in world.sinks}
-        self._outbox: list[tuple[int, object]] = []
+        self._outbox = mechanics.NO_BROADCASTS
         self._builder = PerceptionBuilder(self)
         #: Robots destroyed by :meth:`disable`.
         self.disabled = np.zeros(self.n_robots, dtype=bool)
@@ -183,6 +186,21 @@ class GridBackend:
         self._start = cells.copy()
         self._h = np.asarray(headings, dtype=np.int64).reshape(self.n_robots) % N_DIR
         self._builder = PerceptionBuilder(self)
+
+    def place_robots(self, poses: Sequence[tuple[float, float, float]]) -> None:
+        """:meth:`place` in the contract's units (``epuck_swarm.checks.place_robots``).
+
+        Each pose ``(x, y, heading)`` is a cell centre (cells) and a multiple of 45 degrees
+        (rad); anything else, or cells :meth:`place` refuses, is a ValueError.
+        """
+        p = np.asarray(poses, dtype=float).reshape(self.n_robots, 3)
+        cells = np.rint(p[:, :2] - 0.5)
+        q = np.rint(p[:, 2] / (math.pi / 4))
+        if np.abs(p[:, :2] - 0.5 - cells).max() > EDGE_EPS or (
+            np.abs(p[:, 2] - q * (math.pi / 4)).max() > EDGE_EPS
+        ):
+            raise ValueError("grid poses are cell centres with headings in multiples of 45 deg")
+        self.place(cells.astype(np.int64), (q.astype(np.int64) % N_DIR).tolist())
 
     # ----------------------------------------------------------------- geometry helpers
     def cells(self) -> np.ndarray:
@@ -235,39 +253,40 @@ class GridBackend:
     # ----------------------------------------------------------------- Backend protocol
     def sense(self) -> list[Perception | None]:
         """Every robot's Perception, computed for the whole swarm at once (None if destroyed)."""
-        out = self._builder.build()
-        if self.disabled.any():
-            out = [None if d else p for p, d in zip(out, self.disabled.tolist(), strict=True)]
+        return mechanics.mask_perceptions(self._builder.build(), self.disabled)
+
+    def take_outbox(self) -> mechanics.Broadcasts:
+        """The broadcasts of the last step with their senders' cell centres, emptied."""
+        out, self._outbox = self._outbox, mechanics.NO_BROADCASTS
         return out
 
-    def take_outbox(self) -> list[tuple[int, object]]:
-        """The broadcasts of the last step (sender, payload), emptied (used by sense)."""
-        out, self._outbox = self._outbox, []
-        return out
+    def centres(self) -> np.ndarray:
+        """``(n, 2)`` float cell centre (x + 0.5, y + 0.5) of every robot."""
+        return self.cells() + 0.5
 
     def step(self, actions: Sequence[Action]) -> None:
         """Grips (seeded random order), releases, broadcasts, then motion."""
         if len(actions) != self.n_robots:
             raise ValueError(f"{len(actions)} actions for {self.n_robots} robots")
-        if self.disabled.any():
-            actions = [
-                STOP if d else a for a, d in zip(actions, self.disabled.tolist(), strict=True)
-            ]
+        actions = mechanics.mask_actions(actions, self.disabled)
         columns = list(zip(*actions, strict=True))  # one tuple per Action field, at C speed
         headings, speeds, avoids, grips, releases, broadcasts = columns[:6]
         # NOTHING and False are falsy; counting NOTHING skips Enum truthiness (slow). A
         # broadcast is anything but None, a falsy payload (0, "") included.
         silent = broadcasts.count(None) == len(broadcasts)
-        if grips.count(_NO_GRIP) != len(grips) or any(releases) or not silent:
+        if grips.count(_NO_GRIP) != len(grips) or any(releases):
             robots = range(len(actions))
-            sent = () if silent else [b is not None for b in broadcasts]
-            special = sorted(
-                {*compress(robots, grips), *compress(robots, releases), *compress(robots, sent)}
-            )
-            self._special(actions, special)
+            self._special(actions, sorted({*compress(robots, grips), *compress(robots, releases)}))
+        # The senders' cells before the move: a broadcast is heard from where it was made.
+        self._outbox = (
+            mechanics.NO_BROADCASTS
+            if silent
+            else mechanics.collect_broadcasts(actions, *self.centres().T)
+        )
         self._move(headings, speeds, avoids)
 
     def _special(self, actions: Sequence[Action], special: list[int]) -> None:
+        """The grips (in a seeded random order) and releases of the robots in ``special``."""
         grippers = [i for i in special if actions[i].grip and not self._carry[i]]
         if len(grippers) > 1:
             grippers = [grippers[j] for j in self._rng.permutation(len(grippers)).tolist()]
@@ -283,8 +302,6 @@ class GridBackend:
                 )
                 if self.ledger.try_release(carried, here):
                     self._carry[i] = 0
-            if a.broadcast is not None:
-                self._outbox.append((i, a.broadcast))
 
     def _grip(self, i: int, action: Action) -> None:
         """Take the adjacent item of the asked kind nearest the heading, if there is one."""
@@ -428,20 +445,13 @@ class GridBackend:
     def disable(self, ids: Sequence[int]) -> None:
         """Destroy robots: they stay on their cells as obstacles and never sense or move again.
 
-        A carried item is put down on the nearest free cell (not a sink cell) within 3 cells,
-        ties to the cell nearest the robot's heading (``ItemLedger.lose_carried``); if there is
-        none, the wreck keeps it (still counted as carried).
+        A carried item is put down on the nearest free non-sink cell within 3 cells, ties to
+        the smaller x, then y (:func:`.mechanics.put_down_cell`, ``ItemLedger.lose_carried``);
+        if there is none, the wreck keeps it (still counted as carried).
 
         Args:
             ids: robot indices; already destroyed ones are ignored.
         """
-        t = self.tables
-        sinks = {
-            (x + t.pad) * t.width + (y + t.pad)
-            for s in self.world.sinks
-            for x in range(s.x0, s.x1)
-            for y in range(s.y0, s.y1)
-        }
         for i in sorted({int(i) for i in ids}):
             if self.disabled[i]:
                 continue
@@ -449,24 +459,17 @@ class GridBackend:
             kind = int(self._carry[i])
             if not kind:
                 continue
-            r = np.arange(-3, 4)
-            gx, gy = np.meshgrid(r, r, indexing="ij")
-            dx, dy = gx.ravel(), gy.ravel()
-            ahead = np.abs(wrap_array(np.arctan2(dy, dx) - self._h[i] * (math.pi / 4)))
-            order = np.lexsort((ahead, np.hypot(dx, dy)))
-            for j in order.tolist():
-                if dx[j] == 0 and dy[j] == 0:
-                    continue
-                x = int(self._loc[i] // t.width - t.pad + dx[j])
-                y = int(self._loc[i] % t.width - t.pad + dy[j])
-                cell = (x + t.pad) * t.width + y + t.pad
-                inside = 0 <= x < self.world.size and 0 <= y < self.world.size
-                if inside and self._flat[cell] == 0 and cell not in sinks:
-                    self._occupy(cell, kind)
-                    self._items[x, y] = kind
-                    self.ledger.lose_carried(Kind(kind))
-                    self._carry[i] = 0
-                    break
+            centre = tuple(self.centres()[i].tolist())
+            cell = mechanics.put_down_cell(
+                centre, self._items, self.world.sinks, reach=3, occupied=self.occupancy()
+            )
+            if cell is None:
+                continue
+            (x, y), t = cell, self.tables
+            self._occupy((x + t.pad) * t.width + y + t.pad, kind)
+            self._items[x, y] = kind
+            self.ledger.lose_carried(Kind(kind))
+            self._carry[i] = 0
 
     def poses(self) -> np.ndarray:
         """``(n, 3)``: cell centres (x + 0.5, y + 0.5) and heading (rad)."""

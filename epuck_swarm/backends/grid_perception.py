@@ -21,12 +21,12 @@ from ..contract import Beacon, Kind, Message, Perception
 from ..navigation import wrap
 from .grid_tables import (
     CAMERA_KINDS,
-    EDGE_EPS,
     N_DIR,
     SENSOR_DIRECTIONS,
     occluded,
     wrap_array,
 )
+from .mechanics import deliver
 
 _new_tuple = tuple.__new__  # Perception is a NamedTuple: made from its fields in order
 #: Largest (cell, heading) key space kept as a dense slot table (int32: 64 MB at this size,
@@ -105,7 +105,7 @@ class PerceptionBuilder:
             changed[:] = True
         had_msg = np.zeros(n, dtype=bool)
         if messages:
-            had_msg[list(messages)] = True
+            had_msg = np.fromiter(map(bool, messages), dtype=bool, count=n)
             changed |= had_msg
         ch = np.flatnonzero(changed)
         if ch.size:
@@ -124,7 +124,7 @@ class PerceptionBuilder:
         steps: np.ndarray,
         rays: np.ndarray,
         win: np.ndarray,
-        messages: dict[int, tuple[Message, ...]],
+        messages: list[tuple[Message, ...]],
     ) -> None:
         b = self.b
         t = b.tables
@@ -160,7 +160,7 @@ class PerceptionBuilder:
         sink_p, sink_np = self._beacons(loc * N_DIR + h)
         pos = (cells - b._start[ch]).astype(float)
         robots = ch.tolist()
-        heard = map(messages.get, robots, repeat(())) if messages else repeat((), len(robots))
+        heard = map(messages.__getitem__, robots) if messages else repeat((), len(robots))
         # Every field as a column, zipped into rows in the Perception's field order and made
         # into Perceptions, all at C speed: this is most of the grid backend's sensing.
         fields = zip(
@@ -260,25 +260,17 @@ class PerceptionBuilder:
             )
         return pair[0], pair[1]
 
-    def _messages(self) -> dict[int, tuple[Message, ...]]:
-        """Last step's broadcasts as heard by every robot within the radius, by receiver."""
-        out = self.b.take_outbox()
-        if not out:
-            return {}
+    def _messages(self) -> list[tuple[Message, ...]]:
+        """Last step's broadcasts as every robot hears them now (``[]``: none were made).
+
+        :func:`.mechanics.deliver` measures each from the cell centre its sender broadcast
+        from to the receiver's cell centre and heading now.
+        """
+        sent = self.b.take_outbox()
+        if not sent.senders.size:
+            return []
         b = self.b
-        c = b.cells().astype(float)
-        heading = b._h * (math.pi / 4)
-        radius = b.engine.sensors.comm_radius
-        inbox: dict[int, list[Message]] = {}
-        for sender, payload in out:
-            vec = c[sender] - c
-            dist = np.hypot(vec[:, 0], vec[:, 1])
-            near = dist <= radius + EDGE_EPS
-            near[sender] = False
-            rec = np.flatnonzero(near)
-            if not rec.size:
-                continue
-            bearing = wrap_array(np.arctan2(vec[rec, 1], vec[rec, 0]) - heading[rec]).tolist()
-            for r, be, d in zip(rec.tolist(), bearing, dist[rec].tolist(), strict=True):
-                inbox.setdefault(r, []).append(Message(payload, be, d))
-        return {r: tuple(v) for r, v in inbox.items()}
+        c = b.centres()
+        return deliver(
+            sent, c[:, 0], c[:, 1], b._h * (math.pi / 4), b.engine.sensors.comm_radius, b.disabled
+        )
