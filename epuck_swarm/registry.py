@@ -134,6 +134,11 @@ def register(spec: ControllerSpec) -> ControllerSpec:
     return spec
 
 
+def unregister(name: str) -> None:
+    """Forget a controller added by :func:`register` (a catalogue one is imported again)."""
+    _REGISTRY.pop(name, None)
+
+
 def load_file(path: str | Path) -> ControllerSpec:
     """Import the controller module at ``path`` and register its ``SPEC``.
 

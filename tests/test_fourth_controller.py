@@ -8,12 +8,12 @@ from pathlib import Path
 import pytest
 
 from epuck_swarm import registry
+from epuck_swarm.checks import check_controller
 from epuck_swarm.contract import Action
 from epuck_swarm.errors import ConfigError
 from epuck_swarm.faults import FaultInjector
 from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
-from tests.test_conformance import check_acts, check_deterministic, check_parameters
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "controllers.md"
 SMALL = dict(size=14, density=0.3, swarm_density=0.6, steps=120, record_every=40)
@@ -33,7 +33,7 @@ def caller(tmp_path_factory):
     path.write_text(doc_code())
     spec = registry.load_file(path)
     yield spec
-    registry._REGISTRY.pop(spec.name, None)
+    registry.unregister(spec.name)
     sys.modules.pop("caller", None)
 
 
@@ -117,7 +117,6 @@ def test_a_file_without_a_spec_is_refused(tmp_path):
 @pytest.mark.parametrize("backend", ["grid", "continuous"])
 def test_it_passes_the_controller_suite(caller, backend):
     """The checks test_conformance.py runs over registry.names(), on the new algorithm."""
-    check_acts("caller", backend)
-    check_deterministic("caller", backend)
+    check_controller(caller, backends=[backend], checks=["acts", "deterministic"])
     if backend == "grid":
-        check_parameters("caller")
+        check_controller(caller, checks=["parameters"])

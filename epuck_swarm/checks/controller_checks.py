@@ -1,0 +1,167 @@
+"""The controller checks: a registered controller keeps to what its ``ControllerSpec`` declares.
+
+Each check runs a small real trial (or builds run specs) and raises a
+:class:`~.scenes.ConformanceError` naming the check, the controller and the backend.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import re
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any, NamedTuple
+
+from .. import registry
+from ..contract import Action
+from ..errors import ConfigError
+from ..registry import ControllerSpec
+from ..runspec import RunSpec
+from ..trial import Trial
+from .scenes import ConformanceError
+
+#: The small trial every check runs: a 12 x 12 world, 40 steps.
+SMALL: dict[str, Any] = dict(
+    size=12, density=0.3, ratio=0.5, swarm_density=0.7, steps=40, record_every=20
+)
+
+
+class ControllerCheck(NamedTuple):
+    """A named controller check: ``run(spec, backend)`` and the declaration it holds."""
+
+    run: Callable[[ControllerSpec, str], None]
+    contract: str
+    per_backend: bool
+
+
+def _fail(check: str, spec: ControllerSpec, backend: str, detail: str) -> ConformanceError:
+    where = f"{spec.name} on {backend}" if CHECKS[check].per_backend else spec.name
+    return ConformanceError(check, where, detail, CHECKS[check].contract)
+
+
+def check_acts(spec: ControllerSpec, backend: str, steps: int = SMALL["steps"]) -> None:
+    """``act`` returns an Action; broadcasts, states and roles are the declared ones."""
+    trial = Trial.build(RunSpec(algorithm=spec.name, backend=backend, **SMALL), 1)
+    states: set[str] = set()
+    roles: set[str] = set()
+    for t in range(steps):
+        trial.step()
+        for i, a in enumerate(trial.actions):
+            if not isinstance(a, Action):
+                raise _fail("acts", spec, backend, f"robot {i} returned {a!r} in step {t}")
+            if a.broadcast is None:
+                continue
+            if spec.message_type is None or not isinstance(a.broadcast, spec.message_type):
+                raise _fail(
+                    "acts",
+                    spec,
+                    backend,
+                    f"robot {i} broadcast {a.broadcast!r} in step {t}; message_type is "
+                    f"{getattr(spec.message_type, '__name__', None)}",
+                )
+        states.update(c.state for c in trial.controllers)
+        roles.update(c.role for c in trial.controllers)
+    for what, seen, declared in (
+        ("states", states, spec.states),
+        ("roles", roles, spec.roles),
+        ("waiting states", set(spec.waiting), spec.states),
+        ("fault targets", set(spec.faults.targets), spec.roles),
+    ):
+        extra = sorted(seen - set(declared))
+        if extra:
+            raise _fail("acts", spec, backend, f"{what} {extra} are not declared")
+
+
+def bad_values(default: object) -> list:
+    """Values no parameter of that default's type may take.
+
+    Numeric strings are parsed (``--param`` values come as text), so the strings here are
+    not numbers.
+    """
+    if isinstance(default, bool):
+        return ["maybe", 2, None]
+    if isinstance(default, int):
+        return [0, -1, 1.5, "many", True, None, float("nan")]
+    if isinstance(default, float):
+        return [-1.0, float("nan"), float("inf"), "much", True, None]
+    if isinstance(default, str):
+        return ["no such choice", 1, None]
+    raise TypeError(f"no bad values known for a parameter defaulting to {default!r}")
+
+
+def check_parameters(spec: ControllerSpec, backend: str = "") -> None:
+    """Every parameter field refuses bad values with a ConfigError naming it."""
+    for f in dataclasses.fields(spec.params_type):
+        default = getattr(spec.params_type(), f.name)
+        for bad in bad_values(default):
+            field = f"{spec.name}.{f.name}"
+            try:
+                RunSpec(algorithm=spec.name, params={spec.name: {f.name: bad}})
+            except ConfigError as e:
+                if not re.search(rf"{re.escape(field)}\b", str(e)):
+                    raise _fail(
+                        "parameters", spec, backend, f"{field}={bad!r}: the error {e} names another"
+                    ) from None
+                continue
+            raise _fail("parameters", spec, backend, f"{field}={bad!r} was accepted")
+
+
+def _trace(spec: ControllerSpec, backend: str, seed: int) -> str:
+    trial = Trial.build(RunSpec(algorithm=spec.name, backend=backend, **SMALL), seed)
+    h = hashlib.sha256()
+    for _ in range(SMALL["steps"]):
+        trial.step()
+        h.update(trial.backend.poses().tobytes())
+        h.update(trial.backend.carried().tobytes())
+        h.update(repr([(c.state, c.role, int(c.item_type)) for c in trial.controllers]).encode())
+        h.update(repr(trial.actions).encode())
+    return h.hexdigest()
+
+
+def check_deterministic(spec: ControllerSpec, backend: str) -> None:
+    """Gymnasium's determinism check: the same seed gives the same run, bit for bit."""
+    if _trace(spec, backend, 3) != _trace(spec, backend, 3):
+        raise _fail("deterministic", spec, backend, "two runs of seed 3 differ")
+
+
+#: Every controller check by name.
+CHECKS: dict[str, ControllerCheck] = {
+    "acts": ControllerCheck(
+        check_acts,
+        "ControllerSpec: act returns an Action, every broadcast is a message_type, every "
+        "state and role reported is declared, waiting <= states, faults.targets <= roles",
+        per_backend=True,
+    ),
+    "parameters": ControllerCheck(
+        check_parameters,
+        "ControllerSpec.params_type: every field refuses bad values (wrong type, bool, NaN, "
+        "out of range) with a ConfigError naming <controller>.<field>",
+        per_backend=False,
+    ),
+    "deterministic": ControllerCheck(
+        check_deterministic,
+        "the seed alone decides a run: the same seed gives the same run, bit for bit",
+        per_backend=True,
+    ),
+}
+
+
+@contextmanager
+def registered(spec: ControllerSpec) -> Iterator[None]:
+    """``spec`` registered under its name while the block runs (RunSpec finds it by name)."""
+    try:
+        before: ControllerSpec | None = registry.get(spec.name)
+    except ConfigError:
+        before = None
+    if before is spec:
+        yield
+        return
+    registry.register(spec)
+    try:
+        yield
+    finally:
+        if before is None:
+            registry.unregister(spec.name)
+        else:
+            registry.register(before)
