@@ -5,8 +5,9 @@ These are the only types that cross between a controller and a backend. Lengths 
 speed), so a controller runs unchanged on the continuous and the grid backend. Angles are
 radians, counter-clockwise positive; a *bearing* is measured from the robot's heading.
 
-Both backends give a controller the same senses and the same body; ``tests/test_conformance.py``
-runs the same hand-built scenes on both. Where a discretised body cannot behave as the
+Both backends give a controller the same senses and the same body;
+:func:`epuck_swarm.checks.check_backend` runs the same hand-built scenes on both (and
+``tests/test_conformance.py`` runs it). Where a discretised body cannot behave as the
 continuous one, the attribute's docstring below says how each backend behaves, under
 "Backends:", and the conformance suite asserts exactly that.
 """

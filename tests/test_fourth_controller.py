@@ -20,7 +20,7 @@ SMALL = dict(size=14, density=0.3, swarm_density=0.6, steps=120, record_every=40
 
 
 def doc_code() -> str:
-    """The one Python code block of docs/controllers.md."""
+    """The first Python code block of docs/controllers.md: the caller's module."""
     text = DOC.read_text()
     start = text.index("```python\n") + len("```python\n")
     return text[start : text.index("\n```", start) + 1]
@@ -120,3 +120,19 @@ def test_it_passes_the_controller_suite(caller, backend):
     check_controller(caller, backends=[backend], checks=["acts", "deterministic"])
     if backend == "grid":
         check_controller(caller, checks=["parameters"])
+
+
+def test_the_documented_check_runs(caller, tmp_path, monkeypatch):
+    """docs/controllers.md's last code block, "Running the conformance checks", as written."""
+    text = DOC.read_text()
+    start = text.rindex("```python\n") + len("```python\n")
+    block = text[start : text.index("\n```", start) + 1]
+    assert "check_controller(spec)" in block
+    (tmp_path / "caller.py").write_text(doc_code())
+    monkeypatch.chdir(tmp_path)
+    module = sys.modules["caller"]
+    try:
+        exec(compile(block, "docs/controllers.md", "exec"), {})
+    finally:
+        registry.register(caller)
+        sys.modules["caller"] = module

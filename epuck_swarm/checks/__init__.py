@@ -40,6 +40,8 @@ __all__ = [
     "place_robots",
 ]
 
+ConformanceError.__module__ = __name__  # tracebacks show its public name
+
 #: The backend scenes' names, in the order :func:`check_backend` runs them.
 SCENE_NAMES = tuple(SCENES)
 #: The controller checks' names, in the order :func:`check_controller` runs them.
