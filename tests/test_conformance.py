@@ -119,6 +119,14 @@ def test_placement_protocol():
             place_robots(b, [off, (10.5, 10.5, 0.0)])
     with pytest.raises(TypeError, match="place_robots"):
         place_robots(object(), [(0.5, 0.5, 0.0)])
+    placed = []
+
+    class OneByOne:
+        def place_robot(self, i, x, y, heading):
+            placed.append((i, x, y, heading))
+
+    place_robots(OneByOne(), [(0.5, 1.5, 0.0), (2.5, 3.5, 1.0)])
+    assert placed == [(0, 0.5, 1.5, 0.0), (1, 2.5, 3.5, 1.0)]
 
 
 def test_an_unregistered_spec_is_checked_and_forgotten_again():

@@ -12,9 +12,9 @@
     check_controller("honey_bee")          # or a ControllerSpec, registered or not
 
 A backend under the checks implements :class:`~epuck_swarm.backends.Backend`, is built by
-``factory(world, engine, n_robots, seed)`` and offers ``place_robots(poses)``: one
-``(x, y, heading)`` per robot, x and y its centre in cells, heading in radians
-(:func:`place_robots`).
+``factory(world, engine, n_robots, seed)`` and offers ``place_robots(poses)``, one
+``(x, y, heading)`` per robot, x and y its centre in cells, heading in radians, or
+``place_robot(i, x, y, heading)`` (:func:`place_robots`).
 """
 
 from __future__ import annotations
@@ -71,8 +71,8 @@ def check_backend(
 
     Args:
         factory: a built-in backend's name (``grid``, ``continuous``) or a callable
-            ``factory(world, engine, n_robots, seed) -> Backend`` whose backends offer
-            ``place_robots(poses)`` (see :func:`place_robots`).
+            ``factory(world, engine, n_robots, seed) -> Backend`` whose backends can be
+            placed (:func:`place_robots`).
         body: which body of the contract's "Backends:" notes the backend has, ``grid`` or
             ``continuous``; the name's own when ``factory`` is a name.
         scenes: the scenes to run (names from :data:`SCENE_NAMES`); None runs them all.

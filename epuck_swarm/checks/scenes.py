@@ -67,10 +67,11 @@ def place_robots(backend: Any, poses: Sequence[Pose]) -> None:
     """Put every robot of ``backend`` at its pose, at rest, its path integration reset there.
 
     The placement protocol: a backend offers ``place_robots(poses)``, ``poses`` one
-    ``(x, y, heading)`` per robot, x and y its centre in cells, the heading in radians
-    (the scenes use cell centres and multiples of 45 degrees only). The continuous backend
-    offers ``teleport(i, x, y, heading)`` instead, in the same units; it is called once per
-    robot.
+    ``(x, y, heading)`` per robot, x and y its centre in cells, the heading in radians (the
+    scenes use cell centres and multiples of 45 degrees only), or ``place_robot(i, x, y,
+    heading)`` in the same units, called once per robot in order. The grid offers the first
+    (its robots cannot share a cell, even while being placed), the continuous backend the
+    second.
 
     Raises:
         TypeError: the backend offers neither.
@@ -79,15 +80,15 @@ def place_robots(backend: Any, poses: Sequence[Pose]) -> None:
     if place is not None:
         place(list(poses))
         return
-    teleport = getattr(backend, "teleport", None)
-    if teleport is None:
+    place_one = getattr(backend, "place_robot", None)
+    if place_one is None:
         raise TypeError(
             f"{type(backend).__name__} cannot be placed: a backend under the conformance "
             "checks offers place_robots(poses), poses one (x, y, heading) per robot in cells "
-            "and radians"
+            "and radians, or place_robot(i, x, y, heading)"
         )
     for i, (x, y, heading) in enumerate(poses):
-        teleport(i, x, y, heading)
+        place_one(i, x, y, heading)
 
 
 def hand_world(items: dict[tuple[int, int], Kind] | None = None) -> World:
