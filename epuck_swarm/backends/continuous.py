@@ -38,14 +38,11 @@ from ..contract import (
 from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
 from ..world import World
-from . import drive, sensing
+from . import drive, mechanics, sensing
 from .bodies import Bodies
 from .steering import Body as SteeringBody
 from .steering import Steering
 from .touchable import Touchable
-
-#: Slack for a distance exactly on a range limit (cells), as the grid's ``EDGE_EPS``.
-_EDGE_EPS = 1e-9
 
 _KIND_OF = tuple(Kind)  # Kind by value without the Enum call (hot loop)
 _NO_GRIP = Kind.NOTHING
@@ -131,7 +128,7 @@ class ContinuousBackend:
         self._free = np.zeros(n)
         self._reverse = np.zeros(n, dtype=np.bool_)
         self._carried = np.zeros(n, dtype=np.int64)
-        self._pending: list[tuple[float, float, int, object]] = []
+        self._pending = mechanics.NO_BROADCASTS
         # The PI frame: origin at the start position, oriented by the compass.
         self._pose = np.zeros((n, 3))
         self._odo_prev = np.zeros((n, 3))
@@ -278,7 +275,7 @@ class ContinuousBackend:
         return out
 
     def _perceptions(
-        self, r: sensing.Readings, k: np.ndarray, messages: list[list[Message]]
+        self, r: sensing.Readings, k: np.ndarray, messages: list[tuple[Message, ...]]
     ) -> list[Perception | None]:
         """The readings as one Perception per robot (the only per-robot Python of a step)."""
         kinds = _KIND_OF
@@ -310,7 +307,7 @@ class ContinuousBackend:
         ]
         pi = self.pi.tolist()
         out: list[Perception | None] = [
-            new_perception(prox, pk, cam, load, bp, bnp, kinds[c], (p[0], p[1]), p[2], tuple(m))
+            new_perception(prox, pk, cam, load, bp, bnp, kinds[c], (p[0], p[1]), p[2], m)
             for prox, pk, cam, load, bp, bnp, c, p, m in zip(
                 map(tuple, k.tolist()),
                 prox_kinds,
@@ -324,26 +321,18 @@ class ContinuousBackend:
                 strict=True,
             )
         ]
-        if self.disabled.any():
-            for i in np.flatnonzero(self.disabled).tolist():
-                out[i] = None
-        return out
+        return mechanics.mask_perceptions(out, self.disabled)
 
     def step(self, actions: Sequence[Action]) -> None:
         """Grips, releases and broadcasts, then ``ticks_per_step`` ticks of motion."""
-        if self.disabled.any():
-            actions = [
-                STOP if d else a for a, d in zip(actions, self.disabled.tolist(), strict=True)
-            ]
+        actions = mechanics.mask_actions(actions, self.disabled)
         pose = self._pose
         self._count_still(pose)
         if not actions:  # an empty swarm still lets time pass
             actions = [STOP] * self.n_robots
         heading, speed, avoid, grip, release, broadcast, target = zip(*actions, strict=True)
         self._grip_and_release(grip, release, pose)
-        self._pending = [
-            (pose[i, 0], pose[i, 1], i, b) for i, b in enumerate(broadcast) if b is not None
-        ]
+        self._pending = mechanics.collect_broadcasts(actions, pose[:, 0], pose[:, 1])
         moving = np.fromiter((h is not None for h in heading), dtype=np.bool_, count=len(heading))
         self._moving = moving
         if moving.any():
@@ -433,30 +422,19 @@ class ContinuousBackend:
         self._carried[i] = 0
         self._scene_cache = None
 
-    def _deliver(self) -> list[list[Message]]:
-        """This step's broadcasts, each heard by the robots within range of where it was sent.
-
-        Range and bearing are measured from each receiver's pose now, so a receiver that
-        moved since still gets the sender's position right (a payload that gives a place
-        relative to its sender gives it from there).
-        """
-        inbox: list[list[Message]] = [[] for _ in range(self.n_robots)]
-        if not self._pending:
-            return inbox
+    def _deliver(self) -> list[tuple[Message, ...]]:
+        """Last step's broadcasts, heard where each was sent (``mechanics.deliver``)."""
         pose = self._pose
-        # inclusive, as on the grid: a receiver exactly at the radius hears (the distance
-        # of two bodies placed 5 cells apart comes out of metres a rounding error above 5)
-        radius = self.engine.sensors.comm_radius + _EDGE_EPS
-        for sx, sy, s, payload in self._pending:
-            dx = sx - pose[:, 0]
-            dy = sy - pose[:, 1]
-            dist = np.hypot(dx, dy)
-            bearing = (np.arctan2(dy, dx) - pose[:, 2] + math.pi) % (2 * math.pi) - math.pi
-            for r in np.flatnonzero(dist <= radius).tolist():
-                if r != s:
-                    inbox[r].append(Message(payload, float(bearing[r]), float(dist[r])))
-        self._pending = []
-        return inbox
+        out = mechanics.deliver(
+            self._pending,
+            pose[:, 0],
+            pose[:, 1],
+            pose[:, 2],
+            self.engine.sensors.comm_radius,
+            self.disabled,
+        )
+        self._pending = mechanics.NO_BROADCASTS
+        return out
 
     def _tick(self, replan: bool) -> None:
         eng = self.engine
@@ -551,33 +529,21 @@ class ContinuousBackend:
     def _free_cell_near(
         self, point: tuple[float, float], scene: sensing.Scene, reach: int = 3
     ) -> int | None:
-        """The lattice cell (flat index) nearest ``point`` where an item fits, or None."""
+        """The lattice cell (flat index) nearest ``point`` where an item fits, or None.
+
+        No body may overlap it: carried boxes are squares, whose corners reach sqrt 2 times
+        their inscribed circle (``mechanics.put_down_cell``'s tie rule).
+        """
         circles = scene.circles
-        # Carried boxes are squares: their corners reach sqrt 2 times their inscribed circle.
         grow = np.where(np.arange(len(circles)) < self.n_robots, 1.0, math.sqrt(2.0))
-        reach_r = circles[:, 2] * grow + 0.01
-        px, py = int(math.floor(point[0])), int(math.floor(point[1]))
-        sink_cells = {
-            (x, y) for s in self._sinks for x in range(s.x0, s.x1) for y in range(s.y0, s.y1)
-        }
-        best, best_d = None, math.inf
-        for x in range(px - reach, px + reach + 1):
-            for y in range(py - reach, py + reach + 1):
-                if (
-                    not (0 <= x < self.size and 0 <= y < self.size)
-                    or self.grid_items[x, y]
-                    or (x, y) in sink_cells
-                ):
-                    continue
-                cx, cy = x + 0.5, y + 0.5
-                gx = np.maximum(np.abs(circles[:, 0] - cx) - self.half, 0.0)
-                gy = np.maximum(np.abs(circles[:, 1] - cy) - self.half, 0.0)
-                if (np.hypot(gx, gy) < reach_r).any():
-                    continue
-                dist = math.hypot(cx - point[0], cy - point[1])
-                if dist < best_d:
-                    best, best_d = x * self.size + y, dist
-        return best
+        cell = mechanics.put_down_cell(
+            point,
+            self.grid_items,
+            self._sinks,
+            reach=reach,
+            occupied=mechanics.bodies_block(circles[:, :2], circles[:, 2] * grow + 0.01, self.half),
+        )
+        return None if cell is None else cell[0] * self.size + cell[1]
 
     def _restore_item(self, cell: int, kind: Kind) -> None:
         """Put an item of ``kind`` back on the lattice at ``cell`` (static shape included)."""

@@ -16,6 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..angles import wrap_array
 from ..contract import STOP, Action, Message, Perception
 from ..world import Sink
 
@@ -29,7 +30,6 @@ EDGE_EPS = 1e-9
 _DENSE_PAIRS = 1 << 14
 
 _new_tuple = tuple.__new__  # Message is a NamedTuple: made from its fields in order
-_TAU = 2.0 * math.pi
 
 
 class Broadcasts(NamedTuple):
@@ -91,8 +91,7 @@ def deliver(
     ``radius`` (inclusive, with :data:`EDGE_EPS`) of the sender's centre when it sent it,
     the receiver's centre and heading taken now; never by its sender. A receiver hears its
     messages in the order of ``broadcasts`` (ascending sender id). The bearing is folded
-    into [-pi, pi) (``(a + pi) % 2 pi - pi``, written here until one shared angle wrap
-    exists).
+    into [-pi, pi) (``angles.wrap_array``).
 
     Args:
         broadcasts: last step's broadcasts (:func:`collect_broadcasts`).
@@ -125,7 +124,7 @@ def deliver(
     if not k.size:
         return inbox
     a = np.arctan2(dy, dx) - heading[r]
-    bearing = (a + math.pi) % _TAU - math.pi
+    bearing = wrap_array(a)
     order = np.argsort(r, kind="stable")  # by receiver, in sender order within each
     k, r = k[order].tolist(), r[order]
     payloads = broadcasts.payloads

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from .. import angles
+from ..angles import TAU
 from ..contract import Kind
 from . import kernels
 from .kernels import INF, circle_one, march_one, wall_one
@@ -35,7 +37,6 @@ NEIGHBOURS = 16
 GRIP_WINDOW = 2
 
 _NOTHING, _P, _NP, _ROBOT, _WALL = (int(k) for k in Kind)
-_TWO_PI = 2.0 * math.pi
 
 
 @dataclass
@@ -106,10 +107,8 @@ class Scene:
 
 
 # --------------------------------------------------------------------------- compiled core
-@njit(cache=True, nogil=True)
-def wrap(a):  # pragma: no cover
-    """An angle folded into [-pi, pi)."""
-    return (a + math.pi) % _TWO_PI - math.pi
+#: The one angle wrap (``angles.wrap``), compiled for the kernels.
+wrap = njit(cache=True, nogil=True)(angles.wrap)
 
 
 @njit(cache=True, nogil=True)
@@ -178,7 +177,7 @@ def circles_along(
         if windowed and d2 > rr * rr:
             alpha = math.asin(rr / math.sqrt(d2))
             if full:
-                b = (math.atan2(fy, fx) - base) % _TWO_PI
+                b = (math.atan2(fy, fx) - base) % TAU  # from ray 0, in [0, 2 pi)
                 lo = int(math.floor((b - alpha) / step)) - 1
                 hi = int(math.ceil((b + alpha) / step)) + 1
                 if hi - lo + 1 >= n:
