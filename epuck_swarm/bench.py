@@ -32,6 +32,8 @@ from .runspec import RunSpec
 # parser reads this module's tables, and ``--help`` must not pay for the engine.
 if TYPE_CHECKING:
     from .backends.continuous import ContinuousBackend
+    from .recorder import Recorder
+    from .trial import Trial
     from .world import World
 
 #: The standard table: 50 and 500 robots at p = 0.2 and 0.9 on Lambda = 500.
@@ -121,7 +123,7 @@ def bench_world(p: Point, seed: int) -> World:
 def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
     """Time one point and return its row."""
     from .recorder import Recorder
-    from .trial import Trial
+    from .trial import Trial, paced_collector
 
     t0 = time.perf_counter()
     world = bench_world(p, seed)
@@ -131,6 +133,12 @@ def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
     recorder = Recorder(spec.record_every)
     trial = Trial.build(spec, seed, world=world, observers=[recorder], n_robots=p.robots)
     setup = time.perf_counter() - t0
+    with paced_collector():  # as Trial.run steps
+        return _measure(p, trial, recorder, setup, floor)
+
+
+def _measure(p: Point, trial: Trial, recorder: Recorder, setup: float, floor: bool) -> dict:
+    """Warm up, time the window and return the point's row."""
     recorder.start(trial)
     for _ in range(p.warmup):
         trial.step()

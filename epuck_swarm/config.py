@@ -167,23 +167,33 @@ class Physics:
         replan_every: ticks between flocking-attractor decisions. 7 (with 7 ticks per step)
             decides once per step, the source's decision rate, while the heading controller
             and the brake run every tick; 1 decides every tick.
-        drive_force: the most force the wheels exert to follow the commanded velocity (N);
-            enough to reach cruise speed within one substep, far below what contacts resist.
-        drive_torque: the same for the commanded turn rate (N m).
+        drive_force: the most force the wheels exert to follow the commanded velocity (N).
+            1: enough to reach cruise speed within one substep (1 N x 17 ms / 0.152 kg =
+            0.11 m/s), far below what contacts resist. Twice that drives a crowd into
+            itself: 500 robots at the nest pressed pairs 0.12 radii deep (docs/continuous.md,
+            "The physics step").
+        drive_torque: the same for the commanded turn rate (N m); 0.025 turns a robot at
+            about its top rate within one substep (0.025 N m x 17 ms / 9.3e-5 kg m^2 = 4.6
+            rad/s against 4.9), and bounds how hard a loaded robot's item sweeps a
+            neighbour aside as it turns.
         brake_horizon: the robot slows so that it would cover its clear distance ahead in no
             less than this time (s), as an e-puck's proximity-driven speed control does; it
             keeps contacts gentle so bodies never sink into each other.
         substep_travel: the most a robot may travel in one physics substep, as a fraction of
-            its radius; sets the substeps per tick (Chipmunk detects contacts only after
-            positions move, so this bounds the overlap before a contact pushes back).
+            its radius; sets the substeps per tick. 0.05: 7 substeps of 17 ms, which with the
+            contact margin keep every overlap under 5 % of the radius in the packed nest and
+            under 7 % in a 500-robot crowd (docs/continuous.md, "The physics step"); the
+            physics costs about half of what 14 substeps (0.025) cost.
         odometry_noise: relative standard deviation of each wheel's measured displacement per
             tick; 0 gives exact path integration.
         reverse: ``confined`` (default): the wheels turn both ways, as an e-puck's do; a
             loaded robot whose way lies behind it and that cannot turn on the spot (its
-            item would hit an item or a wall) backs towards it, its back leading, until it
-            has room to turn. ``never``: it only drives forwards and turns on the spot, and
-            a loaded robot that has dug into a pocket stays wedged there (the first model:
-            loaded robots stuck in 78 % of their homing steps in scenario B).
+            item would hit an item or a wall) backs towards it, its back leading, and keeps
+            backing while there is room behind it, until it has room to turn (a robot that
+            drove back into the pocket would meet the same choice again, and in a bent
+            tunnel go to and fro for ever). ``never``: it only drives forwards and turns on
+            the spot, and a loaded robot that has dug into a pocket stays wedged there
+            (loaded robots stuck in 78 % of their homing steps in scenario B).
         carry_offset: distance from the body's centre to the carried item's centre,
             straight ahead (cells). 0.75: the gripper holds the item against the front of
             the body (radius 0.5 plus the item's half side 0.25), as a front gripper does.
@@ -193,7 +203,8 @@ class Physics:
             the robot radius; the allowed overlap (``collision_slop``) grows by twice this,
             so contacts start that much before two bodies touch and push back only once
             they overlap. Chipmunk makes a contact only once two shapes overlap, so without
-            a margin a first contact overshoots by one substep's relative travel.
+            a margin a first contact overshoots by one substep's relative travel. 0.03: the
+            least of those tried (0.02-0.04) that keeps the overlap bounds at 7 substeps.
         collision_bias: the fraction of an overlap Chipmunk leaves uncorrected after one
             second (its ``collision_bias``; the default is Chipmunk's own, 0.9^60 with 0.9
             in single precision as Chipmunk computes it).
@@ -220,15 +231,15 @@ class Physics:
     sink_reach: Annotated[float, above(0)] = 1.0
     turn_gain: Annotated[float, above(0)] = 4.0
     replan_every: Annotated[int, between(1, 1000)] = 7
-    drive_force: Annotated[float, above(0)] = 2.0
-    drive_torque: Annotated[float, above(0)] = 0.05
+    drive_force: Annotated[float, above(0)] = 1.0
+    drive_torque: Annotated[float, above(0)] = 0.025
     brake_horizon: Annotated[float, above(0)] = 0.3
-    substep_travel: Annotated[float, above(0)] = 0.025
+    substep_travel: Annotated[float, above(0)] = 0.05
     odometry_noise: Annotated[float, at_least(0)] = 0.0
     reverse: Annotated[str, one_of("confined", "never")] = "confined"
     carry_offset: Annotated[float, between(0, 1, unit="cells")] = 0.75
     turn_margin: Annotated[float, between(0, 1, unit="cells")] = 0.02
-    contact_margin: Annotated[float, between(0, 0.5, note="a fraction of the radius")] = 0.0
+    contact_margin: Annotated[float, between(0, 0.5, note="a fraction of the radius")] = 0.03
     collision_bias: Annotated[float, above(0, high=1, high_open=True)] = (
         0.89999997615814208984375**60
     )

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import gc
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -17,6 +19,25 @@ from .recorder import Recorder
 from .runspec import RunSpec
 from .seeding import SWARM, robot_streams, stream
 from .world import World
+
+#: Container objects allocated between two runs of the cycle collector's youngest
+#: generation while a trial runs (Python's default is 700). A step builds thousands of small
+#: tuples (Perceptions, camera detections, actions) that die young by reference counting;
+#: at the default the collector ran several times a step and took 12 % of a 50-robot
+#: continuous step (docs/continuous.md, "Where a step goes").
+COLLECT_EVERY = 10_000
+
+
+@contextmanager
+def paced_collector() -> Iterator[None]:
+    """Run the cycle collector less often while a trial steps (:data:`COLLECT_EVERY`)."""
+    old = gc.get_threshold()
+    gc.set_threshold(max(old[0], COLLECT_EVERY), *old[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*old)
+
 
 #: The sparse map of stuck robot-steps per cell in ``TrialResult.motion`` (heat maps).
 MAP_KEYS = ("stuck_cells", "stuck_counts")
@@ -103,12 +124,13 @@ class Trial:
         self.check_items()
         for obs in self.observers:
             obs.start(self)
-        while self.t < self.spec.steps:
-            self.step()
-            if self.t % every == 0:
-                self.check_items()
-            if progress is not None:
-                progress(1)
+        with paced_collector():
+            while self.t < self.spec.steps:
+                self.step()
+                if self.t % every == 0:
+                    self.check_items()
+                if progress is not None:
+                    progress(1)
         self.check_items()
         for obs in self.observers:
             obs.finish(self)

@@ -37,9 +37,8 @@ _ROBOT_CAT = 0b001
 _ITEM_CAT = 0b010
 _WALL_CAT = 0b100
 
-_FIELDS = (
-    pymunk.batch.BodyFields.BODY_ID
-    | pymunk.batch.BodyFields.ANGLE
+_STATE = (
+    pymunk.batch.BodyFields.ANGLE
     | pymunk.batch.BodyFields.POSITION
     | pymunk.batch.BodyFields.VELOCITY
     | pymunk.batch.BodyFields.ANGULAR_VELOCITY
@@ -177,19 +176,27 @@ class Bodies:
         """Every body's [angle, x, y, vx, vy, w] (SI) in batch order, from one batch read.
 
         The rows follow Chipmunk's own order, not ours: :attr:`robot_rows` and
-        :attr:`control_rows` map robots to them (recomputed when the order changes).
+        :attr:`control_rows` map robots to them. That order changes only when bodies come
+        or go (none do in a run), so the ids are read again only when the count changes.
         The array is valid until the next read.
         """
         buf = self._read_buf
         buf.clear()
-        pymunk.batch.get_space_bodies(self.space, _FIELDS, buf)
-        ids = np.frombuffer(buf.int_buf(), dtype=np.int64)
-        if not np.array_equal(ids, self._row_ids):
-            order = np.argsort(ids)
-            self.robot_rows = order[np.searchsorted(ids, self._robot_ids, sorter=order)]
-            self.control_rows = order[np.searchsorted(ids, self._control_ids, sorter=order)]
-            self._row_ids = ids.copy()
-        return np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 6)
+        pymunk.batch.get_space_bodies(self.space, _STATE, buf)
+        vals = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 6)
+        if vals.shape[0] != self._row_ids.shape[0]:
+            self._map_rows()
+        return vals
+
+    def _map_rows(self) -> None:
+        """Where each robot's and each control body's row is in a batch read."""
+        buf = pymunk.batch.Buffer()
+        pymunk.batch.get_space_bodies(self.space, pymunk.batch.BodyFields.BODY_ID, buf)
+        ids = np.frombuffer(buf.int_buf(), dtype=np.int64).copy()
+        order = np.argsort(ids)
+        self.robot_rows = order[np.searchsorted(ids, self._robot_ids, sorter=order)]
+        self.control_rows = order[np.searchsorted(ids, self._control_ids, sorter=order)]
+        self._row_ids = ids
 
     def velocities(self) -> np.ndarray:
         """The ``(bodies, 3)`` velocity rows that :meth:`write` hands to every body.

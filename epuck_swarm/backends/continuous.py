@@ -183,34 +183,15 @@ class ContinuousBackend:
     def scene(self) -> sensing.Scene:
         """What the sensors see now: the lattice, the poses and every body's circle."""
         if self._scene_cache is None:
-            pose = self._pose
-            n = self.n_robots
-            carrying = np.flatnonzero(self._carried)
-            d = self._carry_centre
-            th = pose[carrying, 2]
-            circles = np.concatenate(
-                [
-                    np.column_stack([pose[:, 0], pose[:, 1], np.full(n, self.radius)]),
-                    np.column_stack(
-                        [
-                            pose[carrying, 0] + d * np.cos(th),
-                            pose[carrying, 1] + d * np.sin(th),
-                            np.full(carrying.size, self.half),
-                        ]
-                    ),
-                ]
-            )
-            self._scene_cache = sensing.Scene(
+            self._scene_cache = sensing.Scene.of_swarm(
                 self.grid_items,
                 self.half,
-                pose[:, 0],
-                pose[:, 1],
-                pose[:, 2],
+                self._pose,
                 self.radius,
-                circles,
-                np.concatenate([np.arange(n), carrying]),
+                self._carried,
+                self._carry_centre,
+                self._reach,
             )
-            self._scene_cache.index(self._reach)
         return self._scene_cache
 
     # --- placing robots by hand ---------------------------------------------------------
@@ -442,7 +423,13 @@ class ContinuousBackend:
         t0 = time.perf_counter()
         if replan:
             plan = self._steering.plan(
-                self.scene(), self._goal, self._moving, self._avoid, self._target, self._carried
+                self.scene(),
+                self._goal,
+                self._moving,
+                self._avoid,
+                self._target,
+                self._carried,
+                self._reverse,
             )
             self._direction, self._free, self._reverse = plan.direction, plan.free, plan.reverse
         bodies = self.bodies

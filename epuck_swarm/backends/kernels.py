@@ -41,6 +41,12 @@ def _slab(o, inv, c, half):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
+def inverse(u):  # pragma: no cover
+    """1 / u, or inf for a ray that runs parallel to that axis."""
+    return 1.0 / u if u != 0 else INF
+
+
+@njit(cache=True, nogil=True)
 def march_one(flat, size, sx, sy, ux, uy, tm, half):  # pragma: no cover
     """The first item square of half side ``half`` along one ray, within ``tm``.
 
@@ -57,8 +63,16 @@ def march_one(flat, size, sx, sy, ux, uy, tm, half):  # pragma: no cover
     Returns:
         ``(t, cell)``: distance to the hit (inf if none) and its flat cell index (-1).
     """
-    inv_x = 1.0 / ux if ux != 0 else INF
-    inv_y = 1.0 / uy if uy != 0 else INF
+    return march_inv(flat, size, sx, sy, ux, uy, inverse(ux), inverse(uy), tm, half)
+
+
+@njit(cache=True, nogil=True)
+def march_inv(flat, size, sx, sy, ux, uy, inv_x, inv_y, tm, half):  # pragma: no cover
+    """:func:`march_one` with the direction's inverses given (:func:`inverse`).
+
+    A ray's walls and its march share them: a division costs as much as the rest of a
+    short march.
+    """
     ix = int(math.floor(sx))
     iy = int(math.floor(sy))
     step_x = 1 if ux > 0 else -1
@@ -146,16 +160,22 @@ def march_lattice(lattice, ox, oy, dx, dy, t_max, half):
 @njit(cache=True, nogil=True)
 def wall_one(ox, oy, ux, uy, size, inset):  # pragma: no cover
     """Distance along a ray to the walls ``[inset, size - inset]^2`` (cells, >= 0)."""
+    return wall_inv(ox, oy, ux, uy, inverse(ux), inverse(uy), size, inset)
+
+
+@njit(cache=True, nogil=True)
+def wall_inv(ox, oy, ux, uy, inv_x, inv_y, size, inset):  # pragma: no cover
+    """:func:`wall_one` with the direction's inverses given (:func:`inverse`)."""
     if ux > 0:
-        tx = (size - inset - ox) / ux
+        tx = (size - inset - ox) * inv_x
     elif ux < 0:
-        tx = (inset - ox) / ux
+        tx = (inset - ox) * inv_x
     else:
         tx = INF
     if uy > 0:
-        ty = (size - inset - oy) / uy
+        ty = (size - inset - oy) * inv_y
     elif uy < 0:
-        ty = (inset - oy) / uy
+        ty = (inset - oy) * inv_y
     else:
         ty = INF
     return max(min(tx, ty), 0.0)
@@ -216,13 +236,20 @@ def circles_first(cx, cy, cr, x, y, j, ok, ux, uy, inflate):  # pragma: no cover
     return out_t, out_a
 
 
+#: The neighbour index's bucket side (cells): a crowd's 16 nearest bodies lie within a few
+#: cells, so the search stops after a few rings of small buckets.
+BUCKET = 2.0
+
+
 @njit(cache=True, nogil=True)
 def neighbours(cx, cy, owner, n, k, reach, size):  # pragma: no cover
     """Each robot's ``k`` nearest circles within ``reach`` (centre to centre), not its own.
 
-    One bucket grid over the arena, buckets ``reach`` wide, so a robot looks in the 3 x 3
-    buckets around its own; each candidate is inserted into its robot's list by distance.
-    Equal distances keep the order of the circles' indices.
+    One bucket grid over the arena (:data:`BUCKET` wide); a robot looks through rings of
+    buckets around its own, nearest ring first, and stops once its list is full and the
+    next ring lies farther than its ``k``-th body, or beyond ``reach``. Each candidate is
+    inserted into the list by distance; equal distances keep the order of the circles'
+    indices.
 
     Args:
         cx: ``(m,)`` circle centres x,
@@ -238,12 +265,13 @@ def neighbours(cx, cy, owner, n, k, reach, size):  # pragma: no cover
         first, and ``(n,)`` how many of each row are real.
     """
     m = cx.shape[0]
-    nb = max(int(size / reach) + 1, 1)
+    side = BUCKET
+    nb = max(int(size / side) + 1, 1)
     bucket = np.empty(m, dtype=np.int64)
     start = np.zeros(nb * nb + 1, dtype=np.int64)
     for c in range(m):
-        bx = min(max(int(cx[c] / reach), 0), nb - 1)
-        by = min(max(int(cy[c] / reach), 0), nb - 1)
+        bx = min(max(int(cx[c] / side), 0), nb - 1)
+        by = min(max(int(cy[c] / side), 0), nb - 1)
         bucket[c] = bx * nb + by
         start[bucket[c] + 1] += 1
     for b in range(nb * nb):
@@ -257,34 +285,51 @@ def neighbours(cx, cy, owner, n, k, reach, size):  # pragma: no cover
     d2 = np.full((n, k), INF)
     count = np.zeros(n, dtype=np.int64)
     r2 = reach * reach
+    rings = int(math.ceil(reach / side)) + 1
+    lj = np.zeros(k, dtype=np.int64)  # this robot's list, nearest first
+    ld = np.empty(k)
     for i in range(n):
         px, py = cx[i], cy[i]
-        bx = min(max(int(px / reach), 0), nb - 1)
-        by = min(max(int(py / reach), 0), nb - 1)
-        for ax in range(max(bx - 1, 0), min(bx + 2, nb)):
-            for ay in range(max(by - 1, 0), min(by + 2, nb)):
-                b = ax * nb + ay
-                for s in range(start[b], start[b + 1]):
-                    c = order[s]
-                    if owner[c] == i:
+        bx = min(max(int(px / side), 0), nb - 1)
+        by = min(max(int(py / side), 0), nb - 1)
+        cnt = 0
+        worst = r2  # a candidate must be nearer than this to enter
+        for ring in range(rings + 1):
+            # Every point of this ring's buckets lies at least (ring - 1) sides away.
+            near = max(ring - 1, 0) * side
+            if near * near > worst:
+                break
+            for ax in range(bx - ring, bx + ring + 1):
+                if ax < 0 or ax >= nb:
+                    continue
+                step = 1 if ring == 0 or ax == bx - ring or ax == bx + ring else 2 * ring
+                for ay in range(by - ring, by + ring + 1, step):
+                    if ay < 0 or ay >= nb:
                         continue
-                    dx = cx[c] - px
-                    dy = cy[c] - py
-                    dd = dx * dx + dy * dy
-                    if dd > r2:
-                        continue
-                    cnt = count[i]
-                    if cnt == k and (dd > d2[i, k - 1] or (dd == d2[i, k - 1] and c > j[i, k - 1])):
-                        continue
-                    # insertion: shift the farther ones (or equal ones of higher index) back
-                    p = cnt if cnt < k else k - 1
-                    while p > 0 and (d2[i, p - 1] > dd or (d2[i, p - 1] == dd and j[i, p - 1] > c)):
-                        if p < k:
-                            d2[i, p] = d2[i, p - 1]
-                            j[i, p] = j[i, p - 1]
-                        p -= 1
-                    d2[i, p] = dd
-                    j[i, p] = c
-                    if cnt < k:
-                        count[i] = cnt + 1
+                    b = ax * nb + ay
+                    for s in range(start[b], start[b + 1]):
+                        c = order[s]
+                        dx = cx[c] - px
+                        dy = cy[c] - py
+                        dd = dx * dx + dy * dy
+                        if dd > worst or owner[c] == i:
+                            continue
+                        if cnt == k and dd == worst and c > lj[k - 1]:
+                            continue
+                        # insertion: shift the farther ones (or equal ones of higher index)
+                        p = cnt if cnt < k else k - 1
+                        while p > 0 and (ld[p - 1] > dd or (ld[p - 1] == dd and lj[p - 1] > c)):
+                            ld[p] = ld[p - 1]
+                            lj[p] = lj[p - 1]
+                            p -= 1
+                        ld[p] = dd
+                        lj[p] = c
+                        if cnt < k:
+                            cnt += 1
+                        if cnt == k:
+                            worst = ld[k - 1]
+        count[i] = cnt
+        for q in range(cnt):
+            j[i, q] = lj[q]
+            d2[i, q] = ld[q]
     return j, d2, count

@@ -13,7 +13,7 @@ analytic geometry.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -22,7 +22,7 @@ from .. import angles
 from ..angles import TAU
 from ..contract import Kind
 from . import kernels
-from .kernels import INF, circle_one, march_one, wall_one
+from .kernels import INF, circle_one, inverse, march_inv, wall_inv
 
 #: Lateral offsets of the parallel rays that sweep the robot's disc, as fractions of its
 #: radius: with items of half a cell (the radius) no item can fall between them.
@@ -39,42 +39,85 @@ GRIP_WINDOW = 2
 _NOTHING, _P, _NP, _ROBOT, _WALL = (int(k) for k in Kind)
 
 
-@dataclass
 class Scene:
     """What the sensors look at this instant (cells, radians).
 
-    Attributes:
+    Args:
         lattice: ``(size, size)`` item kinds.
         half: half the side of an item square.
-        x, y, theta: true poses of the robots.
+        x: ``(n,)`` the robots' true x,
+        y: y,
+        theta: and heading.
         radius: robot radius.
         circles: ``(m, 3)`` x, y, radius of every body a ray can hit other than items and
             walls: the robots first (row i = robot i), then carried items.
         owner: ``(m,)`` the robot each circle belongs to.
+
+    Attributes:
         reach: how far (centre to centre) the neighbour index looks; a query beyond it
             rebuilds the index.
     """
 
-    lattice: np.ndarray
-    half: float
-    x: np.ndarray
-    y: np.ndarray
-    theta: np.ndarray
-    radius: float
-    circles: np.ndarray
-    owner: np.ndarray
-    reach: float = 0.0
-    neighbours: int = NEIGHBOURS
-    _index: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    def __init__(
+        self,
+        lattice: np.ndarray,
+        half: float,
+        x: np.ndarray,
+        y: np.ndarray,
+        theta: np.ndarray,
+        radius: float,
+        circles: np.ndarray,
+        owner: np.ndarray,
+    ):
+        c = np.ascontiguousarray(circles, dtype=np.float64).reshape(-1, 3)
+        f64 = np.float64
+        cx, cy, cr = (np.ascontiguousarray(c[:, k]) for k in range(3))
+        self._set(
+            lattice,
+            half,
+            radius,
+            np.ascontiguousarray(x, f64),
+            np.ascontiguousarray(y, f64),
+            np.ascontiguousarray(theta, f64),
+            cx,
+            cy,
+            cr,
+            np.ascontiguousarray(owner, dtype=np.int64),
+        )
 
-    def __post_init__(self) -> None:
-        self.flat = np.ascontiguousarray(self.lattice).ravel()
-        self.x = np.ascontiguousarray(self.x, dtype=np.float64)
-        self.y = np.ascontiguousarray(self.y, dtype=np.float64)
-        self.theta = np.ascontiguousarray(self.theta, dtype=np.float64)
-        c = np.ascontiguousarray(self.circles, dtype=np.float64).reshape(-1, 3)
-        self.cx, self.cy, self.cr = (np.ascontiguousarray(c[:, k]) for k in range(3))
-        self.owner = np.ascontiguousarray(self.owner, dtype=np.int64)
+    def _set(self, lattice, half, radius, x, y, theta, cx, cy, cr, owner) -> None:
+        self.lattice, self.half, self.radius = lattice, half, radius
+        self.flat = np.ascontiguousarray(lattice).ravel()
+        self.x, self.y, self.theta = x, y, theta
+        self.cx, self.cy, self.cr, self.owner = cx, cy, cr, owner
+        self.neighbours = NEIGHBOURS
+        self.reach = 0.0
+        self._index: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    @classmethod
+    def of_swarm(
+        cls,
+        lattice: np.ndarray,
+        half: float,
+        pose: np.ndarray,
+        radius: float,
+        carried: np.ndarray,
+        carry: float,
+        reach: float,
+    ) -> Scene:
+        """The scene of a swarm: robot discs, then each carried item ``carry`` cells ahead.
+
+        Built in one compiled pass, with its neighbour index for ``reach``.
+        """
+        scene = cls.__new__(cls)
+        scene._set(lattice, half, radius, *_swarm_circles(pose, carried, radius, half, carry))
+        scene.index(reach)
+        return scene
+
+    @property
+    def circles(self) -> np.ndarray:
+        """``(m, 3)`` x, y and radius of every body's circle."""
+        return np.column_stack([self.cx, self.cy, self.cr])
 
     @property
     def size(self) -> int:
@@ -107,6 +150,29 @@ class Scene:
 
 
 # --------------------------------------------------------------------------- compiled core
+@njit(cache=True, nogil=True)
+def _swarm_circles(pose, carried, radius, half, carry):  # pragma: no cover
+    """The robots' poses and the circles of their discs and carried items, as arrays."""
+    n = pose.shape[0]
+    m = n
+    for i in range(n):
+        if carried[i] != 0:
+            m += 1
+    x, y, th = np.empty(n), np.empty(n), np.empty(n)
+    cx, cy, cr = np.empty(m), np.empty(m), np.empty(m)
+    owner = np.empty(m, dtype=np.int64)
+    k = n
+    for i in range(n):
+        x[i], y[i], th[i] = pose[i, 0], pose[i, 1], pose[i, 2]
+        cx[i], cy[i], cr[i], owner[i] = x[i], y[i], radius, i
+        if carried[i] != 0:
+            cx[k] = x[i] + carry * math.cos(th[i])
+            cy[k] = y[i] + carry * math.sin(th[i])
+            cr[k], owner[k] = half, i
+            k += 1
+    return x, y, th, cx, cy, cr, owner
+
+
 #: The one angle wrap (``angles.wrap``), compiled for the kernels.
 wrap = njit(cache=True, nogil=True)(angles.wrap)
 
@@ -162,6 +228,7 @@ def circles_along(
         out_c[q] = -1
     span = (n - 1) * step
     windowed = step > 0 and (full or span <= math.pi + 1e-9)
+    per_step = 1.0 / step if windowed else 0.0
     for c in range(nc):
         if nd2[c] >= reach2:
             break
@@ -177,18 +244,19 @@ def circles_along(
         if windowed and d2 > rr * rr:
             alpha = math.asin(rr / math.sqrt(d2))
             if full:
-                b = (math.atan2(fy, fx) - base) % TAU  # from ray 0, in [0, 2 pi)
-                lo = int(math.floor((b - alpha) / step)) - 1
-                hi = int(math.ceil((b + alpha) / step)) + 1
+                b = math.atan2(fy, fx) - base
+                b -= TAU * math.floor(b / TAU)  # from ray 0, in [0, 2 pi)
+                lo = int(math.floor((b - alpha) * per_step)) - 1
+                hi = int(math.ceil((b + alpha) * per_step)) + 1
                 if hi - lo + 1 >= n:
                     lo = 0
                     hi = n - 1
             else:
                 b = wrap(math.atan2(fy, fx) - base - span / 2.0) + span / 2.0
-                lo = max(int(math.floor((b - alpha) / step)) - 1, 0)
-                hi = min(int(math.ceil((b + alpha) / step)) + 1, n - 1)
+                lo = max(int(math.floor((b - alpha) * per_step)) - 1, 0)
+                hi = min(int(math.ceil((b + alpha) * per_step)) + 1, n - 1)
         for kk in range(lo, hi + 1):
-            q = kk % n
+            q = kk if 0 <= kk < n else kk % n
             t = circle_one(fx, fy, rr, ux[q], uy[q])
             if t < out_t[q]:
                 out_t[q] = t
@@ -220,25 +288,30 @@ def nearest(flat, t_item, cell, t_wall, t_circ, circ, tmax):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def static_clearance(flat, size, half, x, y, r, ux, uy, depth):  # pragma: no cover
+def static_clearance(flat, size, half, x, y, r, ux, uy, depth, cap):  # pragma: no cover
     """How far a robot's disc can travel along a direction before it meets an item or a wall.
 
     Three parallel rays sweep the disc through the lattice; the walls are met by its edge.
-    Returns a distance in [0, depth] (cells).
+    Items beyond ``cap`` are not looked for (a body nearer than that decides the
+    clearance anyway): the result is exact where it is below ``cap``, and at least
+    ``min(cap, depth)`` otherwise. In [0, depth] (cells).
     """
     static = INF
+    limit = min(depth, cap)
+    iu, iv = inverse(ux), inverse(uy)
     for k in range(3):
         o = SWEEP_OFFSETS[k] * r
         surface = math.sqrt(r * r - o * o)
-        t, _ = march_one(flat, size, x - o * uy, y + o * ux, ux, uy, depth + surface, half)
+        t, _ = march_inv(flat, size, x - o * uy, y + o * ux, ux, uy, iu, iv, limit + surface, half)
         static = min(static, t - surface)
+        limit = min(limit, static)
     static = min(static, depth)
-    static = min(static, wall_one(x, y, ux, uy, size, r))
+    static = min(static, wall_inv(x, y, ux, uy, iu, iv, size, r))
     return min(max(static, 0.0), depth)
 
 
 @njit(cache=True, nogil=True)
-def item_static(flat, size, half, x, y, ux, uy, depth, front, hw):  # pragma: no cover
+def item_static(flat, size, half, x, y, ux, uy, depth, front, hw, cap):  # pragma: no cover
     """How far a carried item can travel along a direction before it meets an item or a wall.
 
     A loaded robot that drives along a direction ahead of it pushes its carried item
@@ -246,15 +319,19 @@ def item_static(flat, size, half, x, y, ux, uy, depth, front, hw):  # pragma: no
     from the robot's centre and ``hw`` to each side (it sits inside the disc's corridor, so
     the disc's rays see everything beside it); against walls its leading edge is a disc of
     radius ``hw`` centred that far behind its front. Against bodies, see
-    :func:`item_lead`. Not yet capped at [0, depth].
+    :func:`item_lead`. Items beyond ``cap`` are not looked for, as in
+    :func:`static_clearance`. Not yet capped at [0, depth].
     """
     best = INF
+    limit = min(depth, cap)
+    iu, iv = inverse(ux), inverse(uy)
     for k in range(3):
         o = ITEM_SWEEP[k] * hw
-        t, _ = march_one(flat, size, x - o * uy, y + o * ux, ux, uy, depth + front, half)
+        t, _ = march_inv(flat, size, x - o * uy, y + o * ux, ux, uy, iu, iv, limit + front, half)
         best = min(best, t)
+        limit = min(limit, best - front)
     best -= front
-    return min(best, wall_one(x, y, ux, uy, size, hw) - item_lead(front, hw))
+    return min(best, wall_inv(x, y, ux, uy, iu, iv, size, hw) - item_lead(front, hw))
 
 
 @njit(cache=True, nogil=True)
@@ -402,8 +479,10 @@ def _sense(
             pc,
         )
         for s in range(n_prox):
-            t_item, cell = march_one(flat, size, xi, yi, pux[s], puy[s], prox_t, half)
-            t_wall = wall_one(xi, yi, pux[s], puy[s], size, 0.0)
+            u, v = pux[s], puy[s]
+            iu, iv = inverse(u), inverse(v)
+            t_item, cell = march_inv(flat, size, xi, yi, u, v, iu, iv, prox_t, half)
+            t_wall = wall_inv(xi, yi, u, v, iu, iv, size, 0.0)
             t, kind, _, _ = nearest(flat, t_item, cell, t_wall, pt[s], pc[s], prox_t)
             if t == INF:
                 prox_k[i, s] = 0.0
@@ -435,16 +514,23 @@ def _sense(
             cc,
         )
         nk = 0
+        last = -1
         for s in range(n_rays):
-            t_item, cell = march_one(flat, size, xi, yi, ux[s], uy[s], cam_t, occ_half)
-            t_wall = wall_one(xi, yi, ux[s], uy[s], size, 0.0)
-            t, kind, cell, circ = nearest(flat, t_item, cell, t_wall, ct[s], cc[s], cam_t)
-            if kind == _P or kind == _NP:
+            u, v = ux[s], uy[s]
+            iu, iv = inverse(u), inverse(v)
+            # The lattice is marched only as far as the nearest body along the ray: an
+            # item wins a tie, and items lie inside the walls, so an item hit is the hit.
+            tc = ct[s]
+            t_item, cell = march_inv(flat, size, xi, yi, u, v, iu, iv, min(tc, cam_t), occ_half)
+            if t_item < INF:
                 key = cell
-            elif kind == _ROBOT:
-                key = n_cells + circ
+            elif tc <= cam_t and tc <= wall_inv(xi, yi, u, v, iu, iv, size, 0.0):
+                key = n_cells + cc[s]  # a body, before the wall (a body wins that tie)
             else:
+                continue  # a wall, or nothing in range
+            if key == last:  # neighbouring rays mostly meet the same object
                 continue
+            last = key
             seen = False
             for q in range(nk):
                 if keys[q] == key:
@@ -707,7 +793,9 @@ def _clearance(
         for q in range(k):
             ux[q] = math.cos(angles[i, q])
             uy[q] = math.sin(angles[i, q])
-            static[i, q] = static_clearance(flat, size, half, x[i], y[i], r, ux[q], uy[q], depth)
+            static[i, q] = static_clearance(
+                flat, size, half, x[i], y[i], r, ux[q], uy[q], depth, INF
+            )
         circles_along(
             x[i],
             y[i],
@@ -819,7 +907,7 @@ def _front(
             c,
         )
         for q in range(k):
-            best = item_static(flat, size, half, x[i], y[i], ux[q], uy[q], depth, front, hw)
+            best = item_static(flat, size, half, x[i], y[i], ux[q], uy[q], depth, front, hw, INF)
             best = min(best, t[q] - item_lead(front, hw))
             out[a, q] = min(max(best, 0.0), depth)
 

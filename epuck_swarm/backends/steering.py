@@ -128,6 +128,7 @@ def _plan(
     avoid,
     target,
     carried,
+    backing,
     off_c,
     off_s,
     off_step,
@@ -198,7 +199,8 @@ def _plan(
             cb,
         )
         for q in range(k):
-            static[q] = static_clearance(flat, size, half, xi, yi, r, ux[q], uy[q], depth)
+            bod = min(max(tb[q], 0.0), depth)
+            static[q] = static_clearance(flat, size, half, xi, yi, r, ux[q], uy[q], depth, bod)
         confined = False
         if carried[i] != 0:  # a loaded robot pushes its item ahead: the item needs room too
             confined = reverse_confined and not turn_clear(flat, size, half, xi, yi, carry_sweep)
@@ -228,12 +230,26 @@ def _plan(
                     # It cannot turn where it stands, so it travels the directions behind
                     # it backwards, its body leading: there the item needs no room.
                     continue
-                item = item_static(flat, size, half, xi, yi, ux[q], uy[q], depth, carry_front, half)
+                cap = min(static[q], min(max(tb[q], 0.0), depth))
+                item = item_static(
+                    flat, size, half, xi, yi, ux[q], uy[q], depth, carry_front, half, cap
+                )
                 item = min(max(min(item, ti_[q] - lead), 0.0), depth)
                 static[q] = min(static[q], item)
         for q in range(k):
             clear[q] = min(static[q], min(max(tb[q], 0.0), depth))
             kappa[q] = 1.0 - clear[q] / depth
+        if confined and backing[i]:
+            # Backing out of a pocket, it keeps backing while there is room behind it,
+            # until it can turn: one that drove back in would meet the same choice again.
+            room_behind = False
+            for q in range(k):
+                if abs(wrap(goal[i] + offsets[q] - ti)) > math.pi / 2:
+                    room_behind = room_behind or kappa[q] < stop_clarity
+            if room_behind:
+                for q in range(k):
+                    if abs(wrap(goal[i] + offsets[q] - ti)) <= math.pi / 2:
+                        kappa[q] = INF
         choice = _attractor(kappa, order, directness, weight) if avoid[i] else centre
         if not avoid[i] and target[i] < INF:
             # Driving at a seen object: steer around what lies nearer than its corner.
@@ -276,13 +292,20 @@ def _plan(
                 et,
                 ec,
             )
+            keep_back = False
+            for q in range(m):
+                bod = min(max(et[q], 0.0), depth)
+                s = static_clearance(flat, size, half, xi, yi, r, eux[q], euy[q], depth, bod)
+                room[q] = min(s, bod)
+                if confined and backing[i] and abs(wrap(q * around_step)) > math.pi / 2:
+                    keep_back = keep_back or 1.0 - room[q] / depth < stop_clarity
             best_d = INF
             best = -1
-            widest = 0
+            widest = -1
             for q in range(m):
-                s = static_clearance(flat, size, half, xi, yi, r, eux[q], euy[q], depth)
-                room[q] = min(s, min(max(et[q], 0.0), depth))
-                if room[q] > room[widest]:
+                if keep_back and abs(wrap(q * around_step)) <= math.pi / 2:
+                    continue  # still backing out: only the ways behind it
+                if widest < 0 or room[q] > room[widest]:
                     widest = q
                 kap = 1.0 - room[q] / depth
                 if escape_attractor and kap < stop_clarity:
@@ -353,8 +376,9 @@ def _way_out(
         best = 0
         best_room = -1.0
         for q in range(m):
-            s = static_clearance(flat, size, half, x[i], y[i], r, ux[q], uy[q], depth)
-            room = min(s, min(max(t[q], 0.0), depth))
+            bod = min(max(t[q], 0.0), depth)
+            s = static_clearance(flat, size, half, x[i], y[i], r, ux[q], uy[q], depth, bod)
+            room = min(s, bod)
             if room > best_room:
                 best_room = room
                 best = q
@@ -391,6 +415,7 @@ class Steering:
         avoid: np.ndarray,
         target: np.ndarray,
         carried: np.ndarray,
+        backing: np.ndarray | None = None,
     ) -> Plan:
         """Choose every moving robot's direction, room and drive sense.
 
@@ -401,6 +426,8 @@ class Steering:
             avoid: ``(n,)`` which steer around obstacles (``Action.avoid``).
             target: ``(n,)`` distance to what a robot drives at (inf: not known).
             carried: ``(n,)`` Kind value of each robot's carried item (0 for none).
+            backing: ``(n,)`` which robots backed along their last plan (``Plan.reverse``);
+                None: none.
         """
         nav, b = self.nav, self.body
         n = goal.shape[0]
@@ -426,6 +453,7 @@ class Steering:
             np.ascontiguousarray(avoid),
             np.ascontiguousarray(target, dtype=np.float64),
             np.ascontiguousarray(carried, dtype=np.int64),
+            np.zeros(n, dtype=np.bool_) if backing is None else np.ascontiguousarray(backing),
             self.fan.cos,
             self.fan.sin,
             self.fan.step,
