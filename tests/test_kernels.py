@@ -165,3 +165,46 @@ def test_circles_along_tests_only_the_rays_a_circle_can_meet(full):
         circles_along(x, y, base, 0.0, False, ux, uy, *args, want_t, want_c)
         assert np.array_equal(got_t, want_t) and np.array_equal(got_c, want_c)
         assert np.isfinite(got_t).any()
+
+
+@pytest.mark.parametrize("occluder", [0.5, 0.25])
+@pytest.mark.parametrize("full", [True, False])
+def test_the_camera_sweep_meets_what_marching_each_ray_meets(occluder, full):
+    # camera_hits takes the cells nearest first instead of walking each ray; the first item
+    # of every ray must be the one the lattice march finds.
+    from epuck_swarm.backends.sensing import Rays, camera_bearings, camera_hits, sweep_offsets
+
+    rng = np.random.default_rng(13)
+    size, tmax = 16, 5.35
+    rays = Rays.at(camera_bearings(72, 2 * math.pi if full else 2.0))
+    off = sweep_offsets(tmax, occluder)
+    n = rays.cos.size
+    no_body_t, no_body_c = np.full(n, math.inf), np.full(n, -1, dtype=np.int64)
+    for density in (0.05, 0.3, 0.8):
+        lattice = (rng.random((size, size)) < density).astype(np.int8)
+        free = np.argwhere(lattice == 0)
+        for cell in free[rng.choice(len(free), 20)]:
+            x, y = cell + rng.uniform(0.05, 0.95, 2)
+            th = rng.uniform(-10, 10)
+            a = th + np.arctan2(rays.sin, rays.cos)
+            ux, uy = np.cos(a), np.sin(a)
+            hit = np.empty(n, dtype=np.int64)
+            camera_hits(
+                lattice.ravel(),
+                size,
+                occluder,
+                x,
+                y,
+                th + a[0] - th,
+                rays.step,
+                rays.full,
+                ux,
+                uy,
+                no_body_t,
+                no_body_c,
+                tmax,
+                *off,
+                hit,
+            )
+            t, want = march_lattice(lattice, np.full(n, x), np.full(n, y), ux, uy, tmax, occluder)
+            assert hit.tolist() == want.tolist()

@@ -26,7 +26,7 @@ INF = math.inf
 
 
 @njit(cache=True, nogil=True)
-def _slab(o, inv, c, half):  # pragma: no cover
+def slab(o, inv, c, half):  # pragma: no cover
     """Where a ray enters and leaves the slab ``|u - c| <= half`` along one axis.
 
     ``inv`` is 1 / the ray's direction on that axis (inf when it runs parallel: then the
@@ -95,8 +95,8 @@ def march_inv(flat, size, sx, sy, ux, uy, inv_x, inv_y, tm, half):  # pragma: no
     for _ in range(int(math.ceil(math.sqrt(2.0) * tm)) + 3):
         inside = 0 <= ix < size and 0 <= iy < size
         if inside and flat[ix * size + iy] != 0:
-            tx_lo, tx_hi = _slab(sx, inv_x, ix + 0.5, half)
-            ty_lo, ty_hi = _slab(sy, inv_y, iy + 0.5, half)
+            tx_lo, tx_hi = slab(sx, inv_x, ix + 0.5, half)
+            ty_lo, ty_hi = slab(sy, inv_y, iy + 0.5, half)
             t_in = max(tx_lo, ty_lo)
             t_out = min(tx_hi, ty_hi)
             if t_in <= t_out and t_out >= 0 and t_in <= tm:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -22,7 +23,7 @@ from .. import angles
 from ..angles import TAU
 from ..contract import Kind
 from . import kernels
-from .kernels import INF, circle_one, inverse, march_inv, wall_inv
+from .kernels import INF, circle_one, inverse, march_inv, slab, wall_inv
 
 #: Lateral offsets of the parallel rays that sweep the robot's disc, as fractions of its
 #: radius: with items of half a cell (the radius) no item can fall between them.
@@ -391,6 +392,120 @@ def grip_cell(flat, size, x, y, th, kind, reach, half_angle):  # pragma: no cove
 
 
 @njit(cache=True, nogil=True)
+def camera_hits(
+    flat, size, occ_half, x, y, base, step, full, ux, uy, ct, cc, tmax, off_x, off_y, off_lb, hit
+):  # pragma: no cover
+    """What each camera ray meets first: an item's cell, or a body, or nothing.
+
+    The same first hits as marching every ray through the lattice, found the other way
+    round: the cells around the robot are taken nearest first (``off_*``, sorted by the
+    least distance any point of the robot's cell can have to their square), and each
+    occupied one is tested only against the rays its angular window can meet; once the
+    next cell lies farther than every ray's hit so far, none can change. Bodies come in as
+    their nearest hits along each ray (``ct``, ``cc``, from :func:`circles_along`); an item
+    wins a tie with a body, and of two items at the same distance the nearer cell first.
+
+    Writes ``hit``: per ray the flat cell index, ``size * size + circle`` for a body, or -1.
+    """
+    n = ux.shape[0]
+    n_cells = size * size
+    lim = np.empty(n)
+    inv_x = np.empty(n)
+    inv_y = np.empty(n)
+    for q in range(n):
+        inv_x[q] = inverse(ux[q])
+        inv_y[q] = inverse(uy[q])
+        if ct[q] <= tmax:
+            lim[q] = ct[q]
+            hit[q] = n_cells + cc[q]
+        else:
+            lim[q] = tmax
+            hit[q] = -1
+    span = (n - 1) * step
+    windowed = step > 0 and (full or span <= math.pi + 1e-9)
+    per_step = 1.0 / step if windowed else 0.0
+    reach = occ_half * math.sqrt(2.0)  # the square's bounding circle
+    fx = int(math.floor(x))
+    fy = int(math.floor(y))
+    worst = tmax
+    level = -1.0
+    for o in range(off_lb.shape[0]):
+        lb = off_lb[o]
+        if lb > level:  # a new ring of cells: is any ray still open that far?
+            level = lb
+            worst = 0.0
+            for q in range(n):
+                worst = max(worst, lim[q])
+        if lb > worst:
+            break
+        ax = fx + off_x[o]
+        ay = fy + off_y[o]
+        if ax < 0 or ax >= size or ay < 0 or ay >= size or flat[ax * size + ay] == 0:
+            continue
+        sx = ax + 0.5
+        sy = ay + 0.5
+        ex = sx - x
+        ey = sy - y
+        d2 = ex * ex + ey * ey
+        lo = 0
+        hi = n - 1
+        if windowed and d2 > reach * reach:
+            alpha = math.asin(reach / math.sqrt(d2))
+            if full:
+                b = math.atan2(ey, ex) - base
+                b -= TAU * math.floor(b / TAU)
+                lo = int(math.floor((b - alpha) * per_step)) - 1
+                hi = int(math.ceil((b + alpha) * per_step)) + 1
+                if hi - lo + 1 >= n:
+                    lo = 0
+                    hi = n - 1
+            else:
+                b = wrap(math.atan2(ey, ex) - base - span / 2.0) + span / 2.0
+                lo = max(int(math.floor((b - alpha) * per_step)) - 1, 0)
+                hi = min(int(math.ceil((b + alpha) * per_step)) + 1, n - 1)
+        key = ax * size + ay
+        for kk in range(lo, hi + 1):
+            q = kk if 0 <= kk < n else kk % n
+            tx_lo, tx_hi = slab(x, inv_x[q], sx, occ_half)
+            ty_lo, ty_hi = slab(y, inv_y[q], sy, occ_half)
+            t_in = max(tx_lo, ty_lo)
+            t_out = min(tx_hi, ty_hi)
+            if t_in > t_out or t_out < 0:
+                continue
+            t = max(t_in, 0.0)
+            if t < lim[q] or (t == lim[q] and (hit[q] < 0 or hit[q] >= n_cells)):
+                lim[q] = t
+                hit[q] = key
+
+
+@lru_cache(maxsize=8)
+def _offsets(tmax: float, occ_half: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return sweep_offsets(tmax, occ_half)
+
+
+def sweep_offsets(tmax: float, occ_half: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cells around a robot's own, nearest first, for :func:`camera_hits`.
+
+    Each offset's key is the least distance from any point of the robot's cell to the
+    square of half side ``occ_half`` centred in the offset cell; only those within
+    ``tmax`` are kept.
+    """
+    r = int(math.ceil(tmax + occ_half + 1))
+    d = np.arange(-r, r + 1)
+    dx, dy = (a.ravel() for a in np.meshgrid(d, d, indexing="ij"))
+    lb = np.hypot(
+        np.maximum(np.abs(dx) - 0.5 - occ_half, 0.0), np.maximum(np.abs(dy) - 0.5 - occ_half, 0.0)
+    )
+    keep = lb <= tmax
+    order = np.lexsort((dy[keep], dx[keep], lb[keep]))
+    return (
+        dx[keep][order].astype(np.int64),
+        dy[keep][order].astype(np.int64),
+        lb[keep][order].astype(np.float64),
+    )
+
+
+@njit(cache=True, nogil=True)
 def _sense(
     flat,
     size,
@@ -416,6 +531,9 @@ def _sense(
     cam_step,
     cam_full,
     cam_range,
+    off_x,
+    off_y,
+    off_lb,
     grip_reach,
     grip_half_angle,
     sinks,
@@ -446,6 +564,7 @@ def _sense(
     ct = np.empty(n_rays)
     cc = np.empty(n_rays, dtype=np.int64)
     keys = np.empty(n_rays, dtype=np.int64)
+    hits = np.empty(n_rays, dtype=np.int64)
     dist = np.empty(n_rays)
     bear = np.empty(n_rays)
     kinds = np.empty(n_rays, dtype=np.int64)
@@ -513,23 +632,35 @@ def _sense(
             ct,
             cc,
         )
+        camera_hits(
+            flat,
+            size,
+            occ_half,
+            xi,
+            yi,
+            ti + c_base,
+            cam_step,
+            cam_full,
+            ux,
+            uy,
+            ct,
+            cc,
+            cam_t,
+            off_x,
+            off_y,
+            off_lb,
+            hits,
+        )
         nk = 0
         last = -1
         for s in range(n_rays):
-            u, v = ux[s], uy[s]
-            iu, iv = inverse(u), inverse(v)
-            # The lattice is marched only as far as the nearest body along the ray: an
-            # item wins a tie, and items lie inside the walls, so an item hit is the hit.
-            tc = ct[s]
-            t_item, cell = march_inv(flat, size, xi, yi, u, v, iu, iv, min(tc, cam_t), occ_half)
-            if t_item < INF:
-                key = cell
-            elif tc <= cam_t and tc <= wall_inv(xi, yi, u, v, iu, iv, size, 0.0):
-                key = n_cells + cc[s]  # a body, before the wall (a body wins that tie)
-            else:
-                continue  # a wall, or nothing in range
-            if key == last:  # neighbouring rays mostly meet the same object
+            key = hits[s]
+            if key < 0 or key == last:  # neighbouring rays mostly meet the same object
                 continue
+            if key >= n_cells:  # a body, unless the wall comes first (a body wins that tie)
+                u, v = ux[s], uy[s]
+                if ct[s] > wall_inv(xi, yi, u, v, inverse(u), inverse(v), size, 0.0):
+                    continue
             last = key
             seen = False
             for q in range(nk):
@@ -745,6 +876,7 @@ def sense(
         camera.step,
         camera.full,
         float(camera_range),
+        *_offsets(camera_range + scene.half * math.sqrt(2.0), float(occluder_half)),
         float(grip_reach),
         float(grip_half_angle),
         np.ascontiguousarray(sinks, np.float64),
