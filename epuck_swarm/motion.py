@@ -28,6 +28,9 @@ if TYPE_CHECKING:
     from .trial import Trial
 
 _NO_GRIP = Kind.NOTHING
+#: ``Kind.NOTHING`` as a plain int: numpy compares an array with an Enum member 7 times
+#: slower than with an int (3.7 against 0.5 us for 50 robots).
+EMPTY = int(Kind.NOTHING)
 
 #: A robot that asked to move and whose centre moved less than this over a step (cells) is
 #: stuck: a tenth of a cell is a seventh of what a cruising e-puck covers in a step.
@@ -88,36 +91,27 @@ class MotionMeter:
         self.robot_steps += n
         actions = getattr(trial, "actions", ())
         if len(actions) == n:
-            headings, speeds, _, grip_kinds = list(zip(*actions, strict=True))[:4]
-            asked = np.fromiter(
-                (h is not None and s > 0 for h, s in zip(headings, speeds, strict=True)),
-                dtype=bool,
-                count=n,
-            )
-            moved = np.hypot(xy[:, 0] - self._xy[:, 0], xy[:, 1] - self._xy[:, 1])
-            stuck = asked & (moved < STUCK_DISTANCE)
-            n_asked, n_stuck = int(asked.sum()), int(stuck.sum())
+            asked_l = [a[0] is not None and a[1] > 0 for a in actions]  # heading, speed
+            asked = np.array(asked_l, dtype=bool)
+            d = xy - self._xy
+            stuck = asked & (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < STUCK_DISTANCE**2)
+            n_asked, n_stuck = asked_l.count(True), int(np.count_nonzero(stuck))
             self.asked += n_asked
             self.stuck += n_stuck
             self._period[0] += n_asked
             self._period[1] += n_stuck
-            self.asked_by_state.update(compress(states, asked.tolist()))
+            self.asked_by_state.update(compress(states, asked_l))
             if n_stuck:
                 self.stuck_by_state.update(compress(states, stuck.tolist()))
                 cells = np.floor(xy[stuck]).astype(np.int64)
                 self.stuck_cells.update((cells[:, 0] * self._size + cells[:, 1]).tolist())
-            gripping = (
-                []
-                if grip_kinds.count(_NO_GRIP) == n
-                else [
-                    i
-                    for i, k in enumerate(grip_kinds)
-                    if k is not _NO_GRIP and not self._carried[i]
-                ]
-            )
-            if gripping:
-                self.grips += len(gripping)
-                self.failed_grips += int(np.count_nonzero(carried[gripping] == Kind.NOTHING))
+            grip_kinds = [a[3] for a in actions]
+            if grip_kinds.count(_NO_GRIP) != n:
+                was = self._carried.tolist()
+                gripping = [i for i, k in enumerate(grip_kinds) if k is not _NO_GRIP and not was[i]]
+                if gripping:
+                    self.grips += len(gripping)
+                    self.failed_grips += int(np.count_nonzero(carried[gripping] == EMPTY))
         disabled = getattr(b, "disabled", None)
         self._trips(trial.t, carried, np.zeros(n, bool) if disabled is None else disabled)
         self._xy = xy.copy()
@@ -126,11 +120,13 @@ class MotionMeter:
     def _trips(self, t: int, carried: np.ndarray, disabled: np.ndarray) -> None:
         assert self._picked_at is not None and self._trip_start is not None  # set by start()
         before = self._carried
-        picked = np.flatnonzero((before == Kind.NOTHING) & (carried != Kind.NOTHING))
+        if np.array_equal(before, carried):  # most steps nobody picks or drops
+            return
+        picked = np.flatnonzero((before == EMPTY) & (carried != EMPTY))
         if picked.size:
             self.pickups += int(picked.size)
             self._picked_at[picked] = t
-        dropped = np.flatnonzero((before != Kind.NOTHING) & (carried == Kind.NOTHING) & ~disabled)
+        dropped = np.flatnonzero((before != EMPTY) & (carried == EMPTY) & ~disabled)
         for i in dropped.tolist():  # a drop by a working robot is a delivery
             if self._picked_at[i] >= 0:
                 self.trips_out.append(int(self._picked_at[i] - self._trip_start[i]))

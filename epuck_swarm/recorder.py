@@ -11,7 +11,7 @@ from worlds.accessible import accessible
 
 from . import registry
 from .contract import ITEM_KINDS, Kind
-from .motion import MotionMeter
+from .motion import EMPTY, MotionMeter
 
 if TYPE_CHECKING:
     from .trial import Trial
@@ -121,8 +121,8 @@ class Recorder:
     def _pickups(self, trial: Trial) -> None:
         now = np.asarray(trial.backend.carried())
         before = self._carried
-        if before is not None and before.shape == now.shape:
-            picked = np.flatnonzero((before == Kind.NOTHING) & (now != Kind.NOTHING))
+        if before is not None and before.shape == now.shape and not np.array_equal(before, now):
+            picked = np.flatnonzero((before == EMPTY) & (now != EMPTY))
             if picked.size:
                 xy = np.asarray(trial.backend.poses())[picked, :2]
                 s = self.series

@@ -150,7 +150,7 @@ class Trial:
         b.ledger.check(b.world_counts())
         carried = np.asarray(b.carried())
         for k in ITEM_KINDS:
-            held = int(np.count_nonzero(carried == k))
+            held = int(np.count_nonzero(carried == int(k)))
             if held != b.ledger.carried[k]:
                 raise AssertionError(
                     f"item accounting broken for {k.name}: robots carry "

@@ -172,7 +172,7 @@ class ContinuousBackend:
         Every static shape must sit on an item, and every item a robot can touch must have
         one.
         """
-        counts = {k: int(np.count_nonzero(self.grid_items == k)) for k in ITEM_KINDS}
+        counts = {k: int(np.count_nonzero(self.grid_items == int(k))) for k in ITEM_KINDS}
         shapes = self.bodies.items
         built = np.fromiter(shapes, dtype=np.int64, count=len(shapes))
         touchable = np.count_nonzero(self._touchable.items(self.grid_items))

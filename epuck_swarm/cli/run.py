@@ -261,6 +261,8 @@ def _run_reported(spec, seed: int, observers: list[Observer], bar) -> TrialResul
 
 def _pictures(args, spec):
     """The checked ``--frames`` / ``--movie`` options, or None when no picture is asked for."""
+    if not (args.frames or args.movie):
+        return None  # without importing the pictures' modules
     from ..frames import FrameOptions
 
     options = FrameOptions(
