@@ -179,7 +179,6 @@ def test_the_camera_sweep_meets_what_marching_each_ray_meets(occluder, full):
     rays = Rays.at(camera_bearings(72, 2 * math.pi if full else 2.0))
     off = sweep_offsets(tmax, occluder)
     n = rays.cos.size
-    no_body_t, no_body_c = np.full(n, math.inf), np.full(n, -1, dtype=np.int64)
     for density in (0.05, 0.3, 0.8):
         lattice = (rng.random((size, size)) < density).astype(np.int8)
         free = np.argwhere(lattice == 0)
@@ -189,19 +188,25 @@ def test_the_camera_sweep_meets_what_marching_each_ray_meets(occluder, full):
             a = th + np.arctan2(rays.sin, rays.cos)
             ux, uy = np.cos(a), np.sin(a)
             hit = np.empty(n, dtype=np.int64)
+            none, no_index = np.zeros(0), np.zeros(0, dtype=np.int64)
             camera_hits(
                 lattice.ravel(),
                 size,
                 occluder,
                 x,
                 y,
-                th + a[0] - th,
+                a[0],
                 rays.step,
                 rays.full,
                 ux,
                 uy,
-                no_body_t,
-                no_body_c,
+                none,
+                none,
+                none,
+                no_index,
+                none,
+                0,
+                0.0,
                 tmax,
                 *off,
                 hit,

@@ -392,18 +392,68 @@ def grip_cell(flat, size, x, y, th, kind, reach, half_angle):  # pragma: no cove
 
 
 @njit(cache=True, nogil=True)
+def window(ex, ey, rr, base, step, per_step, n, full, span, windowed):  # pragma: no cover
+    """The rays (first, last index) that a circle of radius rr centred at e can meet.
+
+    The rays leave the origin at ``base + q * step``; within asin(rr / |e|) of the centre's
+    direction, and one more on each side against rounding. Every ray when the origin lies
+    inside the circle or the rays are not windowed (see :func:`circles_along`). With
+    ``full`` the last index may exceed n - 1 (it wraps round).
+    """
+    d2 = ex * ex + ey * ey
+    if not windowed or d2 <= rr * rr:
+        return 0, n - 1
+    alpha = math.asin(rr / math.sqrt(d2))
+    if full:
+        b = math.atan2(ey, ex) - base
+        b -= TAU * math.floor(b / TAU)  # from ray 0, in [0, 2 pi)
+        lo = int(math.floor((b - alpha) * per_step)) - 1
+        hi = int(math.ceil((b + alpha) * per_step)) + 1
+        if hi - lo + 1 >= n:
+            return 0, n - 1
+        return lo, hi
+    b = wrap(math.atan2(ey, ex) - base - span / 2.0) + span / 2.0
+    return (
+        max(int(math.floor((b - alpha) * per_step)) - 1, 0),
+        min(int(math.ceil((b + alpha) * per_step)) + 1, n - 1),
+    )
+
+
+@njit(cache=True, nogil=True)
 def camera_hits(
-    flat, size, occ_half, x, y, base, step, full, ux, uy, ct, cc, tmax, off_x, off_y, off_lb, hit
+    flat,
+    size,
+    occ_half,
+    x,
+    y,
+    base,
+    step,
+    full,
+    ux,
+    uy,
+    cx,
+    cy,
+    cr,
+    nj,
+    nd2,
+    nc,
+    reach2,
+    tmax,
+    off_x,
+    off_y,
+    off_lb,
+    hit,
 ):  # pragma: no cover
     """What each camera ray meets first: an item's cell, or a body, or nothing.
 
-    The same first hits as marching every ray through the lattice, found the other way
-    round: the cells around the robot are taken nearest first (``off_*``, sorted by the
-    least distance any point of the robot's cell can have to their square), and each
-    occupied one is tested only against the rays its angular window can meet; once the
-    next cell lies farther than every ray's hit so far, none can change. Bodies come in as
-    their nearest hits along each ray (``ct``, ``cc``, from :func:`circles_along`); an item
-    wins a tie with a body, and of two items at the same distance the nearer cell first.
+    The same first hits as marching every ray through the lattice and testing it against
+    the robot's neighbour circles, found the other way round: the cells around the robot
+    are taken nearest first (``off_*``, sorted by the least distance any point of the
+    robot's cell can have to their square), and so are its neighbour circles (``nj``,
+    ``nd2``, ``nc``: its row of the index; only centres nearer than ``sqrt(reach2)``);
+    each occupied cell or circle is tested only against the rays its angular window can
+    meet, and once the next lies farther than every ray's hit so far, none can change. An
+    item wins a tie with a body; of two bodies the one first in the index.
 
     Writes ``hit``: per ray the flat cell index, ``size * size + circle`` for a body, or -1.
     """
@@ -415,12 +465,8 @@ def camera_hits(
     for q in range(n):
         inv_x[q] = inverse(ux[q])
         inv_y[q] = inverse(uy[q])
-        if ct[q] <= tmax:
-            lim[q] = ct[q]
-            hit[q] = n_cells + cc[q]
-        else:
-            lim[q] = tmax
-            hit[q] = -1
+        lim[q] = tmax
+        hit[q] = -1
     span = (n - 1) * step
     windowed = step > 0 and (full or span <= math.pi + 1e-9)
     per_step = 1.0 / step if windowed else 0.0
@@ -429,8 +475,31 @@ def camera_hits(
     fy = int(math.floor(y))
     worst = tmax
     level = -1.0
-    for o in range(off_lb.shape[0]):
-        lb = off_lb[o]
+    c = 0  # the next neighbour circle
+    n_off = off_lb.shape[0]
+    for o in range(n_off + 1):
+        lb = off_lb[o] if o < n_off else INF
+        # the bodies whose nearest point is nearer than this cell's first
+        while c < nc and nd2[c] < reach2:
+            jc = nj[c]
+            ex = cx[jc] - x
+            ey = cy[jc] - y
+            rr = cr[jc]
+            near = math.sqrt(nd2[c]) - rr
+            if near > lb:
+                break
+            c += 1
+            if near > worst:
+                continue
+            lo, hi = window(ex, ey, rr, base, step, per_step, n, full, span, windowed)
+            for kk in range(lo, hi + 1):
+                q = kk if 0 <= kk < n else kk % n
+                t = circle_one(ex, ey, rr, ux[q], uy[q])
+                if t < lim[q]:
+                    lim[q] = t
+                    hit[q] = n_cells + jc
+        if o == n_off:
+            break
         if lb > level:  # a new ring of cells: is any ray still open that far?
             level = lb
             worst = 0.0
@@ -444,25 +513,7 @@ def camera_hits(
             continue
         sx = ax + 0.5
         sy = ay + 0.5
-        ex = sx - x
-        ey = sy - y
-        d2 = ex * ex + ey * ey
-        lo = 0
-        hi = n - 1
-        if windowed and d2 > reach * reach:
-            alpha = math.asin(reach / math.sqrt(d2))
-            if full:
-                b = math.atan2(ey, ex) - base
-                b -= TAU * math.floor(b / TAU)
-                lo = int(math.floor((b - alpha) * per_step)) - 1
-                hi = int(math.ceil((b + alpha) * per_step)) + 1
-                if hi - lo + 1 >= n:
-                    lo = 0
-                    hi = n - 1
-            else:
-                b = wrap(math.atan2(ey, ex) - base - span / 2.0) + span / 2.0
-                lo = max(int(math.floor((b - alpha) * per_step)) - 1, 0)
-                hi = min(int(math.ceil((b + alpha) * per_step)) + 1, n - 1)
+        lo, hi = window(sx - x, sy - y, reach, base, step, per_step, n, full, span, windowed)
         key = ax * size + ay
         for kk in range(lo, hi + 1):
             q = kk if 0 <= kk < n else kk % n
@@ -561,8 +612,6 @@ def _sense(
     pc = np.empty(n_prox, dtype=np.int64)
     ux = np.empty(n_rays)
     uy = np.empty(n_rays)
-    ct = np.empty(n_rays)
-    cc = np.empty(n_rays, dtype=np.int64)
     keys = np.empty(n_rays, dtype=np.int64)
     hits = np.empty(n_rays, dtype=np.int64)
     dist = np.empty(n_rays)
@@ -611,7 +660,10 @@ def _sense(
                 prox_kind[i, s] = kind
         # the camera: every object some ray meets first, once
         rotate(ti, cam_c, cam_s, ux, uy)
-        circles_along(
+        camera_hits(
+            flat,
+            size,
+            occ_half,
             xi,
             yi,
             ti + c_base,
@@ -626,25 +678,6 @@ def _sense(
             row_d,
             row_c,
             cam_reach2,
-            0.0,
-            none,
-            False,
-            ct,
-            cc,
-        )
-        camera_hits(
-            flat,
-            size,
-            occ_half,
-            xi,
-            yi,
-            ti + c_base,
-            cam_step,
-            cam_full,
-            ux,
-            uy,
-            ct,
-            cc,
             cam_t,
             off_x,
             off_y,
@@ -659,7 +692,9 @@ def _sense(
                 continue
             if key >= n_cells:  # a body, unless the wall comes first (a body wins that tie)
                 u, v = ux[s], uy[s]
-                if ct[s] > wall_inv(xi, yi, u, v, inverse(u), inverse(v), size, 0.0):
+                jc = key - n_cells
+                t = circle_one(cx[jc] - xi, cy[jc] - yi, cr[jc], u, v)
+                if t > wall_inv(xi, yi, u, v, inverse(u), inverse(v), size, 0.0):
                     continue
             last = key
             seen = False
