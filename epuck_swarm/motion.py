@@ -120,6 +120,7 @@ class MotionMeter:
     def _trips(self, t: int, carried: np.ndarray, disabled: np.ndarray) -> None:
         assert self._picked_at is not None and self._trip_start is not None  # set by start()
         before = self._carried
+        assert before is not None  # set by start()
         if np.array_equal(before, carried):  # most steps nobody picks or drops
             return
         picked = np.flatnonzero((before == EMPTY) & (carried != EMPTY))

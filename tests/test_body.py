@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.naive import Naive, NaiveParams
-from epuck_swarm.backends import sensing
+from epuck_swarm.backends import clearance
 from epuck_swarm.backends.continuous import ContinuousBackend
 from epuck_swarm.config import engine_with
 from epuck_swarm.contract import Action, Kind, drive_at
@@ -98,10 +98,10 @@ def test_turning_room_counts_items_and_walls_not_robots():
     place(b, 2, 4.6, 10.5, 0.0)
     s = scene_of(b)
     rows = np.array([0, 1, 2])
-    assert sensing.rotation_clear(s, rows, 1.7).tolist() == [True, True, True]
-    assert sensing.rotation_clear(s, rows, 1.8).tolist() == [False, True, True]
+    assert clearance.rotation_clear(s, rows, 1.7).tolist() == [True, True, True]
+    assert clearance.rotation_clear(s, rows, 1.8).tolist() == [False, True, True]
     place(b, 2, 1.1, 10.5, 0.0)
-    assert not sensing.rotation_clear(scene_of(b), np.array([2]), 1.2)[0]  # the west wall
+    assert not clearance.rotation_clear(scene_of(b), np.array([2]), 1.2)[0]  # the west wall
 
 
 def test_a_carried_items_room_ahead_is_measured_from_its_front_face():
@@ -110,9 +110,9 @@ def test_a_carried_items_room_ahead_is_measured_from_its_front_face():
     s = scene_of(b)
     ahead = np.array([[0.0]])
     front = 1.0  # the item held against the body: 0.5 + 2 x 0.25
-    got = sensing.front_clearance(s, np.array([0]), ahead, 5.0, front, 0.25)
+    got = clearance.front_clearance(s, np.array([0]), ahead, 5.0, front, 0.25)
     assert got[0, 0] == pytest.approx((14.25 - 10.5) - front, abs=1e-9)
-    disc = sensing.clearance(s, ahead, 5.0)
+    disc = clearance.clearance(s, ahead, 5.0)
     assert disc[0, 0] == pytest.approx(14.25 - 10.5 - 0.5, abs=1e-9)
 
 

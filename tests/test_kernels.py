@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from epuck_swarm.backends import kernels
+from epuck_swarm.backends.clearance import _circles_first
 from epuck_swarm.backends.kernels import march_lattice
-from epuck_swarm.backends.sensing import Scene, _circles_first
+from epuck_swarm.backends.scene import Scene
 
 
 def _square_entry(ox, oy, ux, uy, cx, cy, half):
@@ -143,7 +144,7 @@ def test_neighbours_are_the_nearest_circles_within_reach(crowd):
 @pytest.mark.parametrize("full", [True, False])
 def test_circles_along_tests_only_the_rays_a_circle_can_meet(full):
     # The windowed search finds exactly what testing every ray against every circle finds.
-    from epuck_swarm.backends.sensing import circles_along
+    from epuck_swarm.backends.rays import circles_along
 
     rng = np.random.default_rng(5)
     m, k = 40, 72 if full else 9
@@ -172,7 +173,8 @@ def test_circles_along_tests_only_the_rays_a_circle_can_meet(full):
 def test_the_camera_sweep_meets_what_marching_each_ray_meets(occluder, full):
     # camera_hits takes the cells nearest first instead of walking each ray; the first item
     # of every ray must be the one the lattice march finds.
-    from epuck_swarm.backends.sensing import Rays, camera_bearings, camera_hits, sweep_offsets
+    from epuck_swarm.backends.camera import camera_bearings, camera_hits, sweep_offsets
+    from epuck_swarm.backends.rays import Rays
 
     rng = np.random.default_rng(13)
     size, tmax = 16, 5.35

@@ -28,18 +28,17 @@ from ..contract import (
     PROXIMITY_BEARINGS,
     STOP,
     Action,
-    Beacon,
-    Detection,
     Kind,
     Message,
     Perception,
-    new_perception,
 )
 from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
 from ..world import World
 from . import drive, mechanics, sensing
 from .bodies import Bodies
+from .perceptions import PerceptionBuilder
+from .rays import grip_cell
 from .steering import Body as SteeringBody
 from .steering import Steering
 from .touchable import Touchable
@@ -48,15 +47,7 @@ _KIND_OF = tuple(Kind)  # Kind by value without the Enum call (hot loop)
 _NO_GRIP = Kind.NOTHING
 _new_tuple = tuple.__new__
 
-_LOADABLE = {
-    (False, False): frozenset(),
-    (True, False): frozenset({Kind.P}),
-    (False, True): frozenset({Kind.NP}),
-    (True, True): frozenset({Kind.P, Kind.NP}),
-}
 _NO_NOISE = np.zeros((0, 0))
-#: The most distance-sensor patterns kept as ready Kind tuples before the cache starts over.
-_KIND_ROWS = 4096
 
 
 class ContinuousBackend:
@@ -141,7 +132,7 @@ class ContinuousBackend:
         self._backoff = np.zeros(n, dtype=np.int64)  # steps of back-off left
         self._backoff_dir = np.zeros(n)  # its world direction (rad)
         self._scene_cache: sensing.Scene | None = None
-        self._kind_rows: dict[tuple[int, ...], tuple[Kind, ...]] = {}
+        self._build = PerceptionBuilder()
         #: Seconds spent per part (sensing, avoidance, physics), for ``epuck-swarm bench``.
         self.timing: dict[str, float] = defaultdict(float)
         self.ticks = 0
@@ -259,49 +250,7 @@ class ContinuousBackend:
         self, r: sensing.Readings, k: np.ndarray, messages: list[tuple[Message, ...]]
     ) -> list[Perception | None]:
         """The readings as one Perception per robot (the only per-robot Python of a step)."""
-        kinds = _KIND_OF
-        count = r.camera_count
-        real = np.arange(r.camera_kind.shape[1])[None, :] < count[:, None]
-        dets = [
-            _new_tuple(Detection, (kinds[kd], b, d))
-            for kd, b, d in zip(
-                r.camera_kind[real].tolist(),
-                r.camera_bearing[real].tolist(),
-                r.camera_distance[real].tolist(),
-                strict=True,
-            )
-        ]
-        ends = np.cumsum(count).tolist()
-        starts = [0, *ends[:-1]]
-        cams = [tuple(dets[a:b]) for a, b in zip(starts, ends, strict=True)]
-        rows = self._kind_rows  # what the 8 sensors see repeats: one tuple per pattern
-        if len(rows) > _KIND_ROWS:
-            rows.clear()
-        prox_kinds = [
-            rows.get(key) or rows.setdefault(key, tuple([kinds[v] for v in key]))
-            for key in map(tuple, r.proximity_kinds.tolist())
-        ]
-        loadable = [_LOADABLE[p, q] for p, q in r.grip.tolist()]
-        beacons = [
-            [_new_tuple(Beacon, (b, d, a == 1.0)) for b, d, a in rows]
-            for rows in r.beacons.transpose(1, 0, 2).tolist()
-        ]
-        pi = self.pi.tolist()
-        out: list[Perception | None] = [
-            new_perception(prox, pk, cam, load, bp, bnp, kinds[c], (p[0], p[1]), p[2], m)
-            for prox, pk, cam, load, bp, bnp, c, p, m in zip(
-                map(tuple, k.tolist()),
-                prox_kinds,
-                cams,
-                loadable,
-                beacons[0],
-                beacons[1],
-                self._carried.tolist(),
-                pi,
-                messages,
-                strict=True,
-            )
-        ]
+        out = self._build.perceptions(r, k, messages, self._carried, self.pi)
         return mechanics.mask_perceptions(out, self.disabled)
 
     def step(self, actions: Sequence[Action]) -> None:
@@ -365,7 +314,7 @@ class ContinuousBackend:
             for i, k in enumerate(grip):  # robot order: a conflict goes to the lower id
                 if k == _NO_GRIP or self._carried[i]:
                     continue
-                cell = sensing.grip_cell(
+                cell = grip_cell(
                     self._flat,
                     self.size,
                     pose[i, 0],

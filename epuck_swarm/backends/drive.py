@@ -15,7 +15,7 @@ import math
 
 from numba import njit
 
-from .sensing import wrap
+from .rays import wrap
 
 
 @njit(cache=True, nogil=True)
