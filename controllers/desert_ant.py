@@ -64,9 +64,9 @@ class DesertAntParams(WalkParams):
             of the carried kind, where its PI frame puts it (read from the beacons on its
             first step, beside the sinks, and moved to where it last delivered that kind),
             and the sink's beacon guides it over the last ``pi_handover`` cells.
-            ``beacon``: by the beacon all the way, as the naive forager does (the first
-            model). A first PI model that homed to the start cell before the first delivery
-            jammed the nest at Lambda = 500, c = 1 (docs/calibration.md). The continuous
+            ``beacon``: by the beacon all the way, as the naive forager does. Homing by PI
+            to the start cell before the first delivery would jam the nest at Lambda = 500,
+            c = 1, which is why the PI frame moves to the last delivery. The continuous
             backend's default is ``beacon`` (:data:`CONTINUOUS_DEFAULTS`): on the grid PI
             homing delivers more (scenario B, 8 runs: final E_P 0.918 against 0.891), on the
             body less (the cross-validation design, 32 runs paired by seed: E_P 0.368 by PI

@@ -123,9 +123,9 @@ class HoneyBeeParams(WalkParams):
             within ``quality_fov`` / 2 of straight ahead, where k'_j is 1 if sensor j sees an
             item of the type with a reading of at least ``quality_reading`` and 0 otherwise:
             the sensors that look past the gripped item into the site, with a step response.
-            ``linear``: over all 8 sensors with the linear k_j as sensed (the first model,
-            under which no scout of scenario B ever exceeded Phi: the rear sensors look back
-            down the tunnel the scout came along). docs/calibration.md has the evidence.
+            ``linear``: over all 8 sensors with the linear k_j as sensed (with it no scout of
+            scenario B exceeds Phi: the rear sensors look back down the tunnel the scout
+            came along). docs/calibration.md has the evidence.
         quality_reading: the step of ``front``: the reading k_j at which a sensor counts an
             item. 0.8: an item within one cell of the body with the source's 5-cell linear
             sensor (SPEC 2), i.e. the gripped item's neighbours and the next ring, the site

@@ -101,7 +101,8 @@ class Navigation:
             nest: scenario B, honey bee, 600 steps, seeds 1-2, 240 NP items delivered with
             ``all`` against 390 with ``stopped`` (docs/continuous.md). The grid ignores it.
         still_distance: a continuous robot that asked to drive and moved less than this over
-            a step stood still (cells). 0.1: the stuck measure's threshold (issue 12).
+            a step stood still (cells). 0.1: the stuck measure's threshold
+            (``motion.STUCK_DISTANCE``).
         backoff_after: after this many steps in a row standing still while driving (and
             avoiding obstacles, so not while driving at an item to grip it), a continuous
             robot stops trusting the robots it pushes against to move away: for

@@ -409,7 +409,7 @@ def test_beacons_by_dict_equal_the_dense_table(monkeypatch):
 @pytest.mark.parametrize("dense", [True, False], ids=["dense", "dict"])
 def test_beacon_cache_evictions_change_nothing(monkeypatch, dense):
     # A cache of one pair evicts at every step; the run must be bit-identical to one whose
-    # cache never evicts (issue 19: eviction used to hand robots stale or empty beacons).
+    # cache never evicts (an eviction must not hand robots stale or empty beacons).
     from epuck_swarm.backends import grid_perception
 
     if not dense:
@@ -486,7 +486,7 @@ def test_a_nest_packed_to_c_1_does_not_jam():
 def test_corner_cuts_are_what_speeds_the_grid_home_in_a_half_full_world():
     # The cross-validation's finding (docs/cross-validation.md): without diagonal moves
     # between two items, which a body one cell wide cannot take, a loaded grid robot gets
-    # home markedly slower (0.95 against 0.64 cells per step when this was written).
+    # home markedly slower (0.95 against 0.64 cells per step, measured on the grid).
     from epuck_swarm.timemap import dense
 
     with_cuts = dense("grid")

@@ -312,8 +312,8 @@ def test_bad_study_is_one_line_and_exit_2_before_any_run(replace, field, tmp_pat
     assert not out.exists()  # nothing ran, nothing was created
 
 
-def test_the_issue_example_parses_and_its_defaults_are_the_first_trial(tmp_path):
-    path = tmp_path / "issue.toml"
+def test_a_study_example_parses_and_its_defaults_are_the_first_trial(tmp_path):
+    path = tmp_path / "example.toml"
     path.write_text("""\
 description = "naive on a small uniform world"
 algorithm = "naive"          # any run key: backend, distribution, size, density, ratio,

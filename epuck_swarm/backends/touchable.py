@@ -1,8 +1,8 @@
 """Which items a continuous robot can touch: the only ones the physics needs to hold.
 
-In a dense world most items are walled in by others. Building a static shape for each of
-them cost most of a trial's set-up (17 s of it at Lambda = 500, p = 0.9, for 225,000 shapes)
-and half its memory, for items no robot could reach until others were cleared.
+In a dense world most items are walled in by others. A static shape for each of them would
+cost most of a trial's set-up (17 s at Lambda = 500, p = 0.9, for 225,000 shapes) and half
+its memory, for items no robot can reach until others are cleared.
 """
 
 from __future__ import annotations
