@@ -173,10 +173,11 @@ class Physics:
             0.11 m/s), far below what contacts resist. Twice that drives a crowd into
             itself: 500 robots at the nest pressed pairs 0.12 radii deep (docs/continuous.md,
             "The physics step").
-        drive_torque: the same for the commanded turn rate (N m); 0.025 turns a robot at
-            about its top rate within one substep (0.025 N m x 17 ms / 9.3e-5 kg m^2 = 4.6
-            rad/s against 4.9), and bounds how hard a loaded robot's item sweeps a
-            neighbour aside as it turns.
+        drive_torque: the same for the commanded turn rate (N m), through the gear joint
+            of a loaded robot, whose item's contacts resist its turning. 0.05: a loaded
+            e-puck turns its item against a tunnel's walls; with half that, loaded desert
+            ants stuck more in scenario B's tunnels and delivered less (E_P 0.854 against
+            0.893, seeds 1-6; docs/continuous.md, "The physics step").
         brake_horizon: the robot slows so that it would cover its clear distance ahead in no
             less than this time (s), as an e-puck's proximity-driven speed control does; it
             keeps contacts gentle so bodies never sink into each other.
@@ -204,8 +205,9 @@ class Physics:
             the robot radius; the allowed overlap (``collision_slop``) grows by twice this,
             so contacts start that much before two bodies touch and push back only once
             they overlap. Chipmunk makes a contact only once two shapes overlap, so without
-            a margin a first contact overshoots by one substep's relative travel. 0.03: the
-            least of those tried (0.02-0.04) that keeps the overlap bounds at 7 substeps.
+            a margin a first contact overshoots by one substep's relative travel. 0.035 (1.2
+            mm): with 7 substeps and ``drive_torque`` 0.05 it keeps the overlap bounds; less
+            did not (docs/continuous.md, "The physics step").
         collision_bias: the fraction of an overlap Chipmunk leaves uncorrected after one
             second (its ``collision_bias``; the default is Chipmunk's own, 0.9^60 with 0.9
             in single precision as Chipmunk computes it).
@@ -233,14 +235,14 @@ class Physics:
     turn_gain: Annotated[float, above(0)] = 4.0
     replan_every: Annotated[int, between(1, 1000)] = 7
     drive_force: Annotated[float, above(0)] = 1.0
-    drive_torque: Annotated[float, above(0)] = 0.025
+    drive_torque: Annotated[float, above(0)] = 0.05
     brake_horizon: Annotated[float, above(0)] = 0.3
     substep_travel: Annotated[float, above(0)] = 0.05
     odometry_noise: Annotated[float, at_least(0)] = 0.0
     reverse: Annotated[str, one_of("confined", "never")] = "confined"
     carry_offset: Annotated[float, between(0, 1, unit="cells")] = 0.75
     turn_margin: Annotated[float, between(0, 1, unit="cells")] = 0.02
-    contact_margin: Annotated[float, between(0, 0.5, note="a fraction of the radius")] = 0.03
+    contact_margin: Annotated[float, between(0, 0.5, note="a fraction of the radius")] = 0.035
     collision_bias: Annotated[float, above(0, high=1, high_open=True)] = (
         0.89999997615814208984375**60
     )
