@@ -24,7 +24,7 @@ from scipy.spatial import cKDTree
 
 from .cli import os_error
 from .errors import ConfigError
-from .runspec import RunSpec
+from .runspec import RunSpec, params_from_text
 from .trial import Trial
 
 if TYPE_CHECKING:
@@ -124,6 +124,7 @@ def stress(
     check_every: int = 700,
     algorithm: str = "naive",
     seed: int = 0,
+    params: dict | None = None,
 ) -> dict:
     """Run the stress trial and return its measurements.
 
@@ -136,6 +137,8 @@ def stress(
             escapes and tunnelling are checked after every tick.
         algorithm: the controller.
         seed: the run's seed.
+        params: parameter overrides by section (``RunSpec.params``), e.g.
+            ``{"physics": {"substep_travel": 0.025}}``.
     """
     spec = RunSpec(
         algorithm=algorithm,
@@ -144,6 +147,7 @@ def stress(
         density=density,
         swarm_density=robots / size,
         steps=10**9,
+        params=params or {},
     )
     trial = Trial.build(spec, seed)
     backend = cast("ContinuousBackend", trial.backend)  # backend="continuous" above
@@ -181,6 +185,7 @@ def stress(
         "size": size,
         "density": density,
         "ticks": steps * per_step,
+        "substeps_per_tick": backend.substeps,
         "algorithm": algorithm,
         "seed": seed,
         "wall_seconds": wall,
@@ -219,9 +224,25 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--algorithm", default="naive", help="controller (default naive)")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="SECTION.NAME=VALUE",
+        help="any engine or controller parameter, as for epuck-swarm run (repeatable)",
+    )
     a = p.parse_args(argv)
     try:
-        result = stress(a.robots, a.density, a.size, a.ticks, a.check_every, a.algorithm, a.seed)
+        result = stress(
+            a.robots,
+            a.density,
+            a.size,
+            a.ticks,
+            a.check_every,
+            a.algorithm,
+            a.seed,
+            params_from_text(a.param),
+        )
         print(json.dumps(result))
     except ConfigError as e:  # a bad flag: one line and exit 2, as the epuck-swarm command
         print(f"{p.prog}: error: {e}", file=sys.stderr)

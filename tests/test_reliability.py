@@ -370,3 +370,20 @@ def test_the_tick_check_measures_overlaps_escapes_and_tunnelling():
     place(b, 2, 6.5, 6.4, 0.0)  # its centre inside the item's square
     check()
     assert check.tunnelled == 1
+
+
+def test_the_stress_takes_engine_parameters():
+    from epuck_swarm.stress import stress
+
+    fine = stress(
+        robots=4,
+        density=0.2,
+        size=10,
+        ticks=70,
+        check_every=70,
+        params={"physics": {"substep_travel": 0.025}},
+    )
+    assert fine["substeps_per_tick"] == 14
+    assert (
+        stress(robots=4, density=0.2, size=10, ticks=70, check_every=70)["substeps_per_tick"] == 7
+    )
