@@ -23,12 +23,8 @@ not it was interrupted.
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
 import math
-import os
 import time
-import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,74 +37,14 @@ from ..errors import ConfigError
 from ..files import write_text
 from ..sweep import LOCAL_DASK, default_workers, executor, part_path, store
 from . import outputs
+from .optuna_io import import_optuna, locked, make_sampler
 from .study import Study
 
 STUDY_NAME = "tune"
 DB = "study.db"
 SOURCE = "study.source.toml"
-LOCK = ".tune.lock"
 #: The columns of a run's row that objectives read.
 ROW_KEYS = ("E_P", "E_NP", "series.t", "series.E_P", "series.E_NP", "series.tau")
-
-
-def import_optuna():
-    """Optuna, or a one-line ConfigError saying how to install it."""
-    try:
-        import optuna
-    except ImportError:  # pragma: no cover - the tune extra is missing
-        raise ConfigError(
-            "tune",
-            "optuna is not installed",
-            "install the tune extra: pip install 'epuck-swarm[tune]'",
-        ) from None
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-    return optuna
-
-
-@contextlib.contextmanager
-def locked(out: Path):
-    """Hold ``out``'s lock: one tuner per study directory (the kernel frees it on kill)."""
-    import fcntl
-
-    path = out / LOCK
-    with open(path, "a+") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            fh.seek(0)
-            raise ConfigError(
-                "--out",
-                str(out),
-                "a study directory no other epuck-swarm tune "
-                f"is using (held by pid {fh.read().strip() or '?'})",
-            ) from None
-        fh.seek(0)
-        fh.truncate()
-        fh.write(str(os.getpid()))
-        fh.flush()
-        yield
-
-
-def sampler_seed(study_seed: int, k: int) -> int:
-    """The seed of trial k's sampler (32 bits of SHA-256 of the study seed and k)."""
-    digest = hashlib.sha256(f"epuck-swarm/tune-sampler/v1|{study_seed}|{k}".encode()).digest()
-    return int.from_bytes(digest[:4], "big")
-
-
-def make_sampler(study: Study, k: int):
-    """Trial k's sampler: TPE (default), CMA-ES or random, seeded from the study and k."""
-    optuna = import_optuna()
-    seed = sampler_seed(study.seed, k)
-    if study.sampler == "random":
-        return optuna.samplers.RandomSampler(seed=seed)
-    if study.sampler == "cmaes":  # categorical keys are drawn at random (CMA-ES is numeric)
-        return optuna.samplers.CmaEsSampler(
-            seed=seed, n_startup_trials=study.startup_trials, warn_independent_sampling=False
-        )
-    return optuna.samplers.TPESampler(
-        seed=seed, n_startup_trials=study.startup_trials, multivariate=True, constant_liar=True
-    )
 
 
 @dataclass
