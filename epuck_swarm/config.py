@@ -205,9 +205,9 @@ class Physics:
             the robot radius; the allowed overlap (``collision_slop``) grows by twice this,
             so contacts start that much before two bodies touch and push back only once
             they overlap. Chipmunk makes a contact only once two shapes overlap, so without
-            a margin a first contact overshoots by one substep's relative travel. 0.035 (1.2
-            mm): with 7 substeps and ``drive_torque`` 0.05 it keeps the overlap bounds; less
-            did not (docs/continuous.md, "The physics step").
+            a margin a first contact overshoots by one substep's relative travel. 0.04 (1.4
+            mm): with 7 substeps and ``drive_torque`` 0.05 it keeps the overlap bounds over
+            whole trials; 0.035 did not (docs/continuous.md, "The physics step").
         collision_bias: the fraction of an overlap Chipmunk leaves uncorrected after one
             second (its ``collision_bias``; the default is Chipmunk's own, 0.9^60 with 0.9
             in single precision as Chipmunk computes it).
@@ -242,7 +242,7 @@ class Physics:
     reverse: Annotated[str, one_of("confined", "never")] = "confined"
     carry_offset: Annotated[float, between(0, 1, unit="cells")] = 0.75
     turn_margin: Annotated[float, between(0, 1, unit="cells")] = 0.02
-    contact_margin: Annotated[float, between(0, 0.5, note="a fraction of the radius")] = 0.035
+    contact_margin: Annotated[float, between(0, 0.5, note="a fraction of the radius")] = 0.04
     collision_bias: Annotated[float, above(0, high=1, high_open=True)] = (
         0.89999997615814208984375**60
     )
