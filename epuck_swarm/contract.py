@@ -177,7 +177,8 @@ class Action(NamedTuple):
         heading: the global attractor as a bearing from the current heading (rad); None stops.
             A body never enters an obstacle (an item, a robot, a wall). Backends: on the grid
             a move into an occupied cell is refused and the robot stays on its cell; in the
-            continuous world the robot drives up to contact and stops there. After ``STOP``
+            continuous world the robot drives up to contact and stops there (contacts start
+            within twice ``physics.contact_margin`` of the true surfaces). After ``STOP``
             the grid robot stands at once; the continuous one brakes within that step (it
             coasts about a hundredth of a cell) and stands from the next.
         speed: fraction of cruise speed in [0, 1].

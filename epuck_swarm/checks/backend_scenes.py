@@ -18,6 +18,9 @@ from .scenes import ENGINE, SINK_X, Bench
 SENSORS, PHYSICS = ENGINE.sensors, ENGINE.physics
 #: The continuous body in cells: robot radius and item half side (contract.py's numbers).
 RADIUS, HALF = 0.5, PHYSICS.item_size / 2
+#: How far short of the true surfaces a continuous body stops: contacts start where the
+#: shapes, each grown by ``physics.contact_margin`` radii, meet.
+SHORT = 2 * PHYSICS.contact_margin * RADIUS
 
 
 class Scene(NamedTuple):
@@ -295,10 +298,18 @@ def a_blocked_move_never_enters_the_obstacle(c: Bench) -> None:
             c.expect(pose[:2].tolist() == start[:2].tolist(), f"the robot moved to {pose[:2]}")
             continue
         c.close("the sideways slip", float(pose[1] - start[1]), 0.0, 1e-6)
-        if items:  # the front of the body is at the item's near face
-            c.close("the body's front", float(pose[0] + RADIUS), 10.5 - HALF, 0.03)
+        # it stops at the obstacle's face, up to the contact margins short of it
+        if items:
+            c.close(
+                "the body's front",
+                float(pose[0] + RADIUS),
+                10.5 - HALF - SHORT / 2,
+                SHORT / 2 + 0.01,
+            )
         else:
-            c.close("the body's back at the wall", float(pose[0] - RADIUS), 0.0, 0.03)
+            c.close(
+                "the body's back at the wall", float(pose[0] - RADIUS), SHORT / 2, SHORT / 2 + 0.01
+            )
 
 
 @_scene(
