@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from .kernels import INF, circle_one, inverse, slab
-from .rays import window
+from .rays import fan, window
 
 
 def camera_bearings(n_rays: int, fov: float) -> np.ndarray:
@@ -73,9 +73,7 @@ def camera_hits(
         inv_y[q] = inverse(uy[q])
         lim[q] = tmax
         hit[q] = -1
-    span = (n - 1) * step
-    windowed = step > 0 and (full or span <= math.pi + 1e-9)
-    per_step = 1.0 / step if windowed else 0.0
+    span, windowed, per_step = fan(n, step, full)
     reach = occ_half * math.sqrt(2.0)  # the square's bounding circle
     fx = int(math.floor(x))
     fy = int(math.floor(y))

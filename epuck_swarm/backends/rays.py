@@ -76,6 +76,18 @@ def rotate(angle, cos_rel, sin_rel, ux, uy):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
+def fan(n, step, full):  # pragma: no cover
+    """A fan of n rays ``step`` apart: its span, whether its rays can be windowed, 1 / step.
+
+    A full circle, or an arc of at most half a turn, can: a circle's window then never
+    wraps onto both of the arc's ends (:func:`window`).
+    """
+    span = (n - 1) * step
+    windowed = step > 0 and (full or span <= math.pi + 1e-9)
+    return span, windowed, (1.0 / step if windowed else 0.0)
+
+
+@njit(cache=True, nogil=True)
 def window(ex, ey, rr, base, step, per_step, n, full, span, windowed):  # pragma: no cover
     """The rays (first, last index) that a circle of radius rr centred at e can meet.
 
@@ -142,9 +154,7 @@ def circles_along(
     for q in range(n):
         out_t[q] = INF
         out_c[q] = -1
-    span = (n - 1) * step
-    windowed = step > 0 and (full or span <= math.pi + 1e-9)
-    per_step = 1.0 / step if windowed else 0.0
+    span, windowed, per_step = fan(n, step, full)
     for c in range(nc):
         if nd2[c] >= reach2:
             break
