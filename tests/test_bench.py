@@ -20,9 +20,13 @@ def test_a_continuous_point_has_the_window_split_and_floor():
     assert row["setup_seconds"] > 0
 
 
-def test_a_grid_point_has_no_floor():
+def test_a_grid_point_has_the_split_and_no_floor():
     row = run_point(Point("grid", "naive", 20, 0.3, 10, steps=20, warmup=2))
     assert row["floor_ratio"] is None and row["robot_steps_per_s"] > 0
+    shares = {k: v for k, v in row.items() if k.endswith("_share")}
+    assert {"sensing_share", "avoidance_share", "moves_share"} <= shares.keys()
+    assert min(shares.values()) >= 0 and sum(shares.values()) == pytest.approx(1.0, abs=1e-6)
+    assert shares["sensing_share"] > 0 and shares["controllers_share"] > 0
 
 
 def test_more_robots_than_the_start_block_start_near_the_nest():

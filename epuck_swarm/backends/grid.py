@@ -43,6 +43,8 @@ Discretisation choices (each a documented default, see :class:`GridOptions`):
 from __future__ import annotations
 
 import math
+import time
+from collections import defaultdict
 from collections.abc import Sequence
 from itertools import compress
 
@@ -79,6 +81,17 @@ _SIDES = np.array(
 def _solid(codes: np.ndarray) -> np.ndarray:
     """Cells a body cannot squeeze past at a corner: items and walls (robots move on)."""
     return (codes != 0) & (codes != _ROBOT)
+
+
+def _robot_at(loc: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """The robot on each flat cell of ``cells`` (-1: none); ``loc`` holds distinct cells.
+
+    A sorted search over the robots, not a lattice-sized owner table: filling one costs more
+    than the rest of a step at Lambda = 500.
+    """
+    order = np.argsort(loc, kind="stable")
+    where = np.minimum(np.searchsorted(loc[order], cells), loc.size - 1)
+    return np.where(loc[order][where] == cells, order[where], -1)
 
 
 def _corner_blocked(first: np.ndarray) -> np.ndarray:
@@ -159,6 +172,8 @@ class GridBackend:
         self._builder = PerceptionBuilder(self)
         #: Robots destroyed by :meth:`disable`.
         self.disabled = np.zeros(self.n_robots, dtype=bool)
+        #: Seconds spent so far in sensing, avoidance and moves (the bench's split).
+        self.timing: dict[str, float] = defaultdict(float)
 
     def place(self, cells: np.ndarray, headings: Sequence[int]) -> None:
         """Put the robots on chosen free cells with chosen headings (for hand-built scenes).
@@ -248,7 +263,10 @@ class GridBackend:
     # ----------------------------------------------------------------- Backend protocol
     def sense(self) -> list[Perception | None]:
         """Every robot's Perception, computed for the whole swarm at once (None if destroyed)."""
-        return mechanics.mask_perceptions(self._builder.build(), self.disabled)
+        t0 = time.perf_counter()
+        out = mechanics.mask_perceptions(self._builder.build(), self.disabled)
+        self.timing["sensing"] += time.perf_counter() - t0
+        return out
 
     def take_outbox(self) -> mechanics.Broadcasts:
         """The broadcasts of the last step with their senders' cell centres, emptied."""
@@ -324,9 +342,13 @@ class GridBackend:
         theta = self._h[idx] * (math.pi / 4) + bearing[idx]
         avoid = np.array(avoids, dtype=bool)[idx]
         q = np.rint(theta / (math.pi / 4)).astype(np.int64) % N_DIR
+        t0 = time.perf_counter()
         if avoid.any():
             q[avoid] = self._attractor(idx[avoid], theta[avoid])
+        t1 = time.perf_counter()
         self._resolve(idx, q)
+        self.timing["avoidance"] += t1 - t0
+        self.timing["moves"] += time.perf_counter() - t1
 
     def _attractor(self, idx: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """The local attractor (a direction 0..7) of each avoiding robot (SPEC 3)."""
@@ -391,9 +413,7 @@ class GridBackend:
         loc = self._loc
         want_q = np.full(self.n_robots, -1, dtype=np.int64)
         want_q[idx] = q
-        owner = np.full(self._flat.size, -1, dtype=np.int64)
-        owner[loc] = np.arange(self.n_robots)
-        other = owner[target]
+        other = _robot_at(loc, target)
         ok = (other >= 0) & (want_q[np.maximum(other, 0)] >= 0)
         i, j, qi = idx[ok], other[ok], q[ok]
         back = (qi + N_DIR // 2) % N_DIR  # the direction from j to i
