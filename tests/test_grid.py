@@ -13,8 +13,14 @@ import numpy as np
 import pytest
 
 from controllers.honey_bee import Dance
+from epuck_swarm.backends import grid_kernels
 from epuck_swarm.backends.grid import TIME_MAPPING, GridBackend, GridOptions
-from epuck_swarm.backends.grid_tables import first_hit_table, linear_reading, reading_table
+from epuck_swarm.backends.grid_tables import (
+    SENSOR_DIRECTIONS,
+    GridTables,
+    linear_reading,
+    reading_table,
+)
 from epuck_swarm.cli import main
 from epuck_swarm.config import Engine, engine_with
 from epuck_swarm.contract import STOP, Action, Beacon, Kind, Perception
@@ -128,22 +134,53 @@ def test_identical_across_processes():
 
 
 # ----------------------------------------------------------------------------- sensors
-@pytest.mark.parametrize("steps", [1, 5, 8, 9, 16])
-def test_lookup_tables_equal_the_direct_computation(steps):
-    rng = np.random.default_rng(steps)
-    hit = rng.random((400, 8, steps)) < 0.3
-    weights, table = first_hit_table(steps)
-    code = (
-        hit.view(np.uint8) @ weights
-        if weights.dtype == np.uint8
-        else hit.astype(np.uint16) @ weights
-    )
-    direct = np.where(hit.any(axis=2), hit.argmax(axis=2) + 1, 0)
-    assert (table[code] == direct).all()
-    found = rng.integers(0, steps + 1, size=(50, 8))
+@pytest.mark.parametrize("steps", [1, 5, 9])
+def test_reading_tables_equal_the_direct_computation(steps):
+    found = np.random.default_rng(steps).integers(0, steps + 1, size=(50, 8))
     assert (
         reading_table(3.5, steps)[np.arange(8)[None, :], found] == linear_reading(found, 3.5)
     ).all()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_compiled_scans_and_readings_equal_the_gathers(seed):
+    """The kernels against numpy gathers and a sight-line test written out directly."""
+    rng = np.random.default_rng(seed)
+    t = GridTables.build(40, Engine().sensors, Engine().navigation.depth)
+    occ = np.full((t.width, t.width), Kind.WALL, dtype=np.int8)
+    occ[t.pad : t.pad + 40, t.pad : t.pad + 40] = rng.choice(
+        4, size=(40, 40), p=[0.6, 0.15, 0.15, 0.1]
+    )
+    flat = occ.reshape(-1)
+    cells = rng.integers(0, 40, size=(60, 2))
+    loc = (cells[:, 0] + t.pad) * t.width + (cells[:, 1] + t.pad)
+    h = rng.integers(0, 8, size=60)
+    steps, hit, first = grid_kernels.scan(flat, loc, t.ray_offsets)
+    rays = flat[loc[:, None, None] + t.ray_offsets[None]]  # (n, 8, steps)
+    occupied = rays != 0
+    assert (steps == np.where(occupied.any(axis=2), occupied.argmax(axis=2) + 1, 0)).all()
+    assert (first == rays[:, :, 0]).all()
+    assert (hit == np.take_along_axis(rays, np.maximum(steps - 1, 0)[..., None], 2)[..., 0]).all()
+    weights = 5 ** np.arange(8)
+    loadable = np.array([0, 1, 2, 0, 0])
+    prox, kinds, code, lcode, cam, count = grid_kernels.readings(
+        flat, loc, h, steps, hit, first, SENSOR_DIRECTIONS, t.proximity_reading, weights,
+        loadable, t.camera_offsets, t.sight_start, t.sight_cells, t.camera_fov, 3,
+    )  # fmt: skip
+    sd = (h[:, None] + SENSOR_DIRECTIONS[None, :]) % 8
+    rows = np.arange(60)[:, None]
+    assert (prox == t.proximity_reading[sd, steps[rows, sd]]).all()
+    assert (kinds == hit[rows, sd] * (prox > 0)).all() and (code == kinds @ weights).all()
+    assert (lcode == np.bitwise_or.reduce(loadable[first], axis=1)).all()
+    win = flat[loc[:, None] + t.camera_offsets[None, :]]
+    m = t.camera_offsets.size
+    expected = []
+    for r in range(60):
+        for j in range(m):
+            line = t.sight_cells[t.sight_start[j] : t.sight_start[j + 1]]
+            if 1 <= win[r, j] <= 3 and t.camera_fov[h[r], j] and not win[r, line].any():
+                expected.append((h[r] * m + j) * 3 + win[r, j] - 1)
+    assert cam.tolist() == expected and count.sum() == len(expected)
 
 
 def test_proximity_readings_and_kinds():

@@ -57,7 +57,7 @@ from ..errors import ConfigError
 from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
 from ..world import World
-from . import mechanics
+from . import grid_kernels, mechanics
 from .grid_perception import PerceptionBuilder
 from .grid_tables import DIR_ANGLES, EDGE_EPS, N_DIR, GridTables
 
@@ -163,7 +163,7 @@ class GridBackend:
         self._flat[self._loc] = _ROBOT
         #: This step's scan of all robots, kept from sense() for the avoidance until the
         #: occupancy changes (a grip, a move or a put-down); None when stale.
-        self._scanned: tuple[np.ndarray, np.ndarray] | None = None
+        self._scanned: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._h = self._rng.integers(0, N_DIR, size=self.n_robots).astype(np.int64)
         self._carry = np.zeros(self.n_robots, dtype=np.int8)
         self.ledger = ItemLedger({Kind.P: world.count(Kind.P), Kind.NP: world.count(Kind.NP)})
@@ -245,19 +245,16 @@ class GridBackend:
         self._flat[cells] = code
         self._scanned = None
 
-    def _scan(self, loc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Steps to, and codes of, the first occupied cell along each absolute direction.
+    def scan_all(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every robot's eight directional scans, reused until the occupancy changes.
 
         Returns:
-            ``(n, 8)`` steps (0 = nothing within the scan) and ``(n, 8, steps)`` raw codes.
+            ``(n, 8)`` steps to the first occupied cell along each absolute direction
+            (0 = nothing within the scan), ``(n, 8)`` that cell's code and ``(n, 8)`` the
+            adjacent cell's code (:func:`.grid_kernels.scan`).
         """
-        rays = self._flat[loc[:, None, None] + self.tables.ray_offsets[None]]
-        return self.tables.first_hits(rays), rays
-
-    def scan_all(self) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_scan` of every robot, reused until the occupancy changes."""
         if self._scanned is None:
-            self._scanned = self._scan(self._loc)
+            self._scanned = grid_kernels.scan(self._flat, self._loc, self.tables.ray_offsets)
         return self._scanned
 
     # ----------------------------------------------------------------- Backend protocol
@@ -358,16 +355,16 @@ class GridBackend:
         offset = np.abs(wrap_array(DIR_ANGLES[None, :] - theta[:, None]))
         in_fov = offset <= half + EDGE_EPS
         in_fov[np.arange(idx.size), offset.argmin(axis=1)] = True  # f narrower than 45 deg
-        all_steps, all_rays = self.scan_all()
-        steps, rays = all_steps[idx], all_rays[idx]
+        all_steps, _, all_first = self.scan_all()
+        steps, first = all_steps[idx], all_first[idx]
         clarity = self.tables.clarity_reading[_DIRECTION_COLUMNS, steps]
         directness = np.minimum(offset / half, 1.0)
         d = nav.avoid_weight * clarity + (1 - nav.avoid_weight) * directness
         d += opt.tie_break * offset
         if opt.skip_blocked:
-            blocked = rays[:, :, 0] != 0
+            blocked = first != 0
             if not opt.cut_corners:
-                blocked |= _corner_blocked(rays[:, :, 0])
+                blocked |= _corner_blocked(first)
             d[blocked] += _BLOCKED_PENALTY
         d[~in_fov] = np.inf
         return d.argmin(axis=1)

@@ -1,11 +1,11 @@
 """Perceptions for the grid backend, built for the whole swarm at once.
 
-The sensing is a few numpy gathers over all robots; the per-robot Python work is only the
-assembly of the Perception from ready-made pieces: distance-sensor readings shared by every
-robot that reads the same, precomputed Detection objects and cached beacons. A robot whose
-whole neighbourhood, cell, heading and load are as they were last step, and that hears no
-message, gets last step's Perception object again: Perceptions are immutable, so this is
-safe, and it makes blocked robots almost free.
+The sensing is a few compiled passes over all robots (:mod:`.grid_kernels`); the per-robot
+Python work is only the assembly of the Perception from ready-made pieces: kinds tuples
+shared by every robot that sees the same kinds, precomputed Detection objects and cached
+beacons. A robot whose whole neighbourhood, cell, heading and load are as they were last
+step, and that hears no message, gets last step's Perception object again: Perceptions are
+immutable, so this is safe, and it makes blocked robots almost free.
 """
 
 from __future__ import annotations
@@ -19,12 +19,8 @@ import numpy as np
 
 from ..angles import wrap, wrap_array
 from ..contract import Beacon, Kind, Message, Perception
-from .grid_tables import (
-    CAMERA_KINDS,
-    N_DIR,
-    SENSOR_DIRECTIONS,
-    occluded,
-)
+from . import grid_kernels
+from .grid_tables import CAMERA_KINDS, N_DIR, SENSOR_DIRECTIONS
 from .mechanics import deliver
 
 _new_tuple = tuple.__new__  # Perception is a NamedTuple: made from its fields in order
@@ -64,7 +60,7 @@ class PerceptionBuilder:
         self._prev_h = np.full(n, -1, dtype=np.int64)
         self._prev_carry = np.full(n, -1, dtype=np.int8)
         self._prev_win = np.zeros((n, t.camera_offsets.size), dtype=np.int8)
-        self._prev_rays = np.zeros((n, N_DIR, t.steps), dtype=np.int8)
+        self._prev_rays = np.zeros((n, N_DIR * t.steps), dtype=np.int8)
         self._prev_msg = np.zeros(n, dtype=bool)
         #: The proximity_kinds tuples by kinds code (see ``_readings``).
         self._proximity_kinds: dict[int, tuple[Kind, ...]] = {}
@@ -89,31 +85,31 @@ class PerceptionBuilder:
         t = b.tables
         loc, h, carry = b._loc, b._h, b._carry
         n = loc.size
-        steps, rays = b.scan_all()
-        win = b._flat[loc[:, None] + t.camera_offsets[None, :]]
+        steps, hit, first = b.scan_all()
         messages = self._messages()
-        changed = (
-            (loc != self._prev_loc)
-            | (h != self._prev_h)
-            | (carry != self._prev_carry)
-            | self._prev_msg
-            | (win != self._prev_win).any(axis=1)
-            | (rays != self._prev_rays).reshape(n, -1).any(axis=1)
-        )
-        if b.engine.sensors.proximity_noise > 0:
-            changed[:] = True
         had_msg = np.zeros(n, dtype=bool)
         if messages:
             had_msg = np.fromiter(map(bool, messages), dtype=bool, count=n)
-            changed |= had_msg
+        force = self._prev_msg | had_msg
+        if b.engine.sensors.proximity_noise > 0:
+            force[:] = True
+        changed = grid_kernels.changed(
+            b._flat,
+            loc,
+            h,
+            carry,
+            force,
+            t.ray_offsets,
+            t.camera_offsets,
+            self._prev_loc,
+            self._prev_h,
+            self._prev_carry,
+            self._prev_rays,
+            self._prev_win,
+        )
         ch = np.flatnonzero(changed)
         if ch.size:
-            self._rebuild(ch, steps[ch], rays[ch], win[ch], messages)
-        self._prev_loc[:] = loc
-        self._prev_h[:] = h
-        self._prev_carry[:] = carry
-        self._prev_win[:] = win
-        self._prev_rays[:] = rays
+            self._rebuild(ch, steps[ch], hit[ch], first[ch], messages)
         self._prev_msg = had_msg
         return list(self._prev)
 
@@ -121,8 +117,8 @@ class PerceptionBuilder:
         self,
         ch: np.ndarray,
         steps: np.ndarray,
-        rays: np.ndarray,
-        win: np.ndarray,
+        hit: np.ndarray,
+        first: np.ndarray,
         messages: list[tuple[Message, ...]],
     ) -> None:
         b = self.b
@@ -130,29 +126,32 @@ class PerceptionBuilder:
         sensors = b.engine.sensors
         h = b._h[ch]
         loc = b._loc[ch]
-        # distance sensors: sensor j reads the scan along absolute direction sd[:, j]
-        rows = np.arange(ch.size)[:, None]
-        sd = (h[:, None] + SENSOR_DIRECTIONS[None, :]) % N_DIR
-        s_j = steps[rows, sd]
-        prox = t.proximity_reading[sd, s_j]
-        seen = prox > 0
-        kind_j = rays[rows, sd, np.maximum(s_j - 1, 0)] * seen
+        prox, kind_j, code, lcode, codes, counts = grid_kernels.readings(
+            b._flat,
+            loc,
+            h,
+            steps,
+            hit,
+            first,
+            SENSOR_DIRECTIONS,
+            t.proximity_reading,
+            _KIND_WEIGHTS,
+            _LOADABLE_BIT,
+            t.camera_offsets,
+            t.sight_start,
+            t.sight_cells,
+            t.camera_fov,
+            len(CAMERA_KINDS),
+        )
         if sensors.proximity_noise > 0:
             prox = np.clip(prox + b._rng.normal(0.0, sensors.proximity_noise, prox.shape), 0, 1)
             proximity = list(map(tuple, prox.tolist()))
             proximity_kinds = [tuple(map(_KINDS.__getitem__, row)) for row in kind_j.tolist()]
         else:
-            proximity, proximity_kinds = self._readings(kind_j, prox)
-        lcode = np.bitwise_or.reduce(_LOADABLE_BIT[rays[:, :, 0]], axis=1).tolist()
-        # camera: occupied cells in range whose sight line crosses no occupied cell
-        visible = (win >= Kind.P) & (win <= Kind.ROBOT) & ~occluded(win != 0, t.sight_masks)
-        if not t.camera_fov.all():
-            visible &= t.camera_fov[h]
-        r, j = np.nonzero(visible)
-        m = t.camera_offsets.size
-        codes = (h[r] * m + j) * len(CAMERA_KINDS) + (win[r, j].astype(np.int64) - 1)
+            proximity, proximity_kinds = self._readings(kind_j, code, prox)
+        # camera: the visible cells' ready-made Detections, row by row
         dets = t.detections[codes].tolist()
-        bounds = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=ch.size))]).tolist()
+        bounds = np.concatenate([[0], np.cumsum(counts)]).tolist()
         camera = list(map(tuple, map(dets.__getitem__, map(slice, bounds[:-1], bounds[1:]))))
         # beacons and path integration
         cells = np.stack([loc // t.width - t.pad, loc % t.width - t.pad], axis=1)
@@ -166,7 +165,7 @@ class PerceptionBuilder:
             proximity,
             proximity_kinds,
             camera,
-            map(_LOADABLE.__getitem__, lcode),
+            map(_LOADABLE.__getitem__, lcode.tolist()),
             sink_p,
             sink_np,
             map(_KINDS.__getitem__, b._carry[ch].tolist()),
@@ -180,21 +179,23 @@ class PerceptionBuilder:
             maxlen=0,
         )
 
-    def _readings(self, kind_j: np.ndarray, prox: np.ndarray) -> tuple[list, list]:
+    def _readings(
+        self, kind_j: np.ndarray, code: np.ndarray, prox: np.ndarray
+    ) -> tuple[list, list]:
         """The noise-free proximity and proximity_kinds tuples of the rebuilt robots.
 
-        The kinds tuples are shared by every robot that sees the same kinds (a few hundred
-        distinct ones in a whole run), because tuples of Enum members are slow to build;
-        the readings are cheaper to build afresh than to look up.
+        The kinds tuples are shared by every robot that sees the same kinds (``code``, one
+        base-5 digit per sensor), because tuples of Enum members are slow to build; the
+        readings are cheaper to build afresh than to look up.
         """
-        code = (kind_j @ _KIND_WEIGHTS).tolist()
+        code_list = code.tolist()
         cache = self._proximity_kinds
-        kinds = list(map(cache.get, code))
+        kinds = list(map(cache.get, code_list))
         if None in kinds:
             rows = [a for a, v in enumerate(kinds) if v is None]
             for a, row in zip(rows, kind_j[rows].tolist(), strict=True):
-                cache[code[a]] = tuple(map(_KINDS.__getitem__, row))
-            kinds = list(map(cache.get, code))
+                cache[code_list[a]] = tuple(map(_KINDS.__getitem__, row))
+            kinds = list(map(cache.get, code_list))
         return list(map(tuple, prox.tolist())), kinds
 
     def _beacons(self, keys: np.ndarray) -> tuple[list[Beacon], list[Beacon]]:

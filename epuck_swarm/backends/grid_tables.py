@@ -3,8 +3,8 @@
 Everything a grid robot senses is a function of a fixed neighbourhood of cells around it and
 of its heading, which on the grid is one of the 8 neighbour directions. So the geometry is
 precomputed here once (ray offsets, camera offsets, line-of-sight blockers, bearings), and the
-per-step sensing in :mod:`.grid` is a handful of numpy gathers over all robots at once, plus
-table lookups of ready-made :class:`~epuck_swarm.contract.Detection` objects.
+per-step sensing (:mod:`.grid_kernels`) is a few compiled passes of gathers over all robots
+at once, plus table lookups of ready-made :class:`~epuck_swarm.contract.Detection` objects.
 
 Directions are numbered ``q = 0..7`` counter-clockwise from east, ``q * 45`` degrees.
 """
@@ -48,10 +48,6 @@ EDGE_EPS = 1e-9
 #: every cell crossing of a line up to the camera range without touching corner-only cells.
 SIGHT_SAMPLES_PER_CELL = 64
 
-#: Longest directional scan (cells) whose hit pattern is looked up in a table of
-#: ``2**steps`` entries; longer scans fall back to ``argmax``, about four times slower.
-MAX_TABLE_STEPS = 16
-
 
 def scan_steps(sensors: Sensors, depth: float) -> int:
     """How many cells a directional scan must look along each direction.
@@ -90,45 +86,6 @@ def reading_table(reach: float, steps: int) -> np.ndarray:
     return np.ascontiguousarray(linear_reading(s, reach).T)
 
 
-def first_hit_table(steps: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """Weights and table that turn a scan's hit pattern into steps to the first hit.
-
-    ``table[hits @ weights]`` is the 1-based position of the first True of a ``(steps,)``
-    bool pattern, 0 when there is none. None when ``steps`` exceeds :data:`MAX_TABLE_STEPS`.
-    """
-    if steps > MAX_TABLE_STEPS:
-        return None
-    weights = (1 << np.arange(steps)).astype(np.uint16 if steps > 8 else np.uint8)
-    codes = np.arange(1 << steps)
-    lowest = codes & -codes
-    table = np.zeros(1 << steps, dtype=np.int64)
-    table[1:] = np.log2(lowest[1:]).astype(np.int64) + 1
-    return weights, table
-
-
-def pack_rows(flags: np.ndarray) -> np.ndarray:
-    """``(n, m)`` booleans as ``(n, ceil(m / 64))`` uint64 words, bit ``i`` = column ``i``."""
-    words = max(1, -(-flags.shape[1] // 64))
-    packed = np.packbits(flags, axis=1, bitorder="little")
-    out = np.zeros((flags.shape[0], words * 8), dtype=np.uint8)
-    out[:, : packed.shape[1]] = packed
-    return out.view(np.uint64)
-
-
-def occluded(opaque: np.ndarray, sight_masks: np.ndarray) -> np.ndarray:
-    """``(n, m)``: whether any opaque camera cell lies on the sight line to each cell.
-
-    Args:
-        opaque: ``(n, m)`` bool, which camera cells hold something (item, robot or wall).
-        sight_masks: the tables' :attr:`GridTables.sight_masks`.
-    """
-    bits = pack_rows(opaque)
-    acc = bits[:, None, 0] & sight_masks[None, :, 0]
-    for w in range(1, sight_masks.shape[1]):
-        acc |= bits[:, None, w] & sight_masks[None, :, w]
-    return acc != 0
-
-
 def _cells_on_segment(dx: int, dy: int) -> set[tuple[int, int]]:
     """Cells whose interior the segment from (0, 0)'s centre to (dx, dy)'s centre crosses."""
     n = max(2, int(math.ceil(math.hypot(dx, dy) * SIGHT_SAMPLES_PER_CELL)))
@@ -152,10 +109,10 @@ class GridTables:
         ray_offsets: ``(8, steps)`` flat offsets of the scanned cells, nearest first.
         neighbour_offsets: ``(8,)`` flat offsets of the 8 neighbours.
         camera_offsets: ``(m,)`` flat offsets of the cells within camera range, nearest first.
-        sight_masks: ``(m, words)`` uint64; bit ``i`` of row ``j`` is set when camera cell ``i``
-            lies on the sight line to camera cell ``j`` (see :func:`pack_rows`). Bit masks
-            keep the occlusion test to a few integer operations per robot and cell, with no
-            BLAS call whose threads would fight other processes for the cores.
+        sight_start: ``(m + 1,)`` where each camera cell's sight line starts in
+            ``sight_cells``.
+        sight_cells: the camera cells (indices into ``camera_offsets``) that lie on each
+            cell's sight line, cell ``j``'s at ``sight_start[j]:sight_start[j + 1]``.
         camera_fov: ``(8, m)`` whether cell ``j`` is inside the field of view at heading ``q``
             (all True for the source's 360-degree camera).
         detections: flat table of Detection objects, index
@@ -163,7 +120,6 @@ class GridTables:
         proximity_reading: ``(8, steps + 1)`` distance-sensor readings (:func:`reading_table`
             at ``sensors.proximity_range``).
         clarity_reading: ``(8, steps + 1)`` flocking-attractor clarity kappa (at depth eta).
-        hit_code: :func:`first_hit_table`, or None for scans too long for a table.
     """
 
     pad: int
@@ -172,29 +128,12 @@ class GridTables:
     ray_offsets: np.ndarray
     neighbour_offsets: np.ndarray
     camera_offsets: np.ndarray
-    sight_masks: np.ndarray
+    sight_start: np.ndarray
+    sight_cells: np.ndarray
     camera_fov: np.ndarray
     detections: np.ndarray
     proximity_reading: np.ndarray
     clarity_reading: np.ndarray
-    hit_code: tuple[np.ndarray, np.ndarray] | None
-
-    def first_hits(self, rays: np.ndarray) -> np.ndarray:
-        """``(n, 8)`` steps to the first occupied cell of each scan (0 = none).
-
-        Args:
-            rays: ``(n, 8, steps)`` codes of the scanned cells, nearest first.
-        """
-        hit = rays != 0
-        if self.hit_code is not None:
-            weights, table = self.hit_code
-            return table[
-                hit.view(np.uint8) @ weights
-                if weights.dtype == np.uint8
-                else hit.astype(np.uint16) @ weights
-            ]
-        first = hit.argmax(axis=2)
-        return np.where(hit.any(axis=2), first + 1, 0)
 
     @classmethod
     def build(cls, size: int, sensors: Sensors, depth: float) -> GridTables:
@@ -237,10 +176,10 @@ class GridTables:
             ray_offsets=ray,
             neighbour_offsets=flat,
             camera_offsets=cam_arr[:, 0] * width + cam_arr[:, 1],
-            sight_masks=pack_rows(blockers),
+            sight_start=np.concatenate([[0], np.cumsum(blockers.sum(axis=1))]).astype(np.int64),
+            sight_cells=np.nonzero(blockers)[1].astype(np.int64),
             camera_fov=fov,
             detections=dets,
             proximity_reading=reading_table(sensors.proximity_range, steps),
             clarity_reading=reading_table(depth, steps),
-            hit_code=first_hit_table(steps),
         )

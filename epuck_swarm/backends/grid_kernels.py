@@ -1,0 +1,159 @@
+"""The grid's per-step sensing, compiled with numba: one pass over the swarm per question.
+
+A grid robot's senses are a fixed neighbourhood of cells read through precomputed tables
+(:mod:`.grid_tables`): eight directional scans, a window of camera cells with their sight
+lines, and table lookups of readings. At a few hundred robots the numpy form of these gathers
+costs its call overheads more than its arithmetic, so each question is one loop here, over the
+robots and their cells, with integer arithmetic and table lookups only: the results are the
+numpy form's, bit for bit. ``cache=True`` keeps the compiled code in ``__pycache__``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: Codes a camera reports (P, NP, ROBOT): the lowest and highest.
+_SEEN_LO, _SEEN_HI = 1, 3
+
+
+@njit(cache=True, nogil=True)
+def scan(flat, loc, ray_offsets):  # pragma: no cover
+    """The eight directional scans of every robot at flat cell ``loc``.
+
+    Returns:
+        ``(n, 8)`` steps to the first occupied cell (1-based, 0 = none within the scan),
+        ``(n, 8)`` that cell's code (0 = none) and ``(n, 8)`` the adjacent cell's code.
+    """
+    n = loc.shape[0]
+    dirs, length = ray_offsets.shape
+    steps = np.zeros((n, dirs), dtype=np.int64)
+    hit = np.zeros((n, dirs), dtype=np.int8)
+    first = np.zeros((n, dirs), dtype=np.int8)
+    for i in range(n):
+        for q in range(dirs):
+            first[i, q] = flat[loc[i] + ray_offsets[q, 0]]
+            for s in range(length):
+                c = flat[loc[i] + ray_offsets[q, s]]
+                if c != 0:
+                    steps[i, q] = s + 1
+                    hit[i, q] = c
+                    break
+    return steps, hit, first
+
+
+@njit(cache=True, nogil=True)
+def changed(
+    flat,
+    loc,
+    h,
+    carry,
+    force,
+    ray_offsets,
+    camera_offsets,
+    prev_loc,
+    prev_h,
+    prev_carry,
+    prev_rays,
+    prev_win,
+):  # pragma: no cover
+    """Which robots' neighbourhood, cell, heading or load changed since the last call.
+
+    A robot also counts as changed where ``force`` is set. The ``prev_*`` arrays are this
+    call's state afterwards (updated in place): ``prev_rays`` ``(n, 8 * steps)`` and
+    ``prev_win`` ``(n, m)`` the scanned and the camera cells' codes.
+    """
+    n = loc.shape[0]
+    dirs, length = ray_offsets.shape
+    m = camera_offsets.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        ch = force[i] or loc[i] != prev_loc[i] or h[i] != prev_h[i] or carry[i] != prev_carry[i]
+        for q in range(dirs):
+            for s in range(length):
+                c = flat[loc[i] + ray_offsets[q, s]]
+                if c != prev_rays[i, q * length + s]:
+                    prev_rays[i, q * length + s] = c
+                    ch = True
+        for j in range(m):
+            c = flat[loc[i] + camera_offsets[j]]
+            if c != prev_win[i, j]:
+                prev_win[i, j] = c
+                ch = True
+        prev_loc[i] = loc[i]
+        prev_h[i] = h[i]
+        prev_carry[i] = carry[i]
+        out[i] = ch
+    return out
+
+
+@njit(cache=True, nogil=True)
+def readings(
+    flat,
+    loc,
+    h,
+    steps,
+    hit,
+    first,
+    sensor_directions,
+    proximity_reading,
+    kind_weights,
+    loadable_bit,
+    camera_offsets,
+    sight_start,
+    sight_cells,
+    camera_fov,
+    n_camera_kinds,
+):  # pragma: no cover
+    """The distance sensors, gripper reach and camera of the robots given (rows of ``loc``).
+
+    Distance sensor j reads the scan along absolute direction ``(h + sensor_directions[j])
+    % 8``; its kind is that scan's hit where the reading is above 0. A camera cell is seen
+    when it holds P, NP or a robot, lies in the field of view at the heading, and no cell on
+    its sight line (``sight_cells[sight_start[j]:sight_start[j + 1]]``) is occupied.
+
+    Returns:
+        ``(k, 8)`` readings, ``(k, 8)`` kinds, ``(k,)`` kinds codes (``kinds @
+        kind_weights``), ``(k,)`` loadable codes (OR of ``loadable_bit`` of the 8
+        neighbours), the camera's detection codes ``(h * m + j) * n_camera_kinds + code - 1``
+        of all rows in row order, and ``(k,)`` each row's count of them.
+    """
+    k = loc.shape[0]
+    dirs = sensor_directions.shape[0]
+    m = camera_offsets.shape[0]
+    prox = np.zeros((k, dirs))
+    kinds = np.zeros((k, dirs), dtype=np.int64)
+    code = np.zeros(k, dtype=np.int64)
+    lcode = np.zeros(k, dtype=np.int64)
+    cam = np.empty(k * m, dtype=np.int64)
+    count = np.zeros(k, dtype=np.int64)
+    win = np.empty(m, dtype=np.int8)
+    used = 0
+    for r in range(k):
+        for j in range(dirs):
+            d = (h[r] + sensor_directions[j]) % first.shape[1]
+            v = proximity_reading[d, steps[r, d]]
+            prox[r, j] = v
+            if v > 0:
+                kinds[r, j] = hit[r, d]
+            code[r] += kinds[r, j] * kind_weights[j]
+        bits = 0
+        for q in range(first.shape[1]):
+            bits |= loadable_bit[first[r, q]]
+        lcode[r] = bits
+        for j in range(m):
+            win[j] = flat[loc[r] + camera_offsets[j]]
+        for j in range(m):
+            c = win[j]
+            if c < _SEEN_LO or c > _SEEN_HI or not camera_fov[h[r], j]:
+                continue
+            hidden = False
+            for a in range(sight_start[j], sight_start[j + 1]):
+                if win[sight_cells[a]] != 0:
+                    hidden = True
+                    break
+            if not hidden:
+                cam[used] = (h[r] * m + j) * n_camera_kinds + (c - 1)
+                used += 1
+                count[r] += 1
+    return prox, kinds, code, lcode, cam[:used], count
