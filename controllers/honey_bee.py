@@ -237,16 +237,16 @@ class HoneyBee(StateMachine):
         self.dances = 0
         self.recruited = 0
         self.qualities: list[float] = []
-        self._role = role
+        self._set_role(role)
         self._state = State.EXPLORE if role is Role.SCOUT else State.WAIT
         self._steps = 0  # i_state: steps in the current state, this one included
         self._trip = 0  # steps since the scout set out to explore (f_max and t_explore)
         self._blind = 0  # first explore steps that ignore items (after a failed grip)
 
-    @property
-    def role(self) -> str:
-        """The current role's name."""
-        return self._role.value
+    def _set_role(self, role: Role) -> None:
+        self._role = role
+        #: The current role's name, a plain attribute: observers read it every step.
+        self.role = role.value
 
     def act(self, p: Perception) -> Action:
         """One step of the state machine."""
@@ -273,7 +273,8 @@ class HoneyBee(StateMachine):
         elif state is State.LOCAL_SEARCH:
             self.search.restart()
         self._state = state
-        self._role = role or self._role
+        if role is not None:
+            self._set_role(role)
         self._steps = 0
         self._blind = blind
         return STOP

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import Counter
+from operator import attrgetter
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -21,6 +22,11 @@ DESTROYED = "destroyed"
 
 #: The pick-up columns, parallel lists with one entry per pick-up (not per sample).
 PICKUP_KEYS = ("pickup_t", "pickup_robot", "pickup_kind", "pickup_x", "pickup_y")
+
+
+#: Every controller's state and role name, read each step (plain attributes by the contract).
+_STATE = attrgetter("state")
+_ROLE = attrgetter("role")
 
 
 def _share(part: int, whole: int) -> float:
@@ -106,7 +112,7 @@ class Recorder:
     def after_step(self, trial: Trial) -> None:
         """Detect pick-ups, count time budgets, and sample on the period."""
         self._pickups(trial)
-        states = [c.state for c in trial.controllers]
+        states = list(map(_STATE, trial.controllers))
         self.motion.after_step(trial, states)
         if self._budgets is not None:
             self._count_budgets(trial, states)
@@ -136,17 +142,16 @@ class Recorder:
     def _count_budgets(self, trial: Trial, states: list[str]) -> None:
         r = self._budgets
         assert r is not None  # called only for an algorithm that recruits
-        roles = [c.role for c in trial.controllers]
-        waiting = self._waiting
-        self._waited += sum(s in waiting for s in states)
-        self._recruiting += sum(states.count(s) for s in r.recruiting)
-        recruits = self._recruits
-        walk, before, after = r.walk, r.recruited_from, r.recruited_to
-        for i, (was, role, state) in enumerate(zip(self._roles, roles, states, strict=False)):
-            if state != walk:
-                recruits.discard(i)
-            elif was == before and role == after:
-                recruits.add(i)
+        roles = list(map(_ROLE, trial.controllers))
+        self._waited += sum(map(states.count, self._waiting))
+        self._recruiting += sum(map(states.count, r.recruiting))
+        # a recruit: walking to a site since it turned from recruited_from to recruited_to
+        walking = [i for i, s in enumerate(states) if s == r.walk]
+        was = self._roles
+        recruits = self._recruits.intersection(walking)
+        before, after = r.recruited_from, r.recruited_to
+        recruits.update(i for i in walking if roles[i] == after and was[i] == before)
+        self._recruits = recruits
         self._recruiting += len(recruits)
         self._roles = roles
 

@@ -13,9 +13,12 @@ import numpy as np
 import pytest
 
 from controllers.honey_bee import Dance
+from epuck_swarm.angles import wrap_array
 from epuck_swarm.backends import grid_kernels
 from epuck_swarm.backends.grid import TIME_MAPPING, GridBackend, GridOptions
 from epuck_swarm.backends.grid_tables import (
+    DIR_ANGLES,
+    EDGE_EPS,
     SENSOR_DIRECTIONS,
     GridTables,
     linear_reading,
@@ -530,3 +533,37 @@ def test_corner_cuts_are_what_speeds_the_grid_home_in_a_half_full_world():
     without = dense("grid", params={"grid": {"cut_corners": False}})
     assert 0.8 < with_cuts <= 1.5  # nearly straight home: a step is at most sqrt 2 cells
     assert without < with_cuts - 0.15
+
+
+@pytest.mark.parametrize(
+    ("skip_blocked", "cut_corners"), [(True, True), (True, False), (False, True)]
+)
+def test_the_compiled_attractor_equals_the_formula(skip_blocked, cut_corners):
+    """d_q = lambda kappa_q + (1 - lambda) iota_q + tie |offset_q| (+ penalty), over arrays."""
+    rng = np.random.default_rng(7)
+    t = GridTables.build(40, Engine().sensors, Engine().navigation.depth)
+    k, half, w, tie, penalty = 300, rng.uniform(0.2, 3.2), 0.5, 1e-6, 2.0
+    theta = rng.uniform(-2 * math.pi, 2 * math.pi, size=k)
+    theta[:8] = np.arange(8) * math.pi / 4 + math.pi / 8  # exactly between two directions
+    steps = rng.integers(0, t.steps + 1, size=(k, 8))
+    first = rng.choice(5, size=(k, 8)).astype(np.int8)
+    got = grid_kernels.attractors(
+        theta, steps, first, DIR_ANGLES, t.clarity_reading, half, EDGE_EPS, w, tie,
+        skip_blocked, cut_corners, penalty,
+    )  # fmt: skip
+    offset = np.abs(wrap_array(DIR_ANGLES[None, :] - theta[:, None]))
+    in_fov = offset <= half + EDGE_EPS
+    in_fov[np.arange(k), offset.argmin(axis=1)] = True
+    clarity = t.clarity_reading[np.arange(8)[None, :], steps]
+    d = w * clarity + (1 - w) * np.minimum(offset / half, 1.0)
+    d += tie * offset
+    if skip_blocked:
+        blocked = first != 0
+        if not cut_corners:
+            solid = (first != 0) & (first != Kind.ROBOT)
+            sides = solid[:, (np.arange(8) - 1) % 8] & solid[:, (np.arange(8) + 1) % 8]
+            sides[:, 0::2] = False
+            blocked |= sides
+        d[blocked] += penalty
+    d[~in_fov] = np.inf
+    assert (got == d.argmin(axis=1)).all()

@@ -50,7 +50,8 @@ def bee(kind=Kind.P, role=Role.SCOUT, seed=1, **changes) -> HoneyBee:
 
 def put(b: HoneyBee, state: State, role: Role, site=None, kind=None) -> HoneyBee:
     """Set up a robot in a given state (the transitions into it are tested elsewhere)."""
-    b._state, b._role, b._steps = state, role, 0
+    b._state, b._steps = state, 0
+    b._set_role(role)
     if site is not None:
         b.site = site
     if kind is not None:

@@ -42,6 +42,7 @@ Discretisation choices (each a documented default, see :class:`GridOptions`):
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections import defaultdict
@@ -50,7 +51,7 @@ from itertools import compress
 
 import numpy as np
 
-from ..angles import wrap_array
+from ..angles import wrap, wrap_array
 from ..config import Engine, GridOptions
 from ..contract import Action, Kind, Perception
 from ..errors import ConfigError
@@ -65,6 +66,9 @@ from .grid_tables import DIR_ANGLES, EDGE_EPS, N_DIR, GridTables
 TIME_MAPPING = "grid: one step = one cell move"
 
 _ROBOT = np.int8(Kind.ROBOT)
+_DIR_ANGLE_LIST = DIR_ANGLES.tolist()
+#: Each heading index's angle in [-pi, pi) (rad).
+_HEADING_ANGLES = wrap_array(np.arange(N_DIR) * (math.pi / 4))
 _NO_GRIP = Kind.NOTHING
 _NAN = float("nan")
 #: Added to d_q of an occupied neighbour under ``skip_blocked``: more than any free direction
@@ -81,6 +85,12 @@ _SIDES = np.array(
 def _solid(codes: np.ndarray) -> np.ndarray:
     """Cells a body cannot squeeze past at a corner: items and walls (robots move on)."""
     return (codes != 0) & (codes != _ROBOT)
+
+
+def _nearest_directions(angle: float) -> list[int]:
+    """The 8 directions by angular distance from ``angle`` (rad), ties in direction order."""
+    offset = [abs(wrap(a - angle)) for a in _DIR_ANGLE_LIST]
+    return sorted(range(N_DIR), key=offset.__getitem__)
 
 
 def _robot_at(loc: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -103,10 +113,6 @@ def _corner_blocked(first: np.ndarray) -> np.ndarray:
     out = _solid(first[:, _SIDES[:, 0]]) & _solid(first[:, _SIDES[:, 1]])
     out[:, 0::2] = False  # orthogonal moves have no corner to cut
     return out
-
-
-#: Direction index of every column of an ``(n, 8)`` per-direction array.
-_DIRECTION_COLUMNS = np.arange(N_DIR)[None, :]
 
 
 class GridBackend:
@@ -216,7 +222,9 @@ class GridBackend:
     def cells(self) -> np.ndarray:
         """``(n, 2)`` int cell of every robot."""
         t = self.tables
-        return np.stack([self._loc // t.width - t.pad, self._loc % t.width - t.pad], axis=1)
+        out = np.stack(np.divmod(self._loc, t.width), axis=1)
+        out -= t.pad
+        return out
 
     def headings(self) -> np.ndarray:
         """``(n,)`` heading index (0..7, multiples of 45 degrees) of every robot."""
@@ -302,11 +310,12 @@ class GridBackend:
             grippers = [grippers[j] for j in self._rng.permutation(len(grippers)).tolist()]
         for i in grippers:
             self._grip(i, actions[i])
+        cells = self.cells()  # grips move no robot
         for i in special:
             a = actions[i]
             if a.release and self._carry[i]:
                 carried = Kind(int(self._carry[i]))
-                cell = self.cells()[i : i + 1]
+                cell = cells[i : i + 1]
                 here = next(
                     (k for k in (carried, _other(carried)) if self.at_sink(k, cell)[0]), None
                 )
@@ -318,8 +327,7 @@ class GridBackend:
         kind = int(action.grip)
         q0 = int(self._h[i])
         goal = q0 * math.pi / 4 + (action.heading or 0.0)
-        order = np.argsort(np.abs(wrap_array(DIR_ANGLES - goal)), kind="stable")
-        for q in order.tolist():
+        for q in _nearest_directions(goal):
             cell = int(self._loc[i] + self.tables.neighbour_offsets[q])
             if self._flat[cell] == kind:
                 self._occupy(cell, 0)
@@ -351,23 +359,21 @@ class GridBackend:
         """The local attractor (a direction 0..7) of each avoiding robot (SPEC 3)."""
         nav = self.engine.navigation
         opt = self.options
-        half = nav.field_of_view / 2
-        offset = np.abs(wrap_array(DIR_ANGLES[None, :] - theta[:, None]))
-        in_fov = offset <= half + EDGE_EPS
-        in_fov[np.arange(idx.size), offset.argmin(axis=1)] = True  # f narrower than 45 deg
         all_steps, _, all_first = self.scan_all()
-        steps, first = all_steps[idx], all_first[idx]
-        clarity = self.tables.clarity_reading[_DIRECTION_COLUMNS, steps]
-        directness = np.minimum(offset / half, 1.0)
-        d = nav.avoid_weight * clarity + (1 - nav.avoid_weight) * directness
-        d += opt.tie_break * offset
-        if opt.skip_blocked:
-            blocked = first != 0
-            if not opt.cut_corners:
-                blocked |= _corner_blocked(first)
-            d[blocked] += _BLOCKED_PENALTY
-        d[~in_fov] = np.inf
-        return d.argmin(axis=1)
+        return grid_kernels.attractors(
+            theta,
+            all_steps[idx],
+            all_first[idx],
+            DIR_ANGLES,
+            self.tables.clarity_reading,
+            nav.field_of_view / 2,
+            EDGE_EPS,
+            nav.avoid_weight,
+            opt.tie_break,
+            opt.skip_blocked,
+            opt.cut_corners,
+            _BLOCKED_PENALTY,
+        )
 
     def _resolve(self, idx: np.ndarray, q: np.ndarray) -> None:
         """Carry out the moves in rounds, conflicts settled by a seeded random order."""
@@ -378,25 +384,15 @@ class GridBackend:
             keep = ~_corner_blocked(first)[np.arange(idx.size), q]
             idx, q = idx[keep], q[keep]
         target = loc[idx] + self.tables.neighbour_offsets[q]
-        while idx.size:
-            free = flat[target] == 0
-            if not free.any():
-                if self.options.swap:
-                    self._swap(idx, target, q, priority)
-                return
-            cand, ctgt, cq = idx[free], target[free], q[free]
-            order = np.lexsort((priority[cand], ctgt))
-            ctgt = ctgt[order]
-            first = np.ones(order.size, dtype=bool)
-            first[1:] = ctgt[1:] != ctgt[:-1]
-            win = cand[order][first]
-            self._occupy(loc[win], 0)
-            self._occupy(ctgt[first], _ROBOT)
-            self._measure_moves(win, ctgt[first] - loc[win])
-            loc[win] = ctgt[first]
-            self._h[win] = cq[order][first]
-            keep = ~free
-            idx, target, q = idx[keep], target[keep], q[keep]
+        moved, delta, rounds, idx, target, q = grid_kernels.resolve(
+            flat, loc, self._h, idx, q, target, priority
+        )
+        if moved.size:
+            self._scanned = None
+            for start, stop in itertools.pairwise([0, *np.cumsum(rounds).tolist()]):
+                self._measure_moves(moved[start:stop], delta[start:stop])
+        if idx.size and self.options.swap:
+            self._swap(idx, target, q, priority)
 
     def _swap(
         self, idx: np.ndarray, target: np.ndarray, q: np.ndarray, priority: np.ndarray
@@ -485,8 +481,14 @@ class GridBackend:
 
     def poses(self) -> np.ndarray:
         """``(n, 3)``: cell centres (x + 0.5, y + 0.5) and heading (rad)."""
-        c = self.cells().astype(float) + 0.5
-        return np.column_stack([c, wrap_array(self._h * (math.pi / 4))])
+        t = self.tables
+        x, y = np.divmod(self._loc, t.width)
+        out = np.empty((self._loc.size, 3))
+        out[:, 0] = x - t.pad
+        out[:, 1] = y - t.pad
+        out[:, :2] += 0.5
+        out[:, 2] = _HEADING_ANGLES[self._h]
+        return out
 
     def carried(self) -> np.ndarray:
         """``(n,)`` Kind value carried by each robot (0 for none)."""

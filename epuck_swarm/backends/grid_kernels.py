@@ -10,11 +10,15 @@ numpy form's, bit for bit. ``cache=True`` keeps the compiled code in ``__pycache
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 #: Codes a camera reports (P, NP, ROBOT): the lowest and highest.
 _SEEN_LO, _SEEN_HI = 1, 3
+#: A robot's code on the lattice (Kind.ROBOT).
+_ROBOT = 3
 
 
 @njit(cache=True, nogil=True)
@@ -157,3 +161,123 @@ def readings(
                 used += 1
                 count[r] += 1
     return prox, kinds, code, lcode, cam[:used], count
+
+
+@njit(cache=True, nogil=True)
+def _wrap(a):  # pragma: no cover
+    """:func:`epuck_swarm.angles.wrap` (the same formula, so the same bits)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True, nogil=True)
+def _solid(code):  # pragma: no cover
+    """An item or a wall: what a body cannot squeeze past at a corner (robots move on)."""
+    return code != 0 and code != _ROBOT
+
+
+@njit(cache=True, nogil=True)
+def attractors(
+    theta,
+    steps,
+    first,
+    dir_angles,
+    clarity_reading,
+    half,
+    edge_eps,
+    avoid_weight,
+    tie_break,
+    skip_blocked,
+    cut_corners,
+    blocked_penalty,
+):  # pragma: no cover
+    """The local attractor (a direction 0..7) of each avoiding robot (SPEC 3).
+
+    ``d_q = lambda kappa_q + (1 - lambda) iota_q + tie_break |offset_q|`` over the
+    directions within ``half`` of the global attractor ``theta`` (the nearest direction at
+    least), ``blocked_penalty`` added to an occupied neighbour (and, unless
+    ``cut_corners``, a diagonal whose two sides are solid) when ``skip_blocked``; the
+    lowest wins, the first of equals.
+    """
+    k = theta.shape[0]
+    dirs = dir_angles.shape[0]
+    out = np.empty(k, dtype=np.int64)
+    offset = np.empty(dirs)
+    for r in range(k):
+        nearest = 0
+        for q in range(dirs):
+            offset[q] = abs(_wrap(dir_angles[q] - theta[r]))
+            if offset[q] < offset[nearest]:
+                nearest = q
+        best, best_d = 0, math.inf
+        for q in range(dirs):
+            if not (offset[q] <= half + edge_eps or q == nearest):
+                continue
+            clarity = clarity_reading[q, steps[r, q]]
+            d = avoid_weight * clarity + (1 - avoid_weight) * min(offset[q] / half, 1.0)
+            d += tie_break * offset[q]
+            if skip_blocked:
+                blocked = first[r, q] != 0
+                if not cut_corners and q % 2 == 1:
+                    left, right = first[r, (q - 1) % dirs], first[r, (q + 1) % dirs]
+                    blocked = blocked or (_solid(left) and _solid(right))
+                if blocked:
+                    d += blocked_penalty
+            if d < best_d:
+                best, best_d = q, d
+        out[r] = best
+    return out
+
+
+@njit(cache=True, nogil=True)
+def resolve(flat, loc, h, idx, q, target, priority):  # pragma: no cover
+    """Carry out the moves of robots ``idx`` (direction ``q``, to flat cell ``target``).
+
+    Rounds: every waiting robot whose target is free claims it, and of several claimants of
+    one cell the lowest ``priority`` wins; a claimant that lost drops out, a robot whose
+    target was taken waits for the next round. ``flat``, ``loc`` and ``h`` change in place.
+
+    Returns:
+        The robots that moved, round by round and by target cell within a round, with their
+        moves (flat offsets); each round's count; and the robots still waiting when no
+        target was free (their ``idx``, ``target`` and ``q``), for the swaps.
+    """
+    n = priority.shape[0]
+    moved = np.empty(idx.shape[0], dtype=np.int64)
+    delta = np.empty(idx.shape[0], dtype=np.int64)
+    heading = np.empty(idx.shape[0], dtype=np.int64)
+    rounds = np.empty(idx.shape[0], dtype=np.int64)
+    n_moved, n_rounds = 0, 0
+    while idx.shape[0] > 0:
+        free = np.empty(idx.shape[0], dtype=np.bool_)
+        for a in range(idx.shape[0]):
+            free[a] = flat[target[a]] == 0
+        cand = np.flatnonzero(free)
+        if cand.shape[0] == 0:
+            break
+        key = np.empty(cand.shape[0], dtype=np.int64)
+        for a in range(cand.shape[0]):
+            key[a] = target[cand[a]] * n + priority[idx[cand[a]]]
+        order = np.argsort(key)
+        start = n_moved
+        last = -1
+        for a in order:
+            c = cand[a]
+            if target[c] == last:
+                continue  # a lower priority took this cell
+            last = target[c]
+            moved[n_moved] = idx[c]
+            delta[n_moved] = target[c] - loc[idx[c]]
+            heading[n_moved] = q[c]
+            n_moved += 1
+        for a in range(start, n_moved):
+            flat[loc[moved[a]]] = 0
+        for a in range(start, n_moved):
+            i = moved[a]
+            loc[i] += delta[a]
+            flat[loc[i]] = _ROBOT
+            h[i] = heading[a]
+        rounds[n_rounds] = n_moved - start
+        n_rounds += 1
+        wait = ~free
+        idx, target, q = idx[wait], target[wait], q[wait]
+    return moved[:n_moved], delta[:n_moved], rounds[:n_rounds], idx, target, q
