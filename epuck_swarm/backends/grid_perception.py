@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from itertools import repeat
+from operator import sub
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
@@ -218,9 +219,11 @@ class PerceptionBuilder:
                 grow = max(2 * self._beacon_p.size, n + len(new))
                 self._beacon_p = np.resize(self._beacon_p, grow)
                 self._beacon_np = np.resize(self._beacon_np, grow)
-            for a, key in enumerate(new, start=n):
-                self._beacon_p[a], self._beacon_np[a] = self._beacon_pair(key)
-                self._slot[key] = a
+            stop = n + len(new)
+            pair_p, pair_np = self._beacon_pairs(new)
+            for a, bp, bn in zip(range(n, stop), pair_p, pair_np, strict=True):
+                self._beacon_p[a], self._beacon_np[a] = bp, bn  # one object per slot
+            self._slot[new] = np.arange(n, stop, dtype=np.int32)
             self._n_beacons = n + len(new)
             slot = self._slot[keys]
         return self._beacon_p[slot].tolist(), self._beacon_np[slot].tolist()
@@ -233,32 +236,36 @@ class PerceptionBuilder:
             cache_np.clear()
         sink_p = list(map(cache_p.get, keys))
         if None in sink_p:
-            for key in {k for k, v in zip(keys, sink_p, strict=True) if v is None}:
-                cache_p[key], cache_np[key] = self._beacon_pair(key)
+            new = sorted({k for k, v in zip(keys, sink_p, strict=True) if v is None})
+            pair_p, pair_np = self._beacon_pairs(new)
+            cache_p.update(zip(new, pair_p, strict=True))
+            cache_np.update(zip(new, pair_np, strict=True))
             sink_p = list(map(cache_p.get, keys))
         # every key is cached now: no None is left
         return cast("list[Beacon]", sink_p), cast("list[Beacon]", list(map(cache_np.get, keys)))
 
-    def _beacon_pair(self, key: int) -> tuple[Beacon, Beacon]:
-        """The (P, NP) beacons at flat cell and heading ``key = loc * 8 + h``.
+    def _beacon_pairs(self, keys: list[int]) -> tuple[list[Beacon], list[Beacon]]:
+        """The P and the NP beacons at each flat cell and heading ``key = loc * 8 + h``.
 
-        Computed one at a time: after the first steps only a few robots a step stand on a
-        (cell, heading) not seen before, too few to pay for a vectorised pass.
+        Scalar ``math`` over lists: after the first steps only a few robots a step stand on
+        a (cell, heading) not seen before, too few to pay for numpy's call overheads.
         """
         t = self.b.tables
-        loc, h = divmod(key, N_DIR)
-        x, y = loc // t.width - t.pad, loc % t.width - t.pad
-        heading = h * (math.pi / 4)
-        pair = []
+        loc, h = zip(*(divmod(k, N_DIR) for k in keys), strict=True)
+        xs = [v // t.width - t.pad for v in loc]
+        ys = [v % t.width - t.pad for v in loc]
+        headings = [q * (math.pi / 4) for q in h]
+        out = []
         for (lo_x, hi_x, lo_y, hi_y), (cx, cy) in zip(
             self._zones, self._centres.tolist(), strict=True
         ):
-            dx, dy = cx - (x + 0.5), cy - (y + 0.5)
-            bearing = wrap(math.atan2(dy, dx) - heading)
-            pair.append(
-                Beacon(bearing, math.hypot(dx, dy), lo_x <= x <= hi_x and lo_y <= y <= hi_y)
-            )
-        return pair[0], pair[1]
+            dx = [cx - (x + 0.5) for x in xs]
+            dy = [cy - (y + 0.5) for y in ys]
+            bearing = map(wrap, map(sub, map(math.atan2, dy, dx), headings))
+            at = [lo_x <= x <= hi_x and lo_y <= y <= hi_y for x, y in zip(xs, ys, strict=True)]
+            fields = zip(bearing, map(math.hypot, dx, dy), at, strict=True)
+            out.append(list(map(_new_tuple, repeat(Beacon), fields)))
+        return out[0], out[1]
 
     def _messages(self) -> list[tuple[Message, ...]]:
         """Last step's broadcasts as every robot hears them now (``[]``: none were made).
