@@ -93,17 +93,6 @@ def _nearest_directions(angle: float) -> list[int]:
     return sorted(range(N_DIR), key=offset.__getitem__)
 
 
-def _robot_at(loc: np.ndarray, cells: np.ndarray) -> np.ndarray:
-    """The robot on each flat cell of ``cells`` (-1: none); ``loc`` holds distinct cells.
-
-    A sorted search over the robots, not a lattice-sized owner table: filling one costs more
-    than the rest of a step at Lambda = 500.
-    """
-    order = np.argsort(loc, kind="stable")
-    where = np.minimum(np.searchsorted(loc[order], cells), loc.size - 1)
-    return np.where(loc[order][where] == cells, order[where], -1)
-
-
 def _corner_blocked(first: np.ndarray) -> np.ndarray:
     """``(n, 8)``: diagonal directions whose two orthogonal sides are both solid.
 
@@ -404,30 +393,9 @@ class GridBackend:
         taken in this step's seeded priority order, each robot in one pair at most.
         """
         loc = self._loc
-        want_q = np.full(self.n_robots, -1, dtype=np.int64)
-        want_q[idx] = q
-        other = _robot_at(loc, target)
-        ok = (other >= 0) & (want_q[np.maximum(other, 0)] >= 0)
-        i, j, qi = idx[ok], other[ok], q[ok]
-        back = (qi + N_DIR // 2) % N_DIR  # the direction from j to i
-        turn = (want_q[j] - back) % N_DIR
-        pushes = (turn <= 1) | (turn == N_DIR - 1)
-        i, j, qi = i[pushes], j[pushes], qi[pushes]
-        if not i.size:
+        si, sj, sq = grid_kernels.swap_pairs(loc, idx, target, q, priority, N_DIR)
+        if not si.size:
             return
-        order = np.argsort(priority[i], kind="stable")
-        used = np.zeros(self.n_robots, dtype=bool)
-        swap_i: list[int] = []
-        swap_j: list[int] = []
-        swap_q: list[int] = []
-        for a, b_, qa in zip(i[order].tolist(), j[order].tolist(), qi[order].tolist(), strict=True):
-            if used[a] or used[b_]:
-                continue
-            used[a] = used[b_] = True
-            swap_i.append(a)
-            swap_j.append(b_)
-            swap_q.append(qa)
-        si, sj, sq = np.array(swap_i), np.array(swap_j), np.array(swap_q)
         li, lj = loc[si].copy(), loc[sj].copy()
         self._measure_moves(si, lj - li)
         self._measure_moves(sj, li - lj)

@@ -281,3 +281,52 @@ def resolve(flat, loc, h, idx, q, target, priority):  # pragma: no cover
         wait = ~free
         idx, target, q = idx[wait], target[wait], q[wait]
     return moved[:n_moved], delta[:n_moved], rounds[:n_rounds], idx, target, q
+
+
+@njit(cache=True, nogil=True)
+def swap_pairs(loc, idx, target, q, priority, n_dir):  # pragma: no cover
+    """The pairs of blocked robots that trade cells (:meth:`.GridBackend._swap`).
+
+    Robot ``idx[a]`` wants cell ``target[a]`` (direction ``q[a]``); where a blocked robot
+    holds that cell and wants to move within 45 degrees of the way back to ``idx[a]``, the
+    two trade. Pairs are taken in ascending ``priority`` of the first robot (the first of
+    equals by position), each robot in one pair at most.
+
+    Returns:
+        The first robots, the second robots and the first robots' directions.
+    """
+    n = loc.shape[0]
+    want = np.full(n, -1, dtype=np.int64)
+    for a in range(idx.shape[0]):
+        want[idx[a]] = q[a]
+    order = np.argsort(loc)
+    sorted_loc = loc[order]
+    first = np.empty(idx.shape[0], dtype=np.int64)
+    second = np.empty(idx.shape[0], dtype=np.int64)
+    qa = np.empty(idx.shape[0], dtype=np.int64)
+    k = 0
+    for a in range(idx.shape[0]):
+        w = np.searchsorted(sorted_loc, target[a])
+        if w >= n or sorted_loc[w] != target[a]:
+            continue
+        j = order[w]
+        if want[j] < 0:
+            continue
+        turn = (want[j] - (q[a] + n_dir // 2) % n_dir) % n_dir
+        if turn <= 1 or turn == n_dir - 1:
+            first[k], second[k], qa[k] = idx[a], j, q[a]
+            k += 1
+    rank = np.argsort(priority[first[:k]], kind="mergesort")
+    used = np.zeros(n, dtype=np.bool_)
+    si = np.empty(k, dtype=np.int64)
+    sj = np.empty(k, dtype=np.int64)
+    sq = np.empty(k, dtype=np.int64)
+    m = 0
+    for r in rank:
+        i, j = first[r], second[r]
+        if used[i] or used[j]:
+            continue
+        used[i] = used[j] = True
+        si[m], sj[m], sq[m] = i, j, qa[r]
+        m += 1
+    return si[:m], sj[:m], sq[:m]
