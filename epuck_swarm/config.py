@@ -171,8 +171,10 @@ class Physics:
         drive_force: the most force the wheels exert to follow the commanded velocity (N).
             1: enough to reach cruise speed within one substep (1 N x 17 ms / 0.152 kg =
             0.11 m/s), far below what contacts resist. Twice that drives a crowd into
-            itself: 500 robots at the nest pressed pairs 0.12 radii deep (docs/continuous.md,
-            "The physics step").
+            itself: 500 robots at the nest pressed pairs 0.12 radii deep, and 1.5 N to 0.104
+            (docs/continuous.md, "The physics step"). The weaker motor delivers a little
+            more: +0.009 continuous E_P over the cross-validation design against the engine
+            at 14 substeps and 2 N (docs/continuous.md, "Engine speed").
         drive_torque: the same for the commanded turn rate (N m), through the gear joint
             of a loaded robot, whose item's contacts resist its turning. 0.05: a loaded
             e-puck turns its item against a tunnel's walls; with half that, loaded desert
