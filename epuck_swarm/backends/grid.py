@@ -42,12 +42,11 @@ Discretisation choices (each a documented default, see :class:`GridOptions`):
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections import defaultdict
 from collections.abc import Sequence
-from itertools import compress
+from itertools import compress, pairwise
 
 import numpy as np
 
@@ -378,7 +377,7 @@ class GridBackend:
         )
         if moved.size:
             self._scanned = None
-            for start, stop in itertools.pairwise([0, *np.cumsum(rounds).tolist()]):
+            for start, stop in pairwise([0, *np.cumsum(rounds).tolist()]):
                 self._measure_moves(moved[start:stop], delta[start:stop])
         if idx.size and self.options.swap:
             self._swap(idx, target, q, priority)
