@@ -15,6 +15,11 @@ configurations of the design: adding a factor value never changes an existing ru
 seed then hashes the configuration without them, so run i of ``backend = "grid"`` and run i
 of ``backend = "continuous"`` are the same world, swarm and random streams on two bodies
 (``epuck-swarm compare DESIGN``). Run ids still name every run apart.
+
+``sample = N`` (optional) runs N configurations of the full factorial, drawn uniformly
+without replacement from a permutation seeded by the base seed alone: the same N and seed give
+the same configurations, a larger N keeps a smaller one's, and a sampled configuration's runs
+are the same runs (ids and seeds) as in the whole design.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ from . import files
 from .config import SHARED_SECTIONS
 from .errors import ConfigError, read_toml
 from .runspec import RunSpec
-from .seeding import check_seed
+from .seeding import SAMPLE, check_seed, stream
 from .validation import is_integer
 
 #: The SPEC 6 factors: always part of a configuration's identity (defaults filled in), so a
@@ -54,7 +59,16 @@ CORE_FACTORS = (
 #: RunSpec fields that are not factors (``steps`` and ``record_every`` are top-level keys).
 _NOT_FACTORS = ("params", "steps", "record_every")
 
-TOP_KEYS = ("runs", "steps", "seed", "record_every", "description", "same_seeds", "factors")
+TOP_KEYS = (
+    "runs",
+    "steps",
+    "seed",
+    "record_every",
+    "description",
+    "same_seeds",
+    "sample",
+    "factors",
+)
 
 _HINTS = typing.get_type_hints(RunSpec)
 
@@ -223,6 +237,8 @@ class Design:
         description: free text.
         same_seeds: factors whose levels share seeds (sorted; empty: every configuration
             has its own seeds).
+        sample: run only this many configurations of the full factorial, drawn uniformly
+            (None: all of them).
     """
 
     factors: tuple[tuple[str, tuple[Any, ...]], ...]
@@ -232,6 +248,7 @@ class Design:
     record_every: int = RunSpec.record_every
     description: str = ""
     same_seeds: tuple[str, ...] = ()
+    sample: int | None = None
 
     @property
     def n_configurations(self) -> int:
@@ -239,6 +256,35 @@ class Design:
         return math.prod(len(v) for _, v in self.factors)
 
     def configurations(self) -> list[Configuration]:
+        """The configurations this design runs: all of :meth:`factorial`, or its sample.
+
+        The sample is drawn from the factorial without the ``same_seeds`` factors, so that
+        paired levels (the two backends of ``compare``) run with every sampled configuration:
+        the first ``sample`` positions of a permutation of that factorial, from the base
+        seed's SAMPLE stream. The result keeps the factorial's order.
+        """
+        full = self.factorial()
+        if self.sample is None:
+            return full
+        drawn = self.sampled_from()
+        order = stream(self.seed, SAMPLE).permutation(len(drawn))[: self.sample]
+        chosen = {drawn[i].values for i in order.tolist()}
+        return [c for c in full if without(c, self.same_seeds).values in chosen]
+
+    def sampled_from(self) -> list[Configuration]:
+        """The configurations a ``sample`` is drawn from.
+
+        The factorial without the paired (``same_seeds``) factors, each configuration
+        without them too.
+        """
+        paired = set(self.same_seeds)
+        unpaired = tuple(kv for kv in self.factors if kv[0] not in paired)
+        return [
+            without(c, self.same_seeds)
+            for c in dataclasses.replace(self, factors=unpaired).factorial()
+        ]
+
+    def factorial(self) -> list[Configuration]:
         """The cross product in deterministic order (the first factor varies slowest).
 
         A controller parameter applies only to its own algorithm: on the others it is dropped,
@@ -320,6 +366,8 @@ class Design:
         }
         if self.same_seeds:
             data["same_seeds"] = list(self.same_seeds)
+        if self.sample is not None:
+            data["sample"] = self.sample
         data["factors"] = {key: list(values) for key, values in self.factors}
         return files.toml_text(data)
 
@@ -377,7 +425,7 @@ def parse_design(data: dict[str, Any], where: str = "design", root: Path | None 
             raise ConfigError(field, values, "a list without repeated values")
         parsed.append((key, tuple(values)))
     parsed.sort(key=lambda kv: _order(kv[0]))
-    return Design(
+    design = Design(
         factors=tuple(parsed),
         runs=runs,
         steps=steps,
@@ -386,6 +434,15 @@ def parse_design(data: dict[str, Any], where: str = "design", root: Path | None 
         description=str(data.get("description", "")),
         same_seeds=_same_seeds(data.get("same_seeds", []), f"{where}: same_seeds"),
     )
+    if "sample" not in data:
+        return design
+    total = len(design.sampled_from())
+    sample = data["sample"]
+    if not is_integer(sample) or not 1 <= sample <= total:
+        raise ConfigError(
+            f"{where}: sample", sample, f"an integer in [1, {total}] (the design's configurations)"
+        )
+    return dataclasses.replace(design, sample=sample)
 
 
 def _same_seeds(value: Any, where: str) -> tuple[str, ...]:

@@ -16,6 +16,8 @@ SWARM = 1
 BACKEND = 2
 ROBOTS = 3
 FAULTS = 4
+#: A design's sample of its configurations (seeded by the design's base seed).
+SAMPLE = 5
 
 MAX_SEED = 2**63 - 1
 

@@ -168,3 +168,71 @@ def test_every_shipped_design_round_trips_through_its_canonical_toml(path):
     assert data["factors"] == {k: list(v) for k, v in d.factors}
     assert parse_design(data, root=path.parent) == d
     assert tomllib.loads(parse_design(data, root=path.parent).to_toml()) == data
+
+
+# ----------------------------------------------------------------------------- sample
+SAMPLED = {"size": [20, 30, 40], "tau": [0.1, 0.5, 0.9], "algorithm": ["naive", "honey_bee"]}
+
+
+def _values(d):
+    return [c.values for c in d.configurations()]
+
+
+def test_a_sample_is_reproducible_nested_and_in_the_factorial_order():
+    full = _values(design(SAMPLED, seed=3))
+    five = _values(design(SAMPLED, seed=3, sample=5))
+    assert len(five) == 5 and five == _values(design(SAMPLED, seed=3, sample=5))
+    assert five == [v for v in full if v in set(five)]  # the factorial's order
+    ten = _values(design(SAMPLED, seed=3, sample=10))
+    assert set(five) <= set(ten)  # a larger sample keeps the smaller one's
+    assert _values(design(SAMPLED, seed=3, sample=18)) == full  # all of them
+    assert five != _values(design(SAMPLED, seed=4, sample=5))
+
+
+def test_a_sample_is_uniform_over_the_configurations():
+    """Inclusion counts over 3,000 base seeds, 6 of 18: chi-square against 1/3 each."""
+    full = _values(design(SAMPLED))
+    counts = dict.fromkeys(full, 0)
+    for seed in range(3000):
+        for v in _values(design(SAMPLED, seed=seed, sample=6)):
+            counts[v] += 1
+    expected = 3000 * 6 / 18
+    chi2 = sum((c - expected) ** 2 / expected for c in counts.values())
+    assert chi2 < 40.8  # the 0.001 quantile of chi-square with 17 degrees of freedom
+
+
+def test_a_sampled_configuration_runs_the_runs_of_the_whole_design():
+    whole = {r.run_id: r.seed for r in design(SAMPLED, seed=3).runs_of()}
+    sampled = list(design(SAMPLED, seed=3, sample=4).runs_of())
+    assert len(sampled) == 8 and all(whole[r.run_id] == r.seed for r in sampled)
+
+
+def test_a_sample_keeps_paired_levels_together():
+    d = design({**SAMPLED, "backend": ["grid", "continuous"]}, same_seeds=["backend"], sample=4)
+    cfgs = [c.as_dict() for c in d.configurations()]
+    assert len(cfgs) == 8 and len(d.sampled_from()) == 18
+    pairs = {}
+    for c in cfgs:
+        pairs.setdefault((c["size"], c["tau"], c["algorithm"]), set()).add(c["backend"])
+    assert len(pairs) == 4 and all(b == {"grid", "continuous"} for b in pairs.values())
+
+
+@pytest.mark.parametrize("value", [0, -1, 19, True, 2.5, "3", [3]])
+def test_a_bad_sample_is_one_line_naming_the_bound(value):
+    with pytest.raises(ConfigError) as e:
+        design(SAMPLED, sample=value)
+    text = str(e.value)
+    assert "sample" in text and "an integer in [1, 18]" in text and "\n" not in text
+
+
+@pytest.mark.slow
+def test_a_sample_round_trips_and_the_report_names_it(tmp_path, capsys):
+    d = design({"size": [10, 12], "tau": [0.2, 0.8], "backend": ["grid"]}, seed=1, sample=2)
+    assert parse_design(tomllib.loads(d.to_toml())) == d
+    f = tmp_path / "sample.toml"
+    f.write_text(d.to_toml().replace("steps = 50", "steps = 5"))
+    out = tmp_path / "sweep"
+    assert main(["sweep", str(f), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert main(["report", str(out), "--out", str(tmp_path / "report")]) == 0
+    text = next((tmp_path / "report").glob("*.md")).read_text()
+    assert "A sample: 2 of the design's 4 configurations" in text

@@ -59,6 +59,12 @@ def cmd_report(args) -> int:
             f"{len(configs)} configurations × {design.runs} runs, {design.steps} "
             f"steps, base seed {design.seed}."
         )
+        if design.sample is not None:
+            header.append(
+                f"A sample: {design.sample} of the design's {len(design.sampled_from())} "
+                "configurations, drawn uniformly (the `sample` key); tables and tests cover "
+                "the sample only."
+            )
         rows, extra = design_rows(design, args.directory)
         errors, _ = design_rows(design, args.directory, kind="errors")
         if extra:
