@@ -68,11 +68,12 @@ def test_the_parser_and_every_help_import_no_heavy_library():
 
 
 @pytest.mark.slow
-def test_a_grid_run_imports_only_scipy(tmp_path):
-    # the recorder's accessible environment needs scipy.ndimage; nothing else is needed
-    # without --out (pandas), --frames (matplotlib) or the continuous backend (pymunk, numba)
+def test_a_grid_run_imports_only_scipy_and_numba(tmp_path):
+    # the recorder's accessible environment needs scipy.ndimage and the grid's sensing and
+    # moves are numba kernels; nothing else is needed without --out (pandas), --frames
+    # (matplotlib) or the continuous backend (pymunk)
     got = imported_by(["run", "--backend", "grid", "--steps", "3", "--size", "12", "--quiet"])
-    assert got == [{"code": 0, "imported": ["scipy"]}]
+    assert got == [{"code": 0, "imported": ["scipy", "numba"]}]
 
 
 @pytest.mark.slow
