@@ -8,6 +8,7 @@ skipped by each measure (the measure modules say how); they never stop the repor
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from .flexibility import flexibility
 from .frame import FACTORS, cell_keys, describe_levels, missing_cells, planned_cells, tidy
 from .robustness import FAULT_LEVELS, fault_factors, plot_robustness, robustness_table
 from .scalability import REFERENCE, choose_size, scalability
-from .wins import wins_losses
+from .wins import losses_by_factor, wins_losses
 
 #: Named cells of SPEC 8 drawn on their own when the results hold them.
 SCENARIOS = {
@@ -207,6 +208,20 @@ def _wins(w, df) -> None:
     if len(res.pairs):
         res.pairs.to_csv(w.out / "comparisons.csv", index=False)
         w.text("Every comparison: [comparisons.csv](comparisons.csv).")
+        varying = [k for k in cell_keys(df) if k in res.pairs and res.pairs[k].nunique() > 1]
+        by_factor = losses_by_factor(res.pairs, varying)
+        if len(by_factor) and by_factor["losses"].any():
+            by_factor.to_csv(w.out / "losses_by_factor.csv", index=False)
+            w.text(
+                "Where each algorithm loses, at every level of every factor that varies, and "
+                "to which rival: [losses_by_factor.csv](losses_by_factor.csv)."
+            )
+            for variant, sub in by_factor[by_factor["losses"] > 0].groupby("variant"):
+                w.table(
+                    sub.drop(columns="variant"),
+                    "losses_" + re.sub(r"[^A-Za-z0-9_]+", "_", str(variant)).strip("_"),
+                    f"{variant}: its losses by factor level (levels with a loss):",
+                )
     w.notes(res.notes)
 
 

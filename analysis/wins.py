@@ -117,3 +117,38 @@ def wins_losses(
             "the cell (missing cells)"
         )
     return WinsLosses(table=table, pairs=pd.DataFrame(records), notes=tuple(notes))
+
+
+def losses_by_factor(pairs: pd.DataFrame, factors: list[str]) -> pd.DataFrame:
+    """Where each variant loses: its comparisons and losses at every level of every factor.
+
+    Args:
+        pairs: :attr:`WinsLosses.pairs` (one row per cell and pair, ``outcome`` for A).
+        factors: the cell factors to break down by (those with more than one level).
+
+    Returns:
+        One row per (variant, factor, level): ``comparisons``, ``losses``, ``losses_pct``
+        and ``lost_to`` (each rival that beat it there, with the count, most first).
+    """
+    if pairs.empty:
+        return pd.DataFrame()
+    # each comparison from both sides: as A with its outcome, as B with the opposite one
+    a = pairs.assign(variant=pairs["A"], rival=pairs["B"], result=pairs["outcome"])
+    b = pairs.assign(variant=pairs["B"], rival=pairs["A"], result=-pairs["outcome"])
+    sides = pd.concat([a, b], ignore_index=True)
+    out = []
+    for factor in factors:
+        for (variant, level), sub in sides.groupby(["variant", factor], sort=True):
+            lost = sub[sub["result"] == -1]["rival"].value_counts()
+            out.append(
+                {
+                    "variant": variant,
+                    "factor": factor,
+                    "level": level,
+                    "comparisons": len(sub),
+                    "losses": int(len(sub[sub["result"] == -1])),
+                    "losses_pct": 100 * (sub["result"] == -1).mean(),
+                    "lost_to": ", ".join(f"{r} {n}" for r, n in lost.items()),
+                }
+            )
+    return pd.DataFrame(out)

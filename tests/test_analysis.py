@@ -12,7 +12,7 @@ from analysis.flexibility import flexibility, flexibility_from_matrix
 from analysis.frame import missing_cells, planned_cells, tidy
 from analysis.report import build_report
 from analysis.scalability import choose_size, scalability
-from analysis.wins import compare, wins_losses
+from analysis.wins import compare, losses_by_factor, wins_losses
 
 
 def rows(**cols):
@@ -78,6 +78,26 @@ def test_wins_losses_percentages_by_hand():
     assert res.pairs.loc[0, "A12"] == pytest.approx(
         sum((x > y) + 0.5 * (x == y) for x in lo for y in mid) / 25
     )
+
+
+def test_losses_by_factor_counts_each_side_and_names_the_rival():
+    lo, mid, hi = (
+        [0.1, 0.2, 0.3, 0.4, 0.5],
+        [0.3, 0.35, 0.4, 0.45, 0.5],
+        [0.9, 0.91, 0.92, 0.93, 0.94],
+    )
+    cell1 = rows(variant=["a"] * 5 + ["b"] * 5 + ["c"] * 5, E_P=lo + mid + hi, density=0.2)
+    cell2 = rows(variant=["a"] * 5 + ["b"] * 5 + ["c"] * 5, E_P=hi + lo + hi, density=0.5)
+    res = wins_losses(pd.concat([cell1, cell2], ignore_index=True))
+    t = losses_by_factor(res.pairs, ["density"]).set_index(["variant", "level"])
+    assert (t["comparisons"] == 2).all() and set(t["factor"]) == {"density"}
+    # b: lost to c at p = 0.2 (a vs b undecided there), to a and c at p = 0.5
+    assert t.loc[("b", 0.2), "losses"] == 1 and t.loc[("b", 0.2), "lost_to"] == "c 1"
+    assert t.loc[("b", 0.5), "losses"] == 2 and t.loc[("b", 0.5), "losses_pct"] == 100.0
+    assert set(t.loc[("b", 0.5), "lost_to"].split(", ")) == {"a 1", "c 1"}
+    assert t.loc[("a", 0.2), "lost_to"] == "c 1" and t.loc[("a", 0.5), "losses"] == 0
+    assert t.loc[("c", 0.2), "losses"] == 0 and t.loc[("c", 0.5), "lost_to"] == ""
+    assert t["losses"].sum() == res.table["losses"].sum()
 
 
 def test_wins_losses_skip_r0_and_missing_cells():
