@@ -58,16 +58,21 @@ def test_compare_ties_and_zero_efficiency_give_no_decision():
     assert compare([np.nan, np.nan], [0.1, 0.2]) == 0  # nothing finite on one side
 
 
+LO, MID, HI = [0.1, 0.2, 0.3, 0.4, 0.5], [0.3, 0.35, 0.4, 0.45, 0.5], [0.9, 0.91, 0.92, 0.93, 0.94]
+
+
+def two_cells() -> pd.DataFrame:
+    """Cell 1 (p = 0.2): c beats a and b; a vs b undecided. Cell 2 (p = 0.5): a and c beat b;
+    c ties with a."""
+    variants = ["a"] * 5 + ["b"] * 5 + ["c"] * 5
+    cell1 = rows(variant=variants, E_P=LO + MID + HI, density=0.2)
+    cell2 = rows(variant=variants, E_P=HI + LO + HI, density=0.5)
+    return pd.concat([cell1, cell2], ignore_index=True)
+
+
 def test_wins_losses_percentages_by_hand():
-    lo, mid, hi = (
-        [0.1, 0.2, 0.3, 0.4, 0.5],
-        [0.3, 0.35, 0.4, 0.45, 0.5],
-        [0.9, 0.91, 0.92, 0.93, 0.94],
-    )
-    # cell 1: c beats a and b; a vs b undecided.  cell 2: a and c beat b; c ties with a.
-    cell1 = rows(variant=["a"] * 5 + ["b"] * 5 + ["c"] * 5, E_P=lo + mid + hi, density=0.2)
-    cell2 = rows(variant=["a"] * 5 + ["b"] * 5 + ["c"] * 5, E_P=hi + lo + hi, density=0.5)
-    res = wins_losses(pd.concat([cell1, cell2], ignore_index=True))
+    lo, mid = LO, MID
+    res = wins_losses(two_cells())
     t = res.table.set_index("variant")
     assert (t["comparisons"] == 4).all()  # 2 cells x 2 rivals
     assert t.loc["a", "wins"] == 1 and t.loc["a", "losses"] == 1
@@ -81,14 +86,7 @@ def test_wins_losses_percentages_by_hand():
 
 
 def test_losses_by_factor_counts_each_side_and_names_the_rival():
-    lo, mid, hi = (
-        [0.1, 0.2, 0.3, 0.4, 0.5],
-        [0.3, 0.35, 0.4, 0.45, 0.5],
-        [0.9, 0.91, 0.92, 0.93, 0.94],
-    )
-    cell1 = rows(variant=["a"] * 5 + ["b"] * 5 + ["c"] * 5, E_P=lo + mid + hi, density=0.2)
-    cell2 = rows(variant=["a"] * 5 + ["b"] * 5 + ["c"] * 5, E_P=hi + lo + hi, density=0.5)
-    res = wins_losses(pd.concat([cell1, cell2], ignore_index=True))
+    res = wins_losses(two_cells())
     t = losses_by_factor(res.pairs, ["density"]).set_index(["variant", "level"])
     assert (t["comparisons"] == 2).all() and set(t["factor"]) == {"density"}
     # b: lost to c at p = 0.2 (a vs b undecided there), to a and c at p = 0.5
