@@ -209,10 +209,7 @@ class GridBackend:
     # ----------------------------------------------------------------- geometry helpers
     def cells(self) -> np.ndarray:
         """``(n, 2)`` int cell of every robot."""
-        t = self.tables
-        out = np.stack(np.divmod(self._loc, t.width), axis=1)
-        out -= t.pad
-        return out
+        return self.tables.cells(self._loc)
 
     def headings(self) -> np.ndarray:
         """``(n,)`` heading index (0..7, multiples of 45 degrees) of every robot."""
@@ -448,11 +445,8 @@ class GridBackend:
 
     def poses(self) -> np.ndarray:
         """``(n, 3)``: cell centres (x + 0.5, y + 0.5) and heading (rad)."""
-        t = self.tables
-        x, y = np.divmod(self._loc, t.width)
         out = np.empty((self._loc.size, 3))
-        out[:, 0] = x - t.pad
-        out[:, 1] = y - t.pad
+        out[:, :2] = self.cells()
         out[:, :2] += 0.5
         out[:, 2] = _HEADING_ANGLES[self._h]
         return out

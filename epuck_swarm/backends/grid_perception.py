@@ -155,7 +155,7 @@ class PerceptionBuilder:
         bounds = np.concatenate([[0], np.cumsum(counts)]).tolist()
         camera = list(map(tuple, map(dets.__getitem__, map(slice, bounds[:-1], bounds[1:]))))
         # beacons and path integration
-        cells = np.stack([loc // t.width - t.pad, loc % t.width - t.pad], axis=1)
+        cells = t.cells(loc)
         sink_p, sink_np = self._beacons(loc * N_DIR + h)
         pos = (cells - b._start[ch]).astype(float)
         robots = ch.tolist()

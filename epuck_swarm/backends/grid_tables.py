@@ -135,6 +135,12 @@ class GridTables:
     proximity_reading: np.ndarray
     clarity_reading: np.ndarray
 
+    def cells(self, loc: np.ndarray) -> np.ndarray:
+        """``(n, 2)`` arena cells (x, y) of flat padded-grid indices ``loc``."""
+        out = np.stack(np.divmod(loc, self.width), axis=1)
+        out -= self.pad
+        return out
+
     @classmethod
     def build(cls, size: int, sensors: Sensors, depth: float) -> GridTables:
         """Tables for a ``size`` arena with these sensors and avoidance depth."""
