@@ -11,7 +11,6 @@ import math
 
 from epuck_swarm.angles import wrap
 from epuck_swarm.contract import (
-    PROXIMITY_BEARINGS,
     STOP,
     Action,
     Kind,
@@ -77,7 +76,7 @@ def make_way(p: Perception, touch: float) -> Action:
         if beacon.at_sink:
             return steer(wrap(beacon.bearing + math.pi))
     push_x = push_y = 0.0
-    for bearing, k, kind in zip(PROXIMITY_BEARINGS, p.proximity, p.proximity_kinds, strict=True):
+    for bearing, k, kind in zip(p.proximity_bearings, p.proximity, p.proximity_kinds, strict=True):
         if kind == _ROBOT and k >= touch:
             push_x -= k * math.cos(bearing)
             push_y -= k * math.sin(bearing)
@@ -102,7 +101,7 @@ def site_quality(
         return sum(seen) / len(p.proximity)
     half = fov / 2.0 + 1e-9
     n = hits = 0
-    for bearing, k, what in zip(PROXIMITY_BEARINGS, p.proximity, p.proximity_kinds, strict=True):
+    for bearing, k, what in zip(p.proximity_bearings, p.proximity, p.proximity_kinds, strict=True):
         if abs(wrap(bearing)) <= half:
             n += 1
             hits += what == kind and k >= reading

@@ -14,6 +14,7 @@ CONTROLLERS: dict[str, str] = {
     "naive": "controllers.naive",
     "desert_ant": "controllers.desert_ant",
     "honey_bee": "controllers.honey_bee",
+    "braitenberg": "controllers.braitenberg",
 }
 
 #: Item distribution name -> module that registers its generator (``@worlds.register(name)``).

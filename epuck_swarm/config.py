@@ -12,8 +12,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Annotated, Any
 
+from .contract import PROXIMITY_BEARINGS
 from .errors import ConfigError
 from .validation import above, at_least, between, check, field_kind, one_of
+from .world import DEFAULT_CELL_SIZE
 
 #: A field of view (rad): (0, 2 pi], a value a rounding error above 2 pi counting as 2 pi.
 _TURN = above(0, high=2 * math.pi, unit="radians", slack=1e-9)
@@ -41,11 +43,68 @@ class Body:
         check(self, "body")
 
 
+#: The source's distance-sensor ring: 8 sensors every 45 degrees from straight ahead
+#: (``contract.PROXIMITY_BEARINGS``, SPEC 2).
+REGULAR_RING = PROXIMITY_BEARINGS
+#: The real e-puck's 8 infrared sensors (rad from the heading, counter-clockwise): ARGoS's
+#: e-puck model lists 17, 50, 90, 150, 210, 270, 310 and 343 degrees; Webots' and Enki's
+#: agree within a few degrees (facts/epuck.md).
+EPUCK_RING = tuple(math.radians(d) for d in (17.0, 50.0, 90.0, 150.0, 210.0, 270.0, 310.0, 343.0))
+#: The e-puck's infrared response, Webots' ``E-puckDistanceSensor.proto`` lookup table: rows
+#: of (distance from the sensor in m, reading in the 12-bit ADC's counts 0-4095, relative
+#: standard deviation of its Gaussian noise). Linear between rows; beyond the last row the
+#: reading is the last row's (the ambient level a sensor reads with nothing in front).
+EPUCK_IR_TABLE = (
+    (0.0, 4095.0, 0.002),
+    (0.005, 2133.33, 0.003),
+    (0.01, 1465.73, 0.007),
+    (0.015, 601.46, 0.0406),
+    (0.02, 383.84, 0.01472),
+    (0.03, 234.93, 0.0241),
+    (0.04, 158.03, 0.0287),
+    (0.05, 120.0, 0.04225),
+    (0.06, 104.09, 0.03065),
+    (0.07, 67.19, 0.04897),
+)
+#: The e-puck camera's horizontal field of view (rad) and width (pixels): Webots' PROTO.
+EPUCK_CAMERA_FOV = 0.84
+EPUCK_CAMERA_PIXELS = 52
+#: The fewest pixels an item's image must span to be told apart as a coloured blob. Ours,
+#: not a measured figure: one pixel is noise and two are an edge, so three.
+EPUCK_BLOB_PIXELS = 3
+#: The range-and-bearing board's range (m): ARGoS's e-puck model's default.
+EPUCK_RAB_RANGE = 0.8
+
+
+def epuck_camera_range(item_size: float = 0.5) -> float:
+    """How far (cells) an item of ``item_size`` cells still spans EPUCK_BLOB_PIXELS pixels.
+
+    An item of side s at distance d spans s / d rad, and a pixel is fov / width rad, so
+    d = s / (blob_pixels x fov / width): 10.3 cells (0.72 m) for half-cell items.
+    """
+    return item_size / (EPUCK_BLOB_PIXELS * EPUCK_CAMERA_FOV / EPUCK_CAMERA_PIXELS)
+
+
 @dataclass(frozen=True)
 class Sensors:
     """Sensor ranges, in cells (robot diameters), following the source (SPEC 2).
 
+    Two presets (:meth:`preset`): ``source``, the source's idealised robot (the defaults
+    below, so results compare with the thesis), and ``epuck``, the real robot's senses
+    (facts/epuck.md). ``--param sensors.model=epuck`` starts every sensor field from the
+    ``epuck`` preset, and any other ``sensors.*`` given with it overrides the preset's
+    value, so one sense at a time can be swapped back.
+
     Attributes:
+        model: the preset the other fields started from (``source`` or ``epuck``); stated
+            in ``run --json``. The grid backend runs only ``source`` sensors.
+        ring: the distance sensors' bearings: ``regular`` (every 45 degrees, the source's and
+            the grid's neighbour directions) or ``epuck`` (:data:`EPUCK_RING`).
+        response: how a distance sensor's reading follows the gap g to what it sees:
+            ``linear`` (the source's k = 1 - g / range, noiseless unless
+            ``proximity_noise``) or ``ir`` (the e-puck's infrared curve with its noise,
+            :data:`EPUCK_IR_TABLE`, in ADC counts; k is then the gap the controller's
+            calibration reads back from the noisy count, so k carries the sensor's noise).
         proximity_range: distance-sensor range measured from the body surface (cells); the
             source's 5 robot sizes.
         camera_range: camera range, centre to centre (cells); the source's 5 robot sizes.
@@ -65,6 +124,9 @@ class Sensors:
             timed out (scenario B, 3,000 steps: E_P 0.011 with 0.5, 0.136 with 1).
     """
 
+    model: Annotated[str, one_of("source", "epuck")] = "source"
+    ring: Annotated[str, one_of("regular", "epuck")] = "regular"
+    response: Annotated[str, one_of("linear", "ir")] = "linear"
     proximity_range: Annotated[float, above(0)] = 5.0
     camera_range: Annotated[float, above(0)] = 5.0
     camera_fov: Annotated[float, _TURN] = 2 * math.pi
@@ -75,6 +137,47 @@ class Sensors:
 
     def __post_init__(self):
         check(self, "sensors")
+        if self.response == "ir" and abs(self.proximity_range * DEFAULT_CELL_SIZE - _IR_END) > 1e-9:
+            raise ConfigError(
+                "sensors.proximity_range",
+                self.proximity_range,
+                f"{_IR_END / DEFAULT_CELL_SIZE:g} with sensors.response = ir (the infrared "
+                f"table ends at {_IR_END} m)",
+            )
+
+    @property
+    def bearings(self) -> tuple[float, ...]:
+        """The distance sensors' bearings (rad from the heading), by ``ring``."""
+        return EPUCK_RING if self.ring == "epuck" else REGULAR_RING
+
+    @staticmethod
+    def preset(model: str) -> Sensors:
+        """The sensors of ``model``: ``source`` (the defaults) or ``epuck``.
+
+        The ``epuck`` preset, in cells of one e-puck diameter (0.07 m): the real ring
+        (:data:`EPUCK_RING`); the infrared response to its table's end, 0.07 m = 1 cell
+        (:data:`EPUCK_IR_TABLE`); a forward camera of :data:`EPUCK_CAMERA_FOV` rad, one ray
+        per pixel column, seeing an item while it spans :data:`EPUCK_BLOB_PIXELS` pixels
+        (:func:`epuck_camera_range`); range-and-bearing messages within
+        :data:`EPUCK_RAB_RANGE` = 11.4 cells.
+        """
+        if model == "source":
+            return Sensors()
+        if model != "epuck":
+            raise ConfigError("sensors.model", model, "source, epuck")
+        return Sensors(
+            model="epuck",
+            ring="epuck",
+            response="ir",
+            proximity_range=_IR_END / DEFAULT_CELL_SIZE,
+            camera_range=epuck_camera_range(),
+            camera_fov=EPUCK_CAMERA_FOV,
+            camera_rays=EPUCK_CAMERA_PIXELS,
+            comm_radius=EPUCK_RAB_RANGE / DEFAULT_CELL_SIZE,
+        )
+
+
+_IR_END = EPUCK_IR_TABLE[-1][0]
 
 
 @dataclass(frozen=True)
@@ -308,6 +411,15 @@ class Engine:
     physics: Physics = field(default_factory=Physics)
     grid: GridOptions = field(default_factory=GridOptions)
 
+    @property
+    def avoid_depth(self) -> float:
+        """How far the flocking attractors' clarity looks (cells).
+
+        ``navigation.depth``, but no farther than the distance sensors reach: they are what
+        the attractors read.
+        """
+        return min(self.navigation.depth, self.sensors.proximity_range)
+
     def step_seconds(self, cell_size: float) -> float:
         """The time mapping: seconds of continuous time per source step."""
         return self.physics.step_cells * cell_size / self.physics.cruise_speed
@@ -352,5 +464,9 @@ def engine_with(params: dict[str, dict[str, Any]], engine: Engine | None = None)
     changes = {}
     for section in ENGINE_SECTIONS:
         if section in params:
-            changes[section] = replace_fields(getattr(engine, section), section, params[section])
+            values = params[section]
+            base = getattr(engine, section)
+            if section == "sensors" and "model" in values:  # a preset, then the overrides
+                base = Sensors.preset(values["model"])
+            changes[section] = replace_fields(base, section, values)
     return dataclasses.replace(engine, **changes)

@@ -36,11 +36,11 @@ _P = Kind.P
 
 ITEM_KINDS = (Kind.P, Kind.NP)
 
-#: Bearings of the 8 proximity sensors (radians from the heading): equally spaced, every 45
-#: degrees from straight ahead, as the source's robot model has them (SPEC 2). The real
-#: e-puck's ring is not regular (ARGoS lists 17, 50, 90, 150, 210, 270, 310 and 343 degrees,
-#: facts/epuck.md), but the source's site quality mu averages over sensors equally spaced
-#: around the body, and on the grid they are exactly the 8 neighbour directions.
+#: Bearings of the 8 proximity sensors of the source's robot (radians from the heading):
+#: equally spaced, every 45 degrees from straight ahead (SPEC 2); on the grid they are
+#: exactly the 8 neighbour directions. A Perception carries its body's own bearings
+#: (``Perception.proximity_bearings``): the real e-puck's ring is not regular
+#: (``sensors.ring``, ``config.EPUCK_RING``).
 PROXIMITY_BEARINGS = tuple(j * math.pi / 4.0 for j in range(8))
 
 
@@ -141,6 +141,14 @@ class Perception(NamedTuple):
         heading: the path-integration estimate of the heading in the same frame (rad); exact
             on the grid, from odometry in the continuous world.
         messages: broadcasts heard this step.
+        proximity_raw: the 8 distance sensors' readings in their own units, in the order
+            of ``proximity_bearings``: k itself with the source's linear response, the
+            infrared ADC's counts (0-4095, higher is nearer, about 67 with nothing in
+            range) with the e-puck's (``sensors.response``). For controllers written as
+            e-puck programmers write them; the grid gives k.
+        proximity_bearings: the distance sensors' bearings (rad from the heading), the
+            order of ``proximity``: :data:`PROXIMITY_BEARINGS`, or the real e-puck's ring
+            (``sensors.ring``).
     """
 
     proximity: tuple[float, ...]
@@ -153,6 +161,8 @@ class Perception(NamedTuple):
     position: tuple[float, float]
     heading: float
     messages: tuple[Message, ...] = ()
+    proximity_raw: tuple[float, ...] = ()
+    proximity_bearings: tuple[float, ...] = PROXIMITY_BEARINGS
 
     def beacon(self, kind: Kind) -> Beacon:
         """The beacon of the sink for items of ``kind``."""
@@ -195,6 +205,13 @@ class Action(NamedTuple):
             object: its camera sees through gaps between items that its body cannot pass.
             On the grid a seen object has a free line of sight, so the approach is straight
             and this is ignored.
+        wheels: the left and right wheel speeds (rad/s), or None. Set (:func:`wheels`),
+            they drive the body directly for this step, clipped at the wheels' limit
+            (``body.max_wheel_speed`` / ``body.wheel_radius``, 6.29 rad/s), and
+            ``heading``, ``speed``, ``avoid`` and ``target`` are ignored: no heading
+            controller, no brake, no flocking attractors, only the physics' contacts.
+            Continuous backend only: a controller that uses them declares
+            ``ControllerSpec.backends = ("continuous",)``.
     """
 
     heading: float | None
@@ -204,6 +221,7 @@ class Action(NamedTuple):
     release: bool = False
     broadcast: Any = None
     target: float | None = None
+    wheels: tuple[float, float] | None = None
 
 
 STOP = Action(heading=None)
@@ -218,7 +236,7 @@ def steer(bearing: float) -> Action:
     Nearly every robot asks for this every step, so it is built straight from its fields
     (0.35 us here) rather than through the NamedTuple's constructor with keywords (0.85 us).
     """
-    return _new_tuple(Action, (bearing, 1.0, True, _NO_GRIP, False, None, None))
+    return _new_tuple(Action, (bearing, 1.0, True, _NO_GRIP, False, None, None, None))
 
 
 def drive_at(bearing: float, distance: float | None = None) -> Action:
@@ -227,7 +245,12 @@ def drive_at(bearing: float, distance: float | None = None) -> Action:
     ``distance`` is how far the object is (cells), when the robot knows it (see
     :attr:`Action.target`). Built like :func:`steer`.
     """
-    return _new_tuple(Action, (bearing, 1.0, False, _NO_GRIP, False, None, distance))
+    return _new_tuple(Action, (bearing, 1.0, False, _NO_GRIP, False, None, distance, None))
+
+
+def wheels(left: float, right: float, broadcast: Any = None) -> Action:
+    """Drive the wheels at ``left`` and ``right`` rad/s this step (:attr:`Action.wheels`)."""
+    return Action(heading=None, broadcast=broadcast, wheels=(float(left), float(right)))
 
 
 @runtime_checkable
@@ -270,6 +293,8 @@ def new_perception(
     position,
     heading,
     messages=(),
+    proximity_raw=(),
+    proximity_bearings=PROXIMITY_BEARINGS,
 ) -> Perception:
     """A Perception from its fields in order, for backends' hot loops (no keyword handling)."""
     return _new_tuple(
@@ -285,5 +310,7 @@ def new_perception(
             position,
             heading,
             messages,
+            proximity_raw,
+            proximity_bearings,
         ),
     )

@@ -3,10 +3,11 @@
 The measures need nothing but what every backend shows observers (true poses, carried items)
 and the actions the controllers asked for, so they mean the same on both backends:
 
-- a robot-step is **stuck** when the robot asked to move (a heading and a speed > 0) and its
-  centre moved less than :data:`STUCK_DISTANCE` over the step. On the grid that is exactly a
-  refused move (a move is a whole cell or nothing); in continuous space it is a robot pushing
-  against something, turning on the spot for a whole step, or wedged;
+- a robot-step is **stuck** when the robot asked to move (a heading and a speed > 0, or a
+  wheel speed that is not 0) and its centre moved less than :data:`STUCK_DISTANCE` over the
+  step. On the grid that is exactly a refused move (a move is a whole cell or nothing); in
+  continuous space it is a robot pushing against something, turning on the spot for a whole
+  step, or wedged;
 - a **failed grip** is a grip request that took nothing (the item was out of reach or another
   robot took it first);
 - a **round trip** is the time from a robot's delivery (or the start) to its next delivery,
@@ -91,7 +92,9 @@ class MotionMeter:
         self.robot_steps += n
         actions = getattr(trial, "actions", ())
         if len(actions) == n:
-            asked_l = [a[0] is not None and a[1] > 0 for a in actions]  # heading, speed
+            asked_l = [  # a heading and a speed, or wheel speeds
+                a[0] is not None and a[1] > 0 or a[7] is not None and any(a[7]) for a in actions
+            ]
             asked = np.array(asked_l, dtype=bool)
             d = xy - self._xy
             stuck = asked & (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < STUCK_DISTANCE**2)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .angles import TAU, wrap
-from .contract import PROXIMITY_BEARINGS, Kind, Perception
+from .contract import Kind, Perception
 from .seeding import UniformDraws
 
 # Enum members as module constants: ``Kind.X`` is a slow class-attribute lookup in the
@@ -108,7 +108,10 @@ class RandomWalk:
             return False
         ahead = wrap(self.direction - perception.heading)
         for b, k, kind in zip(
-            PROXIMITY_BEARINGS, perception.proximity, perception.proximity_kinds, strict=True
+            perception.proximity_bearings,
+            perception.proximity,
+            perception.proximity_kinds,
+            strict=True,
         ):
             if kind == _WALL and k >= self.wall_clarity and abs(wrap(b - ahead)) < self.wall_window:
                 return True

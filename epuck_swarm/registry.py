@@ -92,6 +92,9 @@ class ControllerSpec:
             body may need another value (the dataclass's docstring gives each one's
             evidence). A run's own parameters override them; ``run --json`` states them in
             its ``config`` as ``backend_defaults``.
+        backends: the backends it runs on, or None for every one. A controller that drives
+            its wheels itself (``Action.wheels``) runs on ``("continuous",)`` only: the grid
+            moves robots by cells.
     """
 
     name: str
@@ -105,10 +108,16 @@ class ControllerSpec:
     faults: FaultHooks = field(default_factory=FaultHooks)
     message_type: type | None = None
     backend_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    backends: tuple[str, ...] | None = None
 
     def __post_init__(self):
         from .backends import BACKENDS
 
+        for backend in self.backends or ():
+            if backend not in BACKENDS:
+                raise TypeError(
+                    f"{self.name}: backends names {backend!r}, not one of {', '.join(BACKENDS)}"
+                )
         names = {f.name for f in dataclasses.fields(self.params_type)}
         for backend, values in self.backend_defaults.items():
             if backend not in BACKENDS:
@@ -123,6 +132,10 @@ class ControllerSpec:
                     f"{', '.join(unknown)}, not fields of "
                     f"{self.params_type.__name__}"
                 )
+
+    def runs_on(self, backend: str) -> bool:
+        """Whether this controller runs on ``backend``."""
+        return self.backends is None or backend in self.backends
 
 
 _REGISTRY: dict[str, ControllerSpec] = {}

@@ -22,6 +22,9 @@ from .faults import Faults
 from .validation import above, as_flag, at_least, between, check, one_of, parse_field
 from .world import World, load_world
 
+#: The sensor choices the grid can model: the source's idealised senses.
+GRID_SENSORS = {"model": "source", "ring": "regular", "response": "linear"}
+
 
 def known_sections() -> list[str]:
     """Every ``params`` section: the shared ones and each controller's, sorted."""
@@ -96,12 +99,27 @@ class RunSpec:
 
     def __post_init__(self):
         check(self, "run", label=as_flag)
-        registry.get(self.algorithm)
+        spec = registry.get(self.algorithm)
+        if not spec.runs_on(self.backend):
+            raise ConfigError(
+                "--backend",
+                self.backend,
+                f"{', '.join(spec.backends or ())} ({self.algorithm} runs there only)",
+            )
         known = known_sections()
         for section in self.params:
             if section not in known:
                 raise ConfigError("--param", section, "a section among " + ", ".join(known))
-        self.engine()
+        sensors = self.engine().sensors
+        if self.backend == "grid":
+            for name, idealised in GRID_SENSORS.items():
+                if getattr(sensors, name) != idealised:
+                    raise ConfigError(
+                        f"sensors.{name}",
+                        getattr(sensors, name),
+                        f"{idealised} on the grid backend (its sensors are lattice "
+                        "directions); use --backend continuous",
+                    )
         self.controller_params()
         for section, values in self.params.items():  # another algorithm's: checked, unused
             if section not in SHARED_SECTIONS and section != self.algorithm:

@@ -87,10 +87,21 @@ def _toml(v: object) -> str:
     return repr(v)
 
 
+def _backend(section: str) -> str:
+    """The grid (fast), unless the section's controller runs on the continuous body only."""
+    algorithm = section if section in registry.names() else "naive"
+    return "grid" if registry.get(algorithm).runs_on("grid") else "continuous"
+
+
+def _short(section: str) -> list[str]:
+    return [*SHORT[:-1], _backend(section)]
+
+
 def _scenario(section: str, name: str, value: object) -> str:
     algorithm = section if section in registry.names() else "naive"
+    backend = _backend(section)
     return (
-        f'algorithm = "{algorithm}"\nbackend = "grid"\nsize = 10\nsteps = 5\n\n'
+        f'algorithm = "{algorithm}"\nbackend = "{backend}"\nsize = 10\nsteps = 5\n\n'
         f"[params.{section}]\n{name} = {_toml(value)}\n"
     )
 
@@ -142,7 +153,7 @@ def test_a_wrong_type_in_a_scenario_file_is_one_line_and_exit_2(
         if kind is str and what == "str":
             value = f"no such {value}"  # a string, but no choice (none has a space)
         scenario_path.write_text(_scenario(section, name, value))
-        line = cli_error(["run", str(scenario_path), *SHORT], capsys)
+        line = cli_error(["run", str(scenario_path), *_short(section)], capsys)
         assert f"{section}.{name}:" in line and "allowed" in line, (value, line)
 
 
@@ -235,7 +246,7 @@ def test_messages_keep_the_wording_tests_and_users_know():
     with pytest.raises(ConfigError, match="navigation.candidates: 4 .*an odd integer >= 1"):
         RunSpec(params={"navigation": {"candidates": 4}})
     with pytest.raises(
-        ConfigError, match="--algorithm: 'x' .*allowed: desert_ant, honey_bee, naive"
+        ConfigError, match="--algorithm: 'x' .*allowed: braitenberg, desert_ant, honey_bee, naive"
     ):
         RunSpec(algorithm="x")
 

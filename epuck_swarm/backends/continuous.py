@@ -15,6 +15,7 @@ Perception is built for a controller.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections import defaultdict
@@ -25,7 +26,6 @@ import numpy as np
 from ..config import Engine
 from ..contract import (
     ITEM_KINDS,
-    PROXIMITY_BEARINGS,
     STOP,
     Action,
     Kind,
@@ -37,6 +37,7 @@ from ..seeding import BACKEND, stream
 from ..world import World
 from . import drive, mechanics, sensing
 from .bodies import Bodies
+from .infrared import InfraredResponse
 from .perceptions import PerceptionBuilder
 from .rays import grip_cell
 from .steering import Body as SteeringBody
@@ -85,7 +86,7 @@ class ContinuousBackend:
         self._carry_centre = phys.carry_offset
         front = self._carry_centre + self.half
         self._steering = Steering(
-            engine.navigation,
+            dataclasses.replace(engine.navigation, depth=engine.avoid_depth),
             phys,
             SteeringBody(
                 self.radius,
@@ -98,14 +99,16 @@ class ContinuousBackend:
             sensing.index_reach(
                 sens.proximity_range,
                 sens.camera_range,
-                engine.navigation.depth,
+                engine.avoid_depth,
                 self.radius,
                 self.half,
                 front,
             ),
             self._steering.reach(),
         )
-        self._proximity = sensing.Rays.at(np.asarray(PROXIMITY_BEARINGS))
+        self._bearings = sens.bearings
+        self._proximity = sensing.Rays.at(np.asarray(self._bearings))
+        self._infrared = InfraredResponse(self.cell) if sens.response == "ir" else None
         self._camera = sensing.Rays.at(sensing.camera_bearings(sens.camera_rays, sens.camera_fov))
         self._sinks = [world.sink(k) for k in ITEM_KINDS]
         self._sink_rects = np.array([(s.x0, s.y0, s.x1, s.y1) for s in self._sinks], dtype=float)
@@ -119,6 +122,8 @@ class ContinuousBackend:
         self._free = np.zeros(n)
         self._reverse = np.zeros(n, dtype=np.bool_)
         self._carried = np.zeros(n, dtype=np.int64)
+        self._wheeled = np.zeros(n, dtype=np.bool_)  # driven by Action.wheels this step
+        self._wheel = np.zeros((n, 2))  # their forward speed (m/s) and turn rate (rad/s)
         self._pending = mechanics.NO_BROADCASTS
         # The PI frame: origin at the start position, oriented by the compass.
         self._pose = np.zeros((n, 3))
@@ -239,18 +244,27 @@ class ContinuousBackend:
             self._sink_rects,
             phys.sink_reach,
         )
-        k = r.proximity
+        k = raw = r.proximity
+        if self._infrared is not None:
+            raw, k = self._infrared.read(k, sens.proximity_range, self.rng)
         if sens.proximity_noise > 0:
             k = np.clip(k + self.rng.normal(0.0, sens.proximity_noise, size=k.shape), 0.0, 1.0)
-        out = self._perceptions(r, k, self._deliver())
+            raw = raw if self._infrared is not None else k
+        out = self._perceptions(r, k, raw, self._deliver())
         self.timing["sensing"] += time.perf_counter() - t0
         return out
 
     def _perceptions(
-        self, r: sensing.Readings, k: np.ndarray, messages: list[tuple[Message, ...]]
+        self,
+        r: sensing.Readings,
+        k: np.ndarray,
+        raw: np.ndarray,
+        messages: list[tuple[Message, ...]],
     ) -> list[Perception | None]:
         """The readings as one Perception per robot (the only per-robot Python of a step)."""
-        out = self._build.perceptions(r, k, messages, self._carried, self.pi)
+        out = self._build.perceptions(
+            r, k, None if raw is k else raw, self._bearings, messages, self._carried, self.pi
+        )
         return mechanics.mask_perceptions(out, self.disabled)
 
     def step(self, actions: Sequence[Action]) -> None:
@@ -260,10 +274,11 @@ class ContinuousBackend:
         self._count_still(pose)
         if not actions:  # an empty swarm still lets time pass
             actions = [STOP] * self.n_robots
-        heading, speed, avoid, grip, release, broadcast, target = zip(*actions, strict=True)
+        heading, speed, avoid, grip, release, broadcast, target, wheels = zip(*actions, strict=True)
         self._grip_and_release(grip, release, pose)
         self._pending = mechanics.collect_broadcasts(actions, pose[:, 0], pose[:, 1])
         moving = np.fromiter((h is not None for h in heading), dtype=np.bool_, count=len(heading))
+        self._set_wheels(wheels, moving)
         self._moving = moving
         if moving.any():
             rows = np.flatnonzero(moving)
@@ -278,6 +293,20 @@ class ContinuousBackend:
         every = self.engine.physics.replan_every
         for k in range(self.engine.physics.ticks_per_step):
             self._tick(replan=k % every == 0)
+
+    def _set_wheels(self, wheels: tuple, moving: np.ndarray) -> None:
+        """The robots whose controllers set their wheel speeds; they plan no heading."""
+        self._wheeled[:] = False
+        if wheels.count(None) == len(wheels):
+            return
+        rows = [i for i, w in enumerate(wheels) if w is not None]
+        lr = np.array([wheels[i] for i in rows], dtype=np.float64).reshape(-1, 2)
+        body = self.engine.body
+        self._wheel[rows] = drive.wheel_motion(
+            lr[:, 0], lr[:, 1], body.wheel_radius, body.axle / 2.0, body.max_wheel_speed
+        )
+        self._wheeled[rows] = True
+        moving[rows] = False
 
     def _count_still(self, pose: np.ndarray) -> None:
         """Count, per robot, the steps in a row it drove (avoiding) but stayed put."""
@@ -389,6 +418,8 @@ class ContinuousBackend:
             self._reverse,
             self._moving,
             self._speed,
+            self._wheeled,
+            self._wheel,
             bodies.geared,
             bodies.robot_rows,
             bodies.control_rows,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .rays import wrap
@@ -48,6 +49,20 @@ def wheel_command(err, speed, reverse, half_axle, max_wheel_speed, turn_gain):  
     return v, w
 
 
+def wheel_motion(
+    left: np.ndarray, right: np.ndarray, wheel_radius: float, half_axle: float, max_rim: float
+) -> np.ndarray:
+    """``(n, 2)`` forward speed (m/s) and turn rate (rad/s) for wheel speeds in rad/s.
+
+    Each wheel is clipped at the rim speed ``max_rim`` (m/s), the e-puck's motor limit;
+    then v = (v_l + v_r) / 2 and w = (v_r - v_l) / axle, the differential drive.
+    """
+    limit = max_rim / wheel_radius
+    v_l = np.clip(left, -limit, limit) * wheel_radius
+    v_r = np.clip(right, -limit, limit) * wheel_radius
+    return np.column_stack([(v_l + v_r) / 2.0, (v_r - v_l) / (2.0 * half_axle)])
+
+
 @njit(cache=True, nogil=True)
 def command(
     pose,
@@ -56,6 +71,8 @@ def command(
     reverse,
     moving,
     speed,
+    wheeled,
+    wheel,
     geared,
     robot_rows,
     control_rows,
@@ -79,6 +96,10 @@ def command(
         reverse: ``(n,)`` which robots back along ``direction``.
         moving: ``(n,)`` which robots drive at all.
         speed: ``(n,)`` the wanted fraction of cruise speed.
+        wheeled: ``(n,)`` which robots' controllers set their wheel speeds themselves
+            (``Action.wheels``): they drive at ``wheel``, with no heading controller and
+            no brake.
+        wheel: ``(n, 2)`` those robots' forward speed v (m/s) and turn rate w (rad/s).
         geared: ``(n,)`` which robots turn through a gear joint (the loaded ones, whose item
             feels torques from its contacts); the others' discs are turned directly.
         robot_rows: ``(n,)`` the robots' rows in ``vel``,
@@ -99,7 +120,10 @@ def command(
         th = pose[i, 2]
         v = 0.0
         w = 0.0
-        if moving[i]:
+        if wheeled[i]:
+            v = wheel[i, 0]
+            w = wheel[i, 1]
+        elif moving[i]:
             s = min(cruise_speed * speed[i], free[i] * cell / brake_horizon)
             err = wrap(direction[i] - th - (math.pi if reverse[i] else 0.0))
             v, w = wheel_command(err, s, reverse[i], half_axle, max_wheel_speed, turn_gain)

@@ -142,7 +142,7 @@ class GridBackend:
         self.step_seconds = 1.0
         self._rng = stream(seed, BACKEND)
         size = world.size
-        t = self.tables = GridTables.build(size, engine.sensors, engine.navigation.depth)
+        t = self.tables = GridTables.build(size, engine.sensors, engine.avoid_depth)
         self._items = np.array(world.items, dtype=np.int8)
         occ = np.full((t.width, t.width), Kind.WALL, dtype=np.int8)
         occ[t.pad : t.pad + size, t.pad : t.pad + size] = self._items
@@ -274,6 +274,9 @@ class GridBackend:
         actions = mechanics.mask_actions(actions, self.disabled)
         columns = list(zip(*actions, strict=True))  # one tuple per Action field, at C speed
         headings, speeds, avoids, grips, releases, broadcasts = columns[:6]
+        wheeled = columns[7]
+        if wheeled.count(None) != len(wheeled):
+            raise ValueError("Action.wheels needs the continuous backend")
         # NOTHING and False are falsy; counting NOTHING skips Enum truthiness (slow). A
         # broadcast is anything but None, a falsy payload (0, "") included.
         silent = broadcasts.count(None) == len(broadcasts)

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from ..angles import wrap, wrap_array
-from ..contract import Beacon, Kind, Message, Perception
+from ..contract import PROXIMITY_BEARINGS, Beacon, Kind, Message, Perception
 from . import grid_kernels
 from .grid_tables import CAMERA_KINDS, N_DIR, SENSOR_DIRECTIONS
 from .mechanics import deliver
@@ -173,6 +173,8 @@ class PerceptionBuilder:
             zip(pos[:, 0].tolist(), pos[:, 1].tolist(), strict=True),
             map(_HEADING.__getitem__, h.tolist()),
             heard,
+            proximity,  # the raw readings: k itself, the grid's sensors being linear
+            repeat(PROXIMITY_BEARINGS, len(robots)),
             strict=True,
         )
         deque(

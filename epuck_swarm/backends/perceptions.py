@@ -38,6 +38,8 @@ class PerceptionBuilder:
         self,
         r: Readings,
         proximity: np.ndarray,
+        raw: np.ndarray | None,
+        bearings: tuple[float, ...],
         messages: list[tuple[Message, ...]],
         carried: np.ndarray,
         pi: np.ndarray,
@@ -46,7 +48,10 @@ class PerceptionBuilder:
 
         Args:
             r: the compiled sensors' readings.
-            proximity: ``(n, 8)`` the distance-sensor readings (noisy, if noise is on).
+            proximity: ``(n, 8)`` the distance-sensor readings k (noisy, if noise is on).
+            raw: ``(n, 8)`` the readings in the sensors' own units, or None where they are
+                k itself (the linear response).
+            bearings: the distance sensors' bearings (rad from the heading).
             messages: each robot's broadcasts heard.
             carried: ``(n,)`` Kind value of each robot's carried item.
             pi: ``(n, 3)`` each robot's path-integration x, y and heading.
@@ -78,10 +83,14 @@ class PerceptionBuilder:
             [_new_tuple(Beacon, (b, d, a == 1.0)) for b, d, a in sink]
             for sink in r.beacons.transpose(1, 0, 2).tolist()
         ]
+        ks = list(map(tuple, proximity.tolist()))
+        raws = ks if raw is None else list(map(tuple, raw.tolist()))
         return [
-            new_perception(prox, pk, cam, load, bp, bnp, kinds[c], (p[0], p[1]), p[2], m)
-            for prox, pk, cam, load, bp, bnp, c, p, m in zip(
-                map(tuple, proximity.tolist()),
+            new_perception(
+                prox, pk, cam, load, bp, bnp, kinds[c], (p[0], p[1]), p[2], m, rw, bearings
+            )
+            for prox, pk, cam, load, bp, bnp, c, p, m, rw in zip(
+                ks,
                 prox_kinds,
                 cams,
                 loadable,
@@ -90,6 +99,7 @@ class PerceptionBuilder:
                 carried.tolist(),
                 pi.tolist(),
                 messages,
+                raws,
                 strict=True,
             )
         ]

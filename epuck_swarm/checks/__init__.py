@@ -113,7 +113,9 @@ def check_controller(
     Args:
         spec: a registered controller's name, or a ``ControllerSpec`` (registered under its
             name for the duration of the checks if it is not).
-        backends: the built-in backends to run its trials on.
+        backends: the built-in backends to run its trials on. On one the spec does not
+            declare (``ControllerSpec.backends``), each check asserts instead that a run
+            there is refused with a ConfigError naming ``--backend``.
         checks: the checks to run (names from :data:`CONTROLLER_CHECKS`); None runs them all.
             ``parameters`` does not depend on the backend and runs once.
 
@@ -134,4 +136,7 @@ def check_controller(
         for name in names:
             check = CHECKS[name]
             for backend in backends if check.per_backend else ("",):
-                check.run(spec, backend)
+                if backend and not spec.runs_on(backend):
+                    controller_checks.check_refused(name, spec, backend)
+                else:
+                    check.run(spec, backend)

@@ -125,6 +125,17 @@ def check_deterministic(spec: ControllerSpec, backend: str) -> None:
         raise _fail("deterministic", spec, backend, "two runs of seed 3 differ")
 
 
+def check_refused(check: str, spec: ControllerSpec, backend: str) -> None:
+    """A backend the spec does not declare (``ControllerSpec.backends``) refuses its runs."""
+    try:
+        RunSpec(algorithm=spec.name, backend=backend, **SMALL)
+    except ConfigError as e:
+        if e.field == "--backend":
+            return
+        raise _fail(check, spec, backend, f"refused, but naming {e.field}, not --backend") from None
+    raise _fail(check, spec, backend, f"runs on {backend}, which it does not declare")
+
+
 #: Every controller check by name.
 CHECKS: dict[str, ControllerCheck] = {
     "acts": ControllerCheck(

@@ -111,7 +111,30 @@ def spec_from_args(args: argparse.Namespace, base: dict[str, Any] | None = None)
         params.setdefault(section, {}).update(values)
     if getattr(args, "world_file", None):
         kw["world"] = str(args.world_file)
+    if getattr(args, "backend", None) is None and kw.get("backend") == "grid":
+        why = _continuous_only(kw.get("algorithm", "naive"), params)
+        if why:  # a scenario file's grid, against a flag only the continuous body has
+            kw["backend"] = "continuous"
+            if not getattr(args, "quiet", False):
+                print(f"note: {why}: running on the continuous backend", file=sys.stderr)
     return RunSpec(**kw, params=params)
+
+
+def _continuous_only(algorithm: str, params: dict[str, dict[str, Any]]) -> str:
+    """Why a run with these settings needs the continuous backend, or ''."""
+    from .. import registry
+    from ..config import engine_with
+    from ..runspec import GRID_SENSORS
+
+    try:
+        sensors = engine_with(params).sensors
+        spec = registry.get(algorithm)
+    except ConfigError:
+        return ""  # RunSpec reports it
+    for name, idealised in GRID_SENSORS.items():
+        if getattr(sensors, name) != idealised:
+            return f"sensors.{name} = {getattr(sensors, name)}"
+    return "" if spec.runs_on("grid") else f"{algorithm} drives its wheels itself"
 
 
 def seeds_for(seed: int, runs: int) -> list[int]:

@@ -194,4 +194,5 @@ def _scene(trial: Trial) -> Scene:
         proximity_range=sensors.proximity_range,
         camera_range=sensors.camera_range,
         camera_fov=sensors.camera_fov,
+        proximity_bearings=sensors.bearings,
     )

@@ -111,6 +111,7 @@ class Scene:
         proximity_range: distance-sensor range from the body surface (cells).
         camera_range: camera range, centre to centre (cells).
         camera_fov: camera field of view (rad).
+        proximity_bearings: the distance sensors' bearings (rad from the heading).
     """
 
     size: int
@@ -121,6 +122,7 @@ class Scene:
     proximity_range: float
     camera_range: float
     camera_fov: float
+    proximity_bearings: tuple[float, ...] = PROXIMITY_BEARINGS
 
 
 def _fmt(x: float) -> str:
@@ -411,7 +413,7 @@ class ArenaPainter:
 
     def _ray_segments(self, xy: np.ndarray, th: np.ndarray) -> np.ndarray:
         """The 8 proximity rays of every robot, body surface to full range: ``(8n, 2, 2)``."""
-        ang = th[:, None] + np.asarray(PROXIMITY_BEARINGS)[None, :]
+        ang = th[:, None] + np.asarray(self.scene.proximity_bearings)[None, :]
         unit = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
         near = xy[:, None, :] + ROBOT_RADIUS * unit
         far = xy[:, None, :] + (ROBOT_RADIUS + self.scene.proximity_range) * unit

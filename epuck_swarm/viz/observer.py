@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..contract import PROXIMITY_BEARINGS, Kind
+from ..contract import Kind
 from .scene import (
     ARENA,
     ARENA_COLOR,
@@ -292,7 +292,7 @@ class RerunObserver:
     def _log_detail(self, trial: Trial, xy: np.ndarray, th: np.ndarray) -> None:
         rr, rec = self.rr, self.rec
         sensors = trial.spec.engine().sensors
-        ang = th[:, None] + np.asarray(PROXIMITY_BEARINGS)[None, :]
+        ang = th[:, None] + np.asarray(sensors.bearings)[None, :]
         unit = np.stack([np.cos(ang), np.sin(ang)], axis=-1)  # (n, 8, 2)
         near = xy[:, None, :] + ROBOT_RADIUS * unit
         far = xy[:, None, :] + (ROBOT_RADIUS + sensors.proximity_range) * unit
