@@ -312,7 +312,8 @@ def _print_summary(s: dict, results: list[TrialResult]) -> None:
     print(
         f"{s['algorithm']} on {s['backend']}: Lambda={cfg['size']} p={cfg['density']} "
         f"r={cfg['ratio']} {cfg['distribution']} tau0={cfg['tau']} c={cfg['swarm_density']} "
-        f"({results[0].n_robots} robots), {cfg['steps']} steps"
+        f"({results[0].n_robots} robots), {cfg['steps']} steps, "
+        f"sensors {cfg['sensors']['model']}"
     )
     print(f"time mapping: {s['time_mapping']}")
     for r in results:
