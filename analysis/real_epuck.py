@@ -184,6 +184,7 @@ def report(df: pd.DataFrame) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run what is missing, then print the tables."""
     p = argparse.ArgumentParser(prog="python -m analysis.real_epuck", description=__doc__)
     p.add_argument("--out", type=Path, required=True, help="the studies' sweep directories")
     p.add_argument("--workers", type=int, default=2)

@@ -124,6 +124,10 @@ class FaultInjector:
         faulty: ids of the robots made faulty (none for an algorithm without the hook).
     """
 
+    #: Saved in a checkpoint; ``faults`` comes from the (possibly branched) configuration.
+    CHECKPOINT = True
+    CHECKPOINT_DERIVED = ("faults",)
+
     def __init__(self, faults: Faults, seed: int):
         self.faults = faults
         self._faulty_rng, self._destroy_rng = stream(seed, FAULTS).spawn(2)

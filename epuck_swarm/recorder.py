@@ -72,6 +72,9 @@ class Recorder:
     array per step (numpy) and, with time budgets, one read of each robot's role.
     """
 
+    #: Saved whole in a checkpoint (``epuck_swarm.checkpoint``).
+    CHECKPOINT = True
+
     def __init__(self, every: int = 200):
         self.every = every
         self.series: dict[str, list] = {

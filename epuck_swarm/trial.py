@@ -7,6 +7,7 @@ import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -70,6 +71,9 @@ class Trial:
     observers: list[Observer] = field(default_factory=list)
     controller_seconds: float = 0.0
     observer_seconds: float = 0.0
+    #: Observers restored from a checkpoint: already started, so :meth:`run` starts only
+    #: the others.
+    restored: list[Observer] = field(default_factory=list)
 
     @classmethod
     def build(
@@ -113,8 +117,18 @@ class Trial:
             obs.after_step(self)
         self.observer_seconds += time.perf_counter() - t1
 
-    def run(self, progress=None) -> TrialResult:
-        """Run to ``spec.steps`` and return the result (the recorder is added if missing)."""
+    def run(
+        self, progress=None, checkpoint_every: int = 0, checkpoints: Path | None = None
+    ) -> TrialResult:
+        """Run to ``spec.steps`` and return the result (the recorder is added if missing).
+
+        Args:
+            progress: called with 1 after every step (a progress bar).
+            checkpoint_every: write a checkpoint every this many steps (0: never) into
+                ``checkpoints``, and go on from the trial rebuilt from it
+                (:meth:`checkpoint`).
+            checkpoints: the checkpoint directory.
+        """
         recorder = next((o for o in self.observers if isinstance(o, Recorder)), None)
         if recorder is None:
             recorder = Recorder(self.spec.record_every)
@@ -122,19 +136,44 @@ class Trial:
         t0 = time.perf_counter()
         every = self.spec.record_every
         self.check_items()
+        started = {id(o) for o in self.restored}
         for obs in self.observers:
-            obs.start(self)
+            if id(obs) not in started:
+                obs.start(self)
         with paced_collector():
             while self.t < self.spec.steps:
                 self.step()
                 if self.t % every == 0:
                     self.check_items()
+                if checkpoint_every and self.t % checkpoint_every == 0 and self.t < self.spec.steps:
+                    assert checkpoints is not None
+                    self.checkpoint(checkpoints)
+                    recorder = next(o for o in self.observers if isinstance(o, Recorder))
                 if progress is not None:
                     progress(1)
         self.check_items()
         for obs in self.observers:
             obs.finish(self)
         return TrialResult.of(self, recorder, time.perf_counter() - t0)
+
+    def checkpoint(self, directory: Path) -> Path:
+        """Write ``directory/step_<t>.ckpt`` and go on as the trial rebuilt from it.
+
+        The trial continues on exactly what a resumed trial continues on (the state read
+        back from the bytes just written, laid over a trial built afresh), so that a run
+        resumed from any of its checkpoints is the same run (``epuck_swarm.checkpoint``).
+        Observers that are not checkpointed (a viewer, painters) carry on.
+        """
+        from . import checkpoint
+
+        path, ck = checkpoint.save(self, directory)
+        kept = [o for o in self.observers if not getattr(type(o), "CHECKPOINT", False)]
+        new = checkpoint.rebuild(
+            self.spec, self.seed, ck.state, ck.arrays, kept, str(path), world=self.world
+        )
+        self.backend, self.controllers, self.actions = new.backend, new.controllers, new.actions
+        self.observers, self.restored = new.observers, new.restored
+        return path
 
     def check_items(self) -> None:
         """Assert that no item was lost or duplicated (``ItemLedger.check``), now.

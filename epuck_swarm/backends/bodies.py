@@ -223,6 +223,63 @@ class Bodies:
         self.substep_seconds += time.perf_counter() - t0
         self.substeps_done += substeps
 
+    # --- checkpoints -----------------------------------------------------------------
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """Everything :meth:`rebuilt` needs to make this space again.
+
+        Each robot's and wheel body's angle, position, velocity and turn rate (SI), the
+        items that have shapes, and who holds a box or a gear.
+
+        Chipmunk's contacts and its joints' accumulated impulses are not in it: pymunk
+        cannot set them, so a rebuilt space starts them afresh (``epuck_swarm.checkpoint``).
+        """
+
+        def rows(bodies: list[pymunk.Body]) -> np.ndarray:
+            return np.array(
+                [(b.angle, *b.position, *b.velocity, b.angular_velocity) for b in bodies],
+                dtype=np.float64,
+            ).reshape(-1, 6)
+
+        return {
+            "robots": rows(self.robots),
+            "controls": rows(self.controls),
+            "items": np.array(sorted(self.items), dtype=np.int64),
+            "boxes": np.array([b is not None for b in self._boxes], dtype=np.bool_),
+            "geared": self.geared.copy(),
+        }
+
+    @classmethod
+    def rebuilt(
+        cls,
+        snap: dict[str, np.ndarray],
+        size: int,
+        cell: float,
+        half: float,
+        body: Body,
+        phys: Physics,
+        box_front: float,
+    ) -> Bodies:
+        """A new space holding the bodies of :meth:`snapshot`, each in its exact state."""
+        items = np.zeros((size, size), dtype=np.bool_)
+        items.flat[snap["items"]] = True
+        robots, controls = snap["robots"], snap["controls"]
+        starts = np.column_stack([robots[:, 1] / cell, robots[:, 2] / cell, robots[:, 0]])
+        out = cls(items, cell, half, body, phys, starts)
+        for i in np.flatnonzero(snap["boxes"]).tolist():
+            out.attach_box(i, box_front)
+        for i in np.flatnonzero(snap["geared"] & ~out.geared).tolist():
+            out._gear(i, True)
+        for group, values in ((out.robots, robots), (out.controls, controls)):
+            for b, (angle, x, y, vx, vy, w) in zip(group, values.tolist(), strict=True):
+                b.angle = angle
+                b.position = (x, y)
+                b.velocity = (vx, vy)
+                b.angular_velocity = w
+        for b in out.robots:
+            out.space.reindex_shapes_for_body(b)
+        return out
+
     # --- changes ---------------------------------------------------------------------
 
     def place(self, i: int, x: float, y: float, theta: float) -> None:

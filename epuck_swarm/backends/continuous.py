@@ -54,6 +54,26 @@ _NO_NOISE = np.zeros((0, 0))
 class ContinuousBackend:
     """A swarm of e-pucks in a pymunk world built from a World and a seed."""
 
+    #: Rebuilt from the configuration when a checkpoint is restored (``checkpoint.py``);
+    #: the pymunk space is saved and rebuilt by :meth:`checkpoint_state`.
+    CHECKPOINT_DERIVED = (
+        "world",
+        "engine",
+        "bodies",
+        "_flat",
+        "_steering",
+        "_proximity",
+        "_camera",
+        "_infrared",
+        "_bearings",
+        "_sinks",
+        "_sink_rects",
+        "_build",
+        "_scene_cache",
+        "after_tick",
+        "timing",
+    )
+
     def __init__(self, world: World, engine: Engine, n_robots: int, seed: int):
         self.world = world
         self.engine = engine
@@ -456,6 +476,27 @@ class ContinuousBackend:
         self.ticks += 1
         if self.after_tick is not None:
             self.after_tick()
+
+    # --- checkpoints --------------------------------------------------------------------
+
+    def checkpoint_state(self) -> dict[str, np.ndarray]:
+        """The bodies' exact state, for a checkpoint (``Bodies.snapshot``)."""
+        return self.bodies.snapshot()
+
+    def restore_state(self, snap: dict[str, np.ndarray]) -> None:
+        """Rebuild the pymunk space from :meth:`checkpoint_state` (the rest is restored)."""
+        self._flat = self.grid_items.ravel()
+        self.bodies = Bodies.rebuilt(
+            snap,
+            self.size,
+            self.cell,
+            self.half,
+            self.engine.body,
+            self.engine.physics,
+            self._carry_centre,
+        )
+        self.bodies.read()
+        self._scene_cache = None
 
     # --- faults -------------------------------------------------------------------------
 

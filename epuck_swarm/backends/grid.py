@@ -169,6 +169,27 @@ class GridBackend:
         #: Seconds spent so far in sensing, avoidance and moves (the bench's split).
         self.timing: dict[str, float] = defaultdict(float)
 
+    #: Rebuilt from the configuration when a checkpoint is restored (``checkpoint.py``).
+    CHECKPOINT_DERIVED = (
+        "world",
+        "engine",
+        "options",
+        "tables",
+        "_flat",
+        "_scanned",
+        "_sinks",
+        "_builder",
+        "timing",
+    )
+
+    def checkpoint_state(self) -> dict[str, np.ndarray]:
+        """Nothing beyond the saved attributes: the grid's whole state is arrays."""
+        return {}
+
+    def restore_state(self, _: dict[str, np.ndarray]) -> None:
+        """Point the flat view at the restored occupancy again."""
+        self._flat = self._occ.reshape(-1)
+
     def place(self, cells: np.ndarray, headings: Sequence[int]) -> None:
         """Put the robots on chosen free cells with chosen headings (for hand-built scenes).
 

@@ -121,6 +121,28 @@ def add_parser(sub) -> None:
         action="store_true",
         help="also draw the proximity rays (full range) and the camera fields",
     )
+    c = p.add_argument_group("checkpoints (one run at a time; docs/checkpoints.md)")
+    c.add_argument(
+        "--checkpoint-every",
+        type=int,
+        metavar="K",
+        help="write DIR/step_<t>.ckpt every K steps (atomically; the last two are kept)",
+    )
+    c.add_argument("--checkpoint", type=Path, metavar="DIR", help="the checkpoint directory")
+    c.add_argument(
+        "--resume",
+        type=Path,
+        metavar="FILE",
+        help="continue the run of checkpoint FILE to its configured end, as it would have gone",
+    )
+    c.add_argument(
+        "--from",
+        dest="branch",
+        type=Path,
+        metavar="FILE",
+        help="start from checkpoint FILE with changed faults, noise or --steps (--param "
+        "faults.destroy_fraction=0.3): a branch of its run",
+    )
     p.add_argument("--demo", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_run)
 
@@ -179,15 +201,83 @@ def mean_series(results: list[TrialResult]) -> dict[str, list]:
     return out
 
 
+#: The flags that say what to run, which a resumed run takes from its checkpoint.
+_SPEC_FLAGS = (
+    "source",
+    "algorithm",
+    "backend",
+    "distribution",
+    "size",
+    "density",
+    "ratio",
+    "tau",
+    "swarm_density",
+    "steps",
+    "record_every",
+    "world_file",
+    "seed",
+    "runs",
+)
+
+
+def _checkpoint_args(args):
+    """The checkpoint a run starts from (None for a fresh run) and its spec; flag checks."""
+    every, directory = args.checkpoint_every, args.checkpoint
+    if (every is None) != (directory is None):
+        given = "--checkpoint-every" if every is not None else "--checkpoint"
+        raise ConfigError(
+            given,
+            every if every is not None else str(directory),
+            "given with --checkpoint-every K and --checkpoint DIR together",
+        )
+    if every is not None and every < 1:
+        raise ConfigError("--checkpoint-every", every, "an integer >= 1 (steps)")
+    if args.resume is not None and args.branch is not None:
+        raise ConfigError("--from", str(args.branch), "given without --resume")
+    start = args.resume if args.resume is not None else args.branch
+    if start is None:
+        return None, None
+    from .. import checkpoint
+    from ..runspec import params_from_text
+
+    flag = "--resume" if args.resume is not None else "--from"
+    allowed = () if flag == "--resume" else ("steps",)
+    for name in _SPEC_FLAGS:
+        if name not in allowed and getattr(args, name, None) not in (None, False):
+            raise ConfigError(
+                f"--{name.replace('_', '-')}" if name != "source" else "SOURCE",
+                getattr(args, name),
+                f"not given with {flag} (the run's configuration is the checkpoint's"
+                + ("; --from changes faults, noise and --steps)" if flag == "--resume" else ")"),
+            )
+    ck = checkpoint.load(start, flag)
+    if flag == "--resume":
+        if args.param:
+            raise ConfigError("--param", args.param[0], "not given with --resume; use --from")
+        return ck, None
+    return ck, checkpoint.branch_spec(ck, params_from_text(args.param or []), args.steps)
+
+
 def cmd_run(args) -> int:
     """Run the trials, print and write the results."""
     from ..world import load_world
 
-    base, file_seed, file_runs, description = _source(args)
-    spec = spec_from_args(args, base)
-    seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
-    runs = args.runs if args.runs is not None else (file_runs if file_runs is not None else 1)
-    seeds = seeds_for(seed, runs)
+    ck, branch = _checkpoint_args(args)
+    if ck is not None:
+        from ..runspec import RunSpec
+
+        base: dict = {}
+        description = ""
+        spec = branch if branch is not None else RunSpec(**ck.header["spec"])
+        seeds = [int(ck.header["seed"])]
+    else:
+        base, file_seed, file_runs, description = _source(args)
+        spec = spec_from_args(args, base)
+        seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
+        runs = args.runs if args.runs is not None else (file_runs if file_runs is not None else 1)
+        seeds = seeds_for(seed, runs)
+    if args.checkpoint is not None and len(seeds) > 1:
+        raise ConfigError("--checkpoint", str(args.checkpoint), "one run (--runs 1)")
     if spec.world is not None:
         spec.n_robots(load_world(spec.world))  # a bad file fails here, before any output
     if args.out:
@@ -197,7 +287,8 @@ def cmd_run(args) -> int:
     viewer = _viewer(args, len(seeds))
     if chatty and description:
         print(description, file=sys.stderr)
-    bar = progress_bar(spec.steps * len(seeds), f"{spec.algorithm}/{spec.backend}", chatty)
+    done = ck.t if ck is not None else 0
+    bar = progress_bar(spec.steps * len(seeds) - done, f"{spec.algorithm}/{spec.backend}", chatty)
     t0 = time.perf_counter()
     results: list[TrialResult] = []
     rows = []
@@ -210,7 +301,7 @@ def cmd_run(args) -> int:
 
                 painters.append(FrameObserver(pictures, len(seeds)))
                 observers.append(painters[-1])
-            r = _run_reported(spec, s, observers, bar)
+            r = _run_reported(spec, s, observers, bar, args, ck)
             results.append(r)
             if args.out:
                 from ..results import to_row, write_parquet  # pandas: only for --out
@@ -246,12 +337,22 @@ def cmd_run(args) -> int:
     return 0
 
 
-def _run_reported(spec, seed: int, observers: list[Observer], bar) -> TrialResult:
-    """``run_one``, with an unexpected error turned into a crash report naming the run."""
-    from ..trial import run_one
+def _run_reported(spec, seed: int, observers: list[Observer], bar, args, ck) -> TrialResult:
+    """One trial (fresh, resumed or branched); an unexpected error becomes a crash report."""
+    from ..trial import Trial
 
     try:
-        return run_one(spec, seed, observers, progress=bar.update if bar else None)
+        if ck is None:
+            trial = Trial.build(spec, seed, observers=observers)
+        else:
+            from .. import checkpoint
+
+            trial = checkpoint.restore(ck, observers, spec)
+        return trial.run(
+            progress=bar.update if bar else None,
+            checkpoint_every=args.checkpoint_every or 0,
+            checkpoints=args.checkpoint,
+        )
     except (ConfigError, KeyboardInterrupt):
         raise
     except Exception as e:  # noqa: BLE001  (a bug in a trial: report it, do not dump it)

@@ -1,0 +1,256 @@
+"""Checkpoints: a trial stopped at step K and resumed is the same run, bit for bit."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import pickle
+import zipfile
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from epuck_swarm import checkpoint
+from epuck_swarm.cli import main
+from epuck_swarm.errors import ConfigError
+from epuck_swarm.runspec import RunSpec
+from epuck_swarm.trial import Trial
+
+K = 15
+FAULTS = {"faults": {"destroy_fraction": 0.2, "destroy_step": K + 3}}
+
+
+def spec(backend: str, algorithm: str, **kw) -> RunSpec:
+    base = dict(size=20, density=0.3, steps=2 * K, record_every=5, params=FAULTS)
+    return RunSpec(algorithm=algorithm, backend=backend, **{**base, **kw})
+
+
+class PoseHashes:
+    """Records a hash of every robot's pose after every step (not checkpointed)."""
+
+    def __init__(self) -> None:
+        self.by_step: dict[int, str] = {}
+
+    def start(self, trial) -> None:
+        pass
+
+    def after_step(self, trial) -> None:
+        self.by_step[trial.t] = hashlib.sha256(trial.backend.poses().tobytes()).hexdigest()
+
+    def finish(self, trial) -> None:
+        pass
+
+
+def outcome(result) -> str:
+    """Everything a result holds but its wall time, NaN-safe."""
+    d = dict(result.__dict__)
+    d.pop("wall_seconds")
+    d["config"] = {k: v for k, v in d["config"].items() if k != "world_meta"}
+    return repr(d)
+
+
+@pytest.mark.parametrize("algorithm", ["naive", "desert_ant", "honey_bee"])
+@pytest.mark.parametrize("backend", ["grid", "continuous"])
+def test_a_resumed_run_is_the_uninterrupted_run(backend, algorithm, tmp_path):
+    s = spec(backend, algorithm)
+    whole = PoseHashes()
+    uninterrupted = Trial.build(s, 7, observers=[whole]).run(
+        checkpoint_every=K, checkpoints=tmp_path
+    )
+    ck = checkpoint.load(tmp_path / f"step_{K}.ckpt")
+    assert ck.t == K and ck.header["spec"]["algorithm"] == algorithm
+    after = PoseHashes()
+    resumed = checkpoint.restore(ck, observers=[after]).run()
+    assert sorted(after.by_step) == list(range(K + 1, 2 * K + 1))
+    assert all(after.by_step[t] == whole.by_step[t] for t in after.by_step)
+    assert outcome(resumed) == outcome(uninterrupted)
+    assert resumed.series["E_P"] == uninterrupted.series["E_P"]
+    if backend == "grid":  # nothing is rebuilt but caches: the same as never stopping
+        plain = PoseHashes()
+        never = Trial.build(s, 7, observers=[plain]).run()
+        assert plain.by_step == whole.by_step and outcome(never) == outcome(uninterrupted)
+
+
+def test_only_the_last_two_checkpoints_are_kept(tmp_path):
+    Trial.build(spec("grid", "naive", steps=50, params={}), 1).run(
+        checkpoint_every=10, checkpoints=tmp_path
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["step_30.ckpt", "step_40.ckpt"]
+
+
+@pytest.fixture(scope="module")
+def ckpt(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("ck")
+    Trial.build(spec("grid", "honey_bee"), 3).run(checkpoint_every=K, checkpoints=d)
+    return d / f"step_{K}.ckpt"
+
+
+def run_cli(argv, capsys) -> tuple[int, list[str], str]:
+    capsys.readouterr()
+    code = main(argv)
+    out = capsys.readouterr()
+    return code, out.err.strip().splitlines(), out.out
+
+
+def test_the_cli_resumes_to_the_same_result(ckpt, tmp_path, capsys):
+    d = tmp_path / "again"
+    code, _, whole = run_cli(
+        ["run", "--backend", "grid", "--algorithm", "honey_bee", "--size", "20", "--density",
+         "0.3", "--steps", str(2 * K), "--record-every", "5", "--seed", "3", "--param",
+         "faults.destroy_fraction=0.2", "--param", f"faults.destroy_step={K + 3}",
+         "--checkpoint-every", str(K), "--checkpoint", str(d), "--json"],
+        capsys,
+    )  # fmt: skip
+    assert code == 0 and (d / f"step_{K}.ckpt").read_bytes() == ckpt.read_bytes()
+    code, _, resumed = run_cli(["run", "--resume", str(ckpt), "--json"], capsys)
+    assert code == 0
+    a, b = json.loads(whole), json.loads(resumed)
+    for r in a["runs"] + b["runs"]:
+        r.pop("wall_seconds")
+    assert a["runs"] == b["runs"] and json.dumps(a["series"]) == json.dumps(b["series"])
+
+
+def test_a_branch_changes_only_faults_noise_and_length(ckpt, capsys):
+    code, _, out = run_cli(
+        ["run", "--from", str(ckpt), "--param", "faults.destroy_fraction=0.5", "--steps",
+         str(3 * K), "--json"],
+        capsys,
+    )  # fmt: skip
+    assert code == 0 and json.loads(out)["config"]["steps"] == 3 * K
+    for argv, field in (
+        (["--param", "honey_bee.t_wait=5"], "honey_bee.t_wait"),
+        (["--param", "sensors.comm_radius=3"], "sensors.comm_radius"),
+        (["--size", "30"], "--size"),
+        (["--steps", str(K)], "--steps"),
+    ):
+        code, err, _ = run_cli(["run", "--from", str(ckpt), *argv], capsys)
+        assert code == 2 and len(err) == 1 and f"{field}: " in err[0], err
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["--checkpoint-every", "5"], "--checkpoint-every"),
+        (["--checkpoint", "d"], "--checkpoint"),
+        (["--checkpoint-every", "0", "--checkpoint", "d"], "--checkpoint-every"),
+        (["--checkpoint-every", "5", "--checkpoint", "d", "--runs", "2"], "--checkpoint"),
+    ],
+)
+def test_checkpoint_flags_are_checked(argv, field, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, err, _ = run_cli(
+        ["run", "--backend", "grid", "--size", "12", "--steps", "5", *argv], capsys
+    )
+    assert code == 2 and len(err) == 1 and f"{field}: " in err[0], err
+
+
+# ------------------------------------------------------------------------- bad checkpoints
+def _zip(members: dict[str, bytes]) -> bytes:
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as z:
+        for name, data in members.items():
+            z.writestr(name, data)
+    return out.getvalue()
+
+
+def _members(path: Path) -> dict[str, bytes]:
+    with zipfile.ZipFile(path) as z:
+        return {n: z.read(n) for n in z.namelist()}
+
+
+class Exploit:
+    """Unpickling this would run a shell command."""
+
+    def __reduce__(self):
+        import os
+
+        return (os.system, (f"touch {Path('/tmp') / 'epuck-swarm-pwned'}",))
+
+
+def _bad_files(ckpt: Path, tmp: Path) -> dict[str, tuple[Path, str]]:
+    good = ckpt.read_bytes()
+    members = _members(ckpt)
+    header = json.loads(members["header.json"])
+    old = dict(header, version="0.0.1")
+    foreign_type = json.loads(members["state.json"])
+    foreign_type["backend"]["o"] = "os:system"
+    cases = {
+        "missing": (tmp / "none.ckpt", "an existing checkpoint"),
+        "truncated": (good[: len(good) // 2], "truncated or corrupt"),
+        "empty": (b"", "truncated or corrupt"),
+        "pickle": (pickle.dumps(Exploit()), "truncated or corrupt"),
+        "foreign zip": (_zip({"a.txt": b"hello"}), "without a checkpoint's members"),
+        "no header kind": (
+            _zip({**members, "header.json": json.dumps({"x": 1}).encode()}),
+            "is not one",
+        ),
+        "old version": (
+            _zip({**members, "header.json": json.dumps(old).encode()}),
+            "version 0.0.1",
+        ),
+        "tampered state": (
+            _zip({**members, "state.json": json.dumps(foreign_type).encode()}),
+            "checksum",
+        ),
+    }
+    out = {}
+    for name, (data, why) in cases.items():
+        if isinstance(data, Path):
+            out[name] = (data, why)
+            continue
+        path = tmp / f"{name.replace(' ', '_')}.ckpt"
+        path.write_bytes(data)
+        out[name] = (path, why)
+    return out
+
+
+def test_bad_checkpoints_are_one_line_errors_and_run_no_code(ckpt, tmp_path, capsys):
+    marker = Path("/tmp") / "epuck-swarm-pwned"
+    marker.unlink(missing_ok=True)
+    for name, (path, why) in _bad_files(ckpt, tmp_path).items():
+        code, err, _ = run_cli(["run", "--resume", str(path)], capsys)
+        assert code == 2 and len(err) == 1 and "Traceback" not in err[0], (name, err)
+        assert err[0].startswith("epuck-swarm: error: --resume: ") and why in err[0], (name, err)
+    assert not marker.exists()
+
+
+def test_a_checkpoint_naming_a_foreign_type_is_refused_even_with_a_good_checksum(ckpt):
+    members = _members(ckpt)
+    state = json.loads(members["state.json"])
+    state["backend"]["o"] = "os:system"
+    body = json.dumps(state).encode()
+    header = json.loads(members["header.json"])
+    header["sha256"] = checkpoint._digest(header, body, members["arrays.npy"])
+    data = _zip({"header.json": json.dumps(header).encode(), "state.json": body,
+                 "arrays.npy": members["arrays.npy"]})  # fmt: skip
+    ck = checkpoint.parse(data, Path("forged.ckpt"))
+    with pytest.raises(ConfigError, match="not an epuck-swarm type"):
+        checkpoint.restore(ck)
+
+
+@settings(
+    max_examples=40,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(data=st.data())
+def test_fuzzed_checkpoints_fail_cleanly_or_resume_the_same_run(ckpt, data):
+    good = ckpt.read_bytes()
+    cut = data.draw(st.integers(0, len(good)), label="keep")
+    flips = data.draw(st.lists(st.integers(0, max(cut - 1, 0)), max_size=3), label="flips")
+    blob = bytearray(good[:cut])
+    for i in flips:
+        if blob:
+            blob[i] ^= 0xFF
+    try:
+        ck = checkpoint.parse(bytes(blob), Path("fuzzed.ckpt"))
+    except ConfigError as e:
+        assert str(e).startswith("--resume: 'fuzzed.ckpt' is not allowed")
+        return
+    # A change that leaves a readable checkpoint (zip metadata) must leave the same run.
+    original = checkpoint.load(ckpt)
+    assert ck.header == original.header and ck.state == original.state
