@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
+from scipy.stats import wilcoxon
 
 from . import plots
 from .behaviour import CORE_SERIES, budget_table, mean_series
@@ -128,6 +129,7 @@ def build_report(
     _cross_validation(w, df)
     _scalability(w, df)
     _robustness(w, df)
+    _branches(w, df)
     _behaviour(w, df)
     return _finish(w)
 
@@ -155,6 +157,45 @@ def _robustness(w, df) -> None:
             table, level, w.out / f"robustness_{slug}.png", f"E_P against {FAULT_LEVELS[level]}"
         )
         w.figure(png, f"Mean E_P against {FAULT_LEVELS[level]}, per algorithm.")
+
+
+def branch_table(df: pd.DataFrame, level: str) -> pd.DataFrame:
+    """E_P per checkpoint (rows) and fault level (columns), paired on each checkpoint's state.
+
+    The last rows are the mean over checkpoints, the mean paired difference from the lowest
+    level, and the two-sided Wilcoxon signed-rank p of that difference over the checkpoints.
+    """
+    table = df.pivot_table(index="from", columns=level, values="E_P", aggfunc="mean")
+    table.index = ["/".join(Path(str(p)).parts[-2:]) for p in table.index]
+    base = table.columns[0]
+    diff = table.sub(table[base], axis=0)
+    p_values = {}
+    for c in table.columns:
+        d = diff[c].dropna()
+        p_values[c] = float(wilcoxon(d).pvalue) if len(d) >= 2 and (d != 0).any() else float("nan")
+    extra = pd.DataFrame(
+        [table.mean(), diff.mean(), pd.Series(p_values)],
+        index=["mean", f"paired difference from {base}", "signed-rank p"],
+    )
+    return pd.concat([table, extra]).reset_index(names="checkpoint")
+
+
+def _branches(w, df) -> None:
+    if "from" not in df.columns:
+        return
+    levels = fault_factors(df)
+    w.text(
+        "## Branches from checkpoints",
+        "Every configuration ran from each checkpoint of the design's `from`: the levels of "
+        "a fault factor share one swarm state at the checkpoint's step, so they are compared "
+        "checkpoint by checkpoint (E_P at the end).",
+    )
+    for level in levels:
+        w.table(
+            branch_table(df, level),
+            f"branches_{level.split('.')[-1]}",
+            f"{FAULT_LEVELS.get(level, level)} (`{level}`):",
+        )
 
 
 def _finish(w: _Writer) -> Path:

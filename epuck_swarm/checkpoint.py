@@ -3,10 +3,10 @@
 A checkpoint is a zip of three members: ``header.json`` (the format, the package version,
 the run's configuration and seed, the step), ``state.json`` (the trial's mutable state as a
 tree of plain JSON values) and ``arrays.npy`` (the numpy arrays the tree refers to, one
-``.npy`` record after another, read with ``allow_pickle=False``). Loading runs no code from the file: the tree names types only from a
-fixed list (this package's, the controllers' and a few built-ins), and our code rebuilds
-them; anything else is a one-line error. Checkpoints travel between people and clusters, so
-no ``pickle``.
+``.npy`` record after another, read with ``allow_pickle=False``). Loading runs no code from
+the file: the tree names types only from a fixed list (this package's, the controllers' and
+a few built-ins), and our code rebuilds them; anything else is a one-line error.
+Checkpoints travel between people and clusters, so no ``pickle``.
 
 What is saved is what the trial's future depends on and cannot be rebuilt from its
 configuration: every controller, every random generator's state, the backend's robots and

@@ -60,6 +60,7 @@ CORE_FACTORS = (
 _NOT_FACTORS = ("params", "steps", "record_every")
 
 TOP_KEYS = (
+    "from",
     "runs",
     "steps",
     "seed",
@@ -71,6 +72,9 @@ TOP_KEYS = (
 )
 
 _HINTS = typing.get_type_hints(RunSpec)
+
+#: The factor key of a design started from checkpoints: which checkpoint a run starts from.
+FROM = "from"
 
 
 @functools.cache
@@ -135,7 +139,11 @@ class Configuration:
         return hashlib.sha256(self.canonical().encode()).hexdigest()[:12]
 
     def spec(self) -> RunSpec:
-        """The RunSpec of this configuration (validated; raises ConfigError)."""
+        """The RunSpec of this configuration (validated; raises ConfigError).
+
+        Started from a checkpoint (a ``from`` value), it is the checkpoint's own with the
+        configuration's parameters and steps (``checkpoint.branch_spec``).
+        """
         kw: dict[str, Any] = {}
         params: dict[str, dict[str, Any]] = {}
         for key, value in self.values:
@@ -144,6 +152,10 @@ class Configuration:
                 params.setdefault(section, {})[name] = value
             else:
                 kw[key] = value
+        if FROM in kw:
+            from . import checkpoint
+
+            return checkpoint.branch_spec(checkpoint.load(kw[FROM], FROM), params, self.steps)
         return RunSpec(**kw, steps=self.steps, record_every=self.record_every, params=params)
 
     def label(self) -> str:
@@ -239,6 +251,9 @@ class Design:
             has its own seeds).
         sample: run only this many configurations of the full factorial, drawn uniformly
             (None: all of them).
+        start: checkpoints every run starts from (the ``from`` key; empty: none). Each
+            configuration then runs once from each, its world, swarm and algorithm the
+            checkpoint's, so the levels of a fault factor are paired on one state.
     """
 
     factors: tuple[tuple[str, tuple[Any, ...]], ...]
@@ -249,6 +264,7 @@ class Design:
     description: str = ""
     same_seeds: tuple[str, ...] = ()
     sample: int | None = None
+    start: tuple[str, ...] = ()
 
     @property
     def n_configurations(self) -> int:
@@ -291,6 +307,8 @@ class Design:
         and the duplicates this makes are removed (the first one is kept), so crossing
         ``param.honey_bee.t_wait`` with three algorithms does not repeat the naive runs.
         """
+        if self.start:
+            return self._branches()
         keys = [k for k, _ in self.factors]
         defaults = {k: getattr(RunSpec, k) for k in CORE_FACTORS if k not in keys}
         order = sorted([*keys, *defaults], key=_order)
@@ -308,6 +326,21 @@ class Design:
             items = tuple((k, values[k]) for k in order if k not in owner or owner[k] == algorithm)
             if items not in seen:
                 seen.add(items)
+                out.append(Configuration(items, self.steps, self.record_every))
+        return out
+
+    def _branches(self) -> list[Configuration]:
+        """Each checkpoint crossed with the factors; the core factors are the checkpoint's."""
+        from . import checkpoint
+
+        keys = [k for k, _ in self.factors]
+        out = []
+        for path in self.start:
+            spec = checkpoint.load(path, FROM).header["spec"]
+            core = {k: spec[k] for k in CORE_FACTORS}
+            for combo in itertools.product(*(v for _, v in self.factors)):
+                values = {**core, FROM: path, **dict(zip(keys, combo, strict=True))}
+                items = tuple(sorted(values.items(), key=lambda kv: _order(kv[0])))
                 out.append(Configuration(items, self.steps, self.record_every))
         return out
 
@@ -368,6 +401,8 @@ class Design:
             data["same_seeds"] = list(self.same_seeds)
         if self.sample is not None:
             data["sample"] = self.sample
+        if self.start:
+            data["from"] = list(self.start)
         data["factors"] = {key: list(values) for key, values in self.factors}
         return files.toml_text(data)
 
@@ -434,6 +469,8 @@ def parse_design(data: dict[str, Any], where: str = "design", root: Path | None 
         description=str(data.get("description", "")),
         same_seeds=_same_seeds(data.get("same_seeds", []), f"{where}: same_seeds"),
     )
+    if "from" in data:
+        design = _from_checkpoints(design, data, where, root)
     if "sample" not in data:
         return design
     total = len(design.sampled_from())
@@ -443,6 +480,46 @@ def parse_design(data: dict[str, Any], where: str = "design", root: Path | None 
             f"{where}: sample", sample, f"an integer in [1, {total}] (the design's configurations)"
         )
     return dataclasses.replace(design, sample=sample)
+
+
+def _from_checkpoints(
+    design: Design, data: dict[str, Any], where: str, root: Path | None
+) -> Design:
+    """A design started from the checkpoints of its ``from`` key, checked."""
+    from . import checkpoint
+
+    value = data["from"]
+    paths = [value] if isinstance(value, str) else value
+    if not isinstance(paths, list) or not paths or not all(isinstance(p, str) for p in paths):
+        raise ConfigError(f"{where}: from", value, "a checkpoint file or a list of them")
+    resolved = []
+    for p in paths:
+        path = Path(p) if Path(p).is_absolute() or root is None else (root / p).resolve()
+        ck = checkpoint.load(path, f"{where}: from")
+        if design.steps <= ck.t:
+            raise ConfigError(f"{where}: steps", design.steps, f"more than {path.name}'s {ck.t}")
+        resolved.append(str(path))
+    if design.runs != 1:
+        raise ConfigError(
+            f"{where}: runs",
+            design.runs,
+            "1 with from (a checkpoint's random streams fix its future; list more "
+            "checkpoints to repeat a configuration)",
+        )
+    for key, values in design.factors:
+        section = key.split(".")[1] if _is_param(key) else ""
+        names = checkpoint.BRANCHABLE.get(section, ())
+        if not _is_param(key) or (names is not None and key.split(".")[2] not in names):
+            raise ConfigError(
+                f"{where}: factors.{key}",
+                list(values),
+                "a fault or noise factor with from (param.faults.*, "
+                "param.sensors.proximity_noise, param.physics.odometry_noise): the world, "
+                "swarm and algorithm are the checkpoint's",
+            )
+    if design.same_seeds:
+        raise ConfigError(f"{where}: same_seeds", list(design.same_seeds), "none with from")
+    return dataclasses.replace(design, start=tuple(resolved))
 
 
 def _same_seeds(value: Any, where: str) -> tuple[str, ...]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import shutil
 import socket
 import time
 import traceback
@@ -27,11 +28,14 @@ from typing import Any
 
 import pandas as pd
 
-from . import files
-from .design import Design, Run, load_design
+from . import checkpoint, files
+from .design import FROM, Design, Run, load_design
+from .errors import ConfigError
 from .results import read_results, to_row, write_parquet
-from .trial import run_one
+from .trial import Trial, run_one
 
+#: Where a sweep's runs keep their in-run checkpoints (``sweep --checkpoint-every``).
+CHECKPOINTS = "checkpoints"
 #: ``--scheduler local`` starts a Dask LocalCluster on this machine instead of connecting.
 LOCAL_DASK = "local"
 
@@ -74,18 +78,56 @@ def design_rows(design: Design, out: Path | str, kind: str = "parts") -> tuple[p
     return rows[keep].reset_index(drop=True), int((~keep).sum())
 
 
-def execute(run: Run) -> dict[str, Any]:
+def execute(run: Run, checkpoint_every: int = 0, checkpoints: Path | None = None) -> dict[str, Any]:
     """Run one trial in a worker and return its row (an error row if it raised).
 
     Everything is built here from the configuration and the seed; nothing but this small
-    task is shipped to the worker, and only a dict of plain values comes back.
+    task is shipped to the worker, and only a dict of plain values comes back. With
+    ``checkpoint_every``, the trial writes checkpoints into ``checkpoints`` and starts from
+    the newest one there, if a killed sweep left one (``resumed_from``: its step).
     """
     worker = f"{socket.gethostname()}:{os.getpid()}"
     try:
-        result = run_one(run.config.spec(), run.seed)
-        return to_row(result, **identity(run), status="ok", worker=worker)
+        spec = run.config.spec()
+        start = run.config.as_dict().get(FROM)
+        if checkpoints is None and start is None:
+            return to_row(run_one(spec, run.seed), **identity(run), status="ok", worker=worker)
+        origin = checkpoint.load(start, FROM) if start else None
+        seed = int(origin.header["seed"]) if origin else run.seed
+        trial, resumed = _start(spec, seed, checkpoints) if checkpoints else (None, 0)
+        if trial is None:
+            trial = checkpoint.restore(origin, spec=spec) if origin else Trial.build(spec, seed)
+        result = trial.run(checkpoint_every=checkpoint_every, checkpoints=checkpoints)
+        row = to_row(result, **identity(run), status="ok", worker=worker)
+        return {**row, "resumed_from": resumed} if checkpoints else row
     except Exception as e:  # noqa: BLE001  (any failure of one run is recorded, not fatal)
         return error_row(run, e, traceback.format_exc(), worker)
+
+
+def _start(spec: Any, seed: int, directory: Path) -> tuple[Any, int]:
+    """The trial rebuilt from the newest readable checkpoint of this run, and its step."""
+    path = checkpoint.latest(directory)
+    if path is None:
+        return None, 0
+    try:
+        ck = checkpoint.load(path)
+    except ConfigError:  # a checkpoint the sweep cannot use: the run starts again
+        return None, 0
+    if ck.header["spec"] != checkpoint.spec_fields(spec) or ck.header["seed"] != seed:
+        return None, 0
+    return checkpoint.restore(ck), ck.t
+
+
+@dataclass(frozen=True)
+class Checkpointed:
+    """:func:`execute` with in-run checkpoints under ``root/<run id>/`` (picklable)."""
+
+    every: int
+    root: str
+
+    def __call__(self, run: Run) -> dict[str, Any]:
+        """Run ``run``, checkpointing it under its own directory."""
+        return execute(run, self.every, Path(self.root) / run.run_id)
 
 
 def error_row(run: Run, error: BaseException, tb: str = "", worker: str = "") -> dict[str, Any]:
@@ -389,6 +431,7 @@ def run_sweep(
     on_result: Callable[[Run, dict], None] | None = None,
     on_start: Callable[[int, int], None] | None = None,
     fn: Callable[[Run], dict] = execute,
+    checkpoint_every: int = 0,
 ) -> SweepSummary:
     """Run every unfinished run of ``design``, writing each part as soon as it lands.
 
@@ -401,8 +444,14 @@ def run_sweep(
         on_result: called after each part is written (progress bars).
         on_start: called with (planned, already finished) before the first run.
         fn: the per-run function (picklable, top-level); :func:`execute` unless testing.
+        checkpoint_every: each run writes a checkpoint every this many steps under
+            ``out/checkpoints/<run id>/`` and a restarted sweep resumes an unfinished run
+            from its newest one; a finished run's checkpoints are deleted once its part is
+            written. 0: none.
     """
     out = Path(out)
+    if checkpoint_every:
+        fn = Checkpointed(checkpoint_every, str(out / CHECKPOINTS))
     notes = prepare(design, out, source)
     planned, skipped, runs = schedule(design, finished_ids(out))
     n_todo = planned - skipped
@@ -415,6 +464,8 @@ def run_sweep(
     for run, row in stream:
         if store(out, run, row):
             ok += 1
+            if checkpoint_every:
+                shutil.rmtree(out / CHECKPOINTS / run.run_id, ignore_errors=True)
         else:
             failed += 1
         if on_result:

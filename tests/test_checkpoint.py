@@ -5,10 +5,17 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import pickle
+import re
+import signal
+import subprocess
+import sys
+import time
 import zipfile
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -16,6 +23,7 @@ from hypothesis import strategies as st
 from epuck_swarm import checkpoint
 from epuck_swarm.cli import main
 from epuck_swarm.errors import ConfigError
+from epuck_swarm.results import read_results
 from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
 
@@ -254,3 +262,124 @@ def test_fuzzed_checkpoints_fail_cleanly_or_resume_the_same_run(ckpt, data):
     # A change that leaves a readable checkpoint (zip metadata) must leave the same run.
     original = checkpoint.load(ckpt)
     assert ck.header == original.header and ck.state == original.state
+
+
+# ------------------------------------------------------------------------------ sweeps
+DESIGN = """runs = 1
+steps = 5000
+record_every = 500
+seed = 5
+[factors]
+algorithm = ["naive"]
+backend = ["grid"]
+size = [100]
+density = [0.5]
+swarm_density = [0.5]
+"""
+
+
+def _sweep(design: Path, out: Path) -> list[str]:
+    return [
+        sys.executable, "-m", "epuck_swarm", "sweep", str(design), "--out", str(out),
+        "--workers", "1", "--quiet", "--checkpoint-every", "500",
+    ]  # fmt: skip
+
+
+def _comparable(rows: pd.DataFrame) -> pd.DataFrame:
+    drop = [c for c in rows.columns if "seconds" in c or c in ("worker", "resumed_from")]
+    return rows.drop(columns=drop).sort_index(axis=1)
+
+
+@pytest.mark.slow
+def test_a_sigkilled_sweep_resumes_its_run_from_the_checkpoint(tmp_path):
+    design = tmp_path / "d.toml"
+    design.write_text(DESIGN)
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(_sweep(design, out), start_new_session=True)
+    checkpoints = out / "checkpoints"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if any(checkpoint._step_of(p) >= 1000 for p in checkpoints.glob("*/step_*.ckpt")):
+            break
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not list((out / "parts").glob("*/*.parquet")), "the run finished before the kill"
+    last = max(checkpoint._step_of(p) for p in checkpoints.glob("*/step_*.ckpt"))
+    assert 1000 <= last < 5000
+    subprocess.run(_sweep(design, out), check=True)
+    resumed = read_results(out)
+    assert resumed["resumed_from"].tolist() == [last]  # started from the checkpoint, not 0
+    assert not any(checkpoints.glob("*/step_*.ckpt"))  # a finished run's are deleted
+    whole = tmp_path / "whole"
+    subprocess.run(_sweep(design, whole), check=True)
+    uninterrupted = read_results(whole)
+    assert uninterrupted["resumed_from"].tolist() == [0]
+    pd.testing.assert_frame_equal(_comparable(resumed), _comparable(uninterrupted))
+
+
+# ------------------------------------------------------------------ designs from checkpoints
+@pytest.fixture(scope="module")
+def two_states(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("states")
+    for seed in (1, 2):
+        Trial.build(spec("grid", "naive", steps=60, params={}), seed).run(
+            checkpoint_every=40, checkpoints=d / f"s{seed}"
+        )
+    return d
+
+
+def _branch_design(root: Path, extra: str = "", factors: str = "") -> Path:
+    path = root / "branch.toml"
+    path.write_text(
+        'from = ["s1/step_40.ckpt", "s2/step_40.ckpt"]\nruns = 1\nsteps = 120\n'
+        + extra
+        + '[factors]\n"param.faults.destroy_fraction" = [0.0, 0.5]\n'
+        '"param.faults.destroy_step" = [50]\n' + factors
+    )
+    return path
+
+
+def test_a_design_from_checkpoints_pairs_fault_levels_in_the_report(two_states, capsys):
+    design = _branch_design(two_states)
+    out, report = two_states / "sweep", two_states / "report"
+    assert main(["sweep", str(design), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    rows = read_results(out)
+    assert len(rows) == 4 and set(rows["factor.from"].map(lambda p: Path(p).parent.name)) == {
+        "s1",
+        "s2",
+    }
+    assert (rows["cfg.steps"] == 120).all()  # the design's length, not the checkpoint's 60
+    assert main(["report", str(out), "--out", str(report)]) == 0
+    text = (report / "report.md").read_text()
+    assert "## Branches from checkpoints" in text and "s1/step_40.ckpt" in text
+    table = pd.read_csv(report / "branches_destroy_fraction.csv")
+    assert list(table["checkpoint"][:2]) == ["s1/step_40.ckpt", "s2/step_40.ckpt"]
+    # destroying half the swarm never delivers more on the same state
+    assert (table["0.5"][:2] <= table["0.0"][:2]).all()
+
+
+@pytest.mark.parametrize(
+    ("extra", "factors", "field"),
+    [
+        ("", 'algorithm = ["honey_bee"]\n', "factors.algorithm"),
+        ("", '"param.naive.t_load" = [3]\n', "factors.param.naive.t_load"),
+    ],
+)
+def test_a_design_from_checkpoints_refuses_other_factors(two_states, extra, factors, field):
+    from epuck_swarm.design import load_design
+
+    with pytest.raises(ConfigError, match=rf"branch.toml: {re.escape(field)}: "):
+        load_design(_branch_design(two_states, extra, factors))
+
+
+def test_a_design_from_checkpoints_checks_runs_steps_and_files(two_states):
+    from epuck_swarm.design import parse_design
+
+    base = {"from": str(two_states / "s1" / "step_40.ckpt"), "runs": 1, "steps": 120}
+    with pytest.raises(ConfigError, match="d: runs: 2 .*1 with from"):
+        parse_design({**base, "runs": 2}, "d")
+    with pytest.raises(ConfigError, match="d: steps: 30 .*more than step_40.ckpt's 40"):
+        parse_design({**base, "steps": 30}, "d")
+    with pytest.raises(ConfigError, match="d: from: .*an existing checkpoint"):
+        parse_design({**base, "from": "nowhere.ckpt"}, "d")

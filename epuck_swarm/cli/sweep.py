@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..design import Design, load_design
+from ..errors import ConfigError
 from .common import add_executor_flags, check_executor_args, print_json
 
 if TYPE_CHECKING:  # the sweep engine (pandas, process pools) is imported when a sweep runs
@@ -31,12 +32,22 @@ def add_parser(sub) -> None:
         help="sweep directory (parts/, errors/, design.toml)",
     )
     add_executor_flags(p)
+    p.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=0,
+        metavar="K",
+        help="each run writes a checkpoint every K steps under DIR/checkpoints/, so that a "
+        "killed sweep resumes its unfinished runs mid-run (docs/checkpoints.md)",
+    )
     p.set_defaults(func=cmd_sweep)
 
 
 def cmd_sweep(args) -> int:
     """Run the sweep; exit 1 if a run failed in this invocation (it is recorded)."""
     check_executor_args(args)
+    if getattr(args, "checkpoint_every", 0) < 0:
+        raise ConfigError("--checkpoint-every", args.checkpoint_every, "an integer >= 0 (steps)")
     design = load_design(args.design)
     design.check()
     summary, failures = sweep_with_progress(design, args, "sweep")
@@ -127,6 +138,7 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
             source=args.design,
             on_result=on_result,
             on_start=on_start,
+            checkpoint_every=getattr(args, "checkpoint_every", 0),
         )
     finally:
         if bar:
