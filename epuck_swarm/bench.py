@@ -195,6 +195,74 @@ def _measure(p: Point, trial: Trial, recorder: Recorder, setup: float, floor: bo
     return row
 
 
+#: Checkpoints timed per point by ``bench --checkpoint`` (the median is reported).
+CHECKPOINT_REPEATS = 3
+#: The checkpoint period the overhead is stated for (the issue's and the docs' example).
+CHECKPOINT_EVERY = 500
+
+
+def checkpoint_point(p: Point, seed: int = 0) -> dict:
+    """What a checkpoint of the point's trial costs after its warm-up and window.
+
+    ``write_seconds`` captures the state and writes the file; ``restore_seconds`` reads it
+    back and rebuilds the trial the run goes on with (``Trial.checkpoint`` does both). The
+    overhead at every :data:`CHECKPOINT_EVERY` steps is their sum over that many of the
+    window's steps.
+    """
+    import statistics
+    import tempfile
+
+    from . import checkpoint
+    from .recorder import Recorder
+    from .trial import Trial, paced_collector
+
+    world = bench_world(p, seed)
+    spec = RunSpec(
+        algorithm=p.algorithm, backend=p.backend, size=p.size, density=p.density, steps=10**9
+    )
+    recorder = Recorder(spec.record_every)
+    trial = Trial.build(spec, seed, world=world, observers=[recorder], n_robots=p.robots)
+    with paced_collector():
+        recorder.start(trial)
+        for _ in range(p.warmup):
+            trial.step()
+        t0 = time.perf_counter()
+        for _ in range(p.steps):
+            trial.step()
+        per_step = (time.perf_counter() - t0) / p.steps
+        writes, restores, sizes = [], [], []
+        with tempfile.TemporaryDirectory() as tmp:
+            for _ in range(CHECKPOINT_REPEATS):
+                t1 = time.perf_counter()
+                path, ck = checkpoint.save(trial, tmp)
+                t2 = time.perf_counter()
+                kept = [o for o in trial.observers if not getattr(type(o), "CHECKPOINT", False)]
+                new = checkpoint.rebuild(
+                    spec, seed, ck.state, ck.arrays, kept, world=world, robots=p.robots
+                )
+                t3 = time.perf_counter()
+                writes.append(t2 - t1)
+                restores.append(t3 - t2)
+                sizes.append(path.stat().st_size)
+                trial = new
+                trial.step()
+    write, restore = statistics.median(writes), statistics.median(restores)
+    return {
+        "backend": p.backend,
+        "algorithm": p.algorithm,
+        "size": p.size,
+        "density": p.density,
+        "robots": p.robots,
+        "checkpoint_bytes": int(statistics.median(sizes)),
+        "write_seconds": write,
+        "restore_seconds": restore,
+        "seconds_per_step": per_step,
+        "overhead_at_every": CHECKPOINT_EVERY,
+        "overhead": (write + restore) / (CHECKPOINT_EVERY * per_step),
+        "machine": machine(),
+    }
+
+
 def floor_seconds(backend: ContinuousBackend, steps: int = FLOOR_STEPS) -> float:
     """Seconds of one raw pymunk step of the backend's scene as it is now (the floor)."""
     from .backends.bodies import floor_step_seconds

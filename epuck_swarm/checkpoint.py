@@ -27,6 +27,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import enum
+import functools
 import hashlib
 import importlib
 import io
@@ -75,6 +76,16 @@ def _trusted(name: str) -> Any:
     return obj
 
 
+_PLAIN = (bool, int, float, str)
+
+
+@functools.cache
+def _layout(cls: type) -> tuple[frozenset[str], tuple[str, ...]]:
+    """A class's derived attributes (not saved) and its slots."""
+    slots = tuple(s for c in cls.__mro__ for s in getattr(c, "__slots__", ()))
+    return frozenset(getattr(cls, "CHECKPOINT_DERIVED", ())), slots
+
+
 class _Writer:
     """Turns the state of live objects into a JSON tree and a list of arrays."""
 
@@ -84,10 +95,8 @@ class _Writer:
         self._keep: list[Any] = []  # the objects whose ids are memoised stay alive
 
     def value(self, v: Any) -> Any:
-        if v is None or isinstance(v, bool | int | str):
+        if v is None or type(v) in _PLAIN:  # JSON writes a float exactly (shortest repr)
             return v
-        if isinstance(v, float):
-            return {"f": v.hex()}
         if isinstance(v, enum.Enum):
             return {"e": _name(type(v)), "v": self.value(v.value)}
         if isinstance(v, np.ndarray):
@@ -102,6 +111,9 @@ class _Writer:
         if isinstance(v, tuple):
             return {"t": [self.value(x) for x in v]}
         if isinstance(v, list):
+            if v and all(type(x) is float for x in v):  # a block of draws: one array
+                self.arrays.append(np.array(v, dtype=np.float64))
+                return {"lf": len(self.arrays) - 1}
             return {"l": [self.value(x) for x in v]}
         if isinstance(v, frozenset | set):
             items = sorted((self.value(x) for x in v), key=json.dumps)
@@ -132,12 +144,12 @@ class _Writer:
         self._ids[key] = len(self._ids)
         self._keep.append(o)
         node: dict[str, Any] = {"o": _name(type(o)), "id": self._ids[key]}
-        derived = set(getattr(type(o), "CHECKPOINT_DERIVED", ()))
+        cls: Any = type(o)
+        derived, slots = _layout(cls)
         attrs = dict(getattr(o, "__dict__", {}))
-        for cls in type(o).__mro__:
-            for slot in getattr(cls, "__slots__", ()):
-                if hasattr(o, slot):
-                    attrs[slot] = getattr(o, slot)
+        for slot in slots:
+            if hasattr(o, slot):
+                attrs[slot] = getattr(o, slot)
         node["s"] = {k: self.value(v) for k, v in attrs.items() if k not in derived}
         if hasattr(o, "checkpoint_state"):
             node["x"] = self.value(o.checkpoint_state())
@@ -152,13 +164,11 @@ class _Reader:
         self._objects: dict[int, Any] = {}
 
     def value(self, node: Any, fresh: Any = None) -> Any:
-        if node is None or isinstance(node, bool | int | str):
+        if node is None or type(node) in _PLAIN:
             return node
         if not isinstance(node, dict) or len(node) == 0:
             raise ValueError("holds a value of no known form")
         tag = next(iter(node))
-        if tag == "f":
-            return float.fromhex(node["f"])
         if tag == "e":
             return _trusted(node["e"])(self.value(node["v"]))
         if tag == "a":
@@ -169,6 +179,8 @@ class _Reader:
             return _trusted(node["n"])(*(self.value(x) for x in node["f"]))
         if tag == "t":
             return tuple(self.value(x) for x in node["t"])
+        if tag == "lf":
+            return self.arrays[int(node["lf"])].tolist()
         if tag == "l":
             items = node["l"]
             if isinstance(fresh, list) and len(fresh) == len(items):
@@ -266,7 +278,6 @@ def capture(trial: Any) -> tuple[dict[str, Any], bytes]:
         "backend": w.obj(trial.backend),
         "controllers": w.value(list(trial.controllers)),
         "observers": w.value(observers),
-        "actions": w.value(list(trial.actions)),
     }
     header = {
         "kind": KIND,
@@ -274,6 +285,7 @@ def capture(trial: Any) -> tuple[dict[str, Any], bytes]:
         "version": __version__,
         "spec": spec_fields(trial.spec),
         "seed": trial.seed,
+        "robots": trial.backend.n_robots,
         "t": trial.t,
     }
     body = json.dumps(state, separators=(",", ":")).encode()
@@ -385,7 +397,9 @@ def restore(ck: Checkpoint, observers: Any = (), spec: Any = None) -> Any:
         seed = int(ck.header["seed"])
     except (TypeError, KeyError, ValueError) as e:
         raise ConfigError("--resume", str(ck.path), f"a checkpoint with a run spec ({e})") from None
-    return rebuild(spec, seed, ck.state, ck.arrays, observers, where=str(ck.path))
+    return rebuild(
+        spec, seed, ck.state, ck.arrays, observers, where=str(ck.path), robots=ck.header["robots"]
+    )
 
 
 def rebuild(
@@ -396,6 +410,7 @@ def rebuild(
     observers: Any = (),
     where: str = "checkpoint",
     world: Any = None,
+    robots: int | None = None,
 ) -> Any:
     """A fresh trial of ``spec`` and ``seed`` (and ``world``, if given) with ``state`` over it.
 
@@ -407,7 +422,7 @@ def rebuild(
     from .recorder import Recorder
     from .trial import Trial
 
-    trial = Trial.build(spec, seed, world=world, observers=[])
+    trial = Trial.build(spec, seed, world=world, observers=[], n_robots=robots)
     own = {type(o): o for o in trial.observers}
     r = _Reader(arrays)
     try:
@@ -416,7 +431,6 @@ def rebuild(
         saved = r.value(node, fresh)
         trial.backend = r.obj(state["backend"], trial.backend)
         trial.controllers = r.value(state["controllers"], trial.controllers)
-        trial.actions = r.value(state["actions"])
         trial.t = int(state["t"])
     except (ValueError, TypeError, KeyError, IndexError, AttributeError, ImportError) as e:
         raise ConfigError("--resume", where, f"an epuck-swarm checkpoint; this one {e}") from None

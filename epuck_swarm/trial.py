@@ -169,9 +169,16 @@ class Trial:
         path, ck = checkpoint.save(self, directory)
         kept = [o for o in self.observers if not getattr(type(o), "CHECKPOINT", False)]
         new = checkpoint.rebuild(
-            self.spec, self.seed, ck.state, ck.arrays, kept, str(path), world=self.world
+            self.spec,
+            self.seed,
+            ck.state,
+            ck.arrays,
+            kept,
+            str(path),
+            world=self.world,
+            robots=self.backend.n_robots,
         )
-        self.backend, self.controllers, self.actions = new.backend, new.controllers, new.actions
+        self.backend, self.controllers = new.backend, new.controllers
         self.observers, self.restored = new.observers, new.restored
         return path
 

@@ -3,7 +3,16 @@
 from __future__ import annotations
 
 from ..backends import BACKENDS
-from ..bench import SCALING, STANDARD, WARMUP_STEPS, WINDOW_STEPS, Point, machine, run_point
+from ..bench import (
+    SCALING,
+    STANDARD,
+    WARMUP_STEPS,
+    WINDOW_STEPS,
+    Point,
+    checkpoint_point,
+    machine,
+    run_point,
+)
 from ..errors import ConfigError
 from .common import print_json
 
@@ -59,6 +68,12 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="the world's and the run's seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON list, one object per point")
     p.add_argument(
+        "--checkpoint",
+        action="store_true",
+        help="instead: a checkpoint's size, write and restore time, and its overhead on a "
+        "run that checkpoints every 500 steps (docs/checkpoints.md)",
+    )
+    p.add_argument(
         "--time-mapping",
         action="store_true",
         help="instead: cells covered per source step on both backends, in the open, "
@@ -103,6 +118,18 @@ def cmd_bench(args) -> int:
     if not args.json:
         print(f"machine: {machine()}")
     for p in points:
+        if args.checkpoint:
+            row = checkpoint_point(p, args.seed)
+            rows.append(row)
+            if not args.json:
+                print(
+                    f"{p.backend:>10} {p.algorithm:>10} size {p.size:4d} p {p.density:4.2f} "
+                    f"robots {p.robots:4d}: checkpoint {row['checkpoint_bytes'] / 1e6:.2f} MB, "
+                    f"write {row['write_seconds']:.3f} s, restore {row['restore_seconds']:.3f} s; "
+                    f"{row['seconds_per_step'] * 1e3:.1f} ms a step, overhead "
+                    f"{row['overhead']:.2%} at every {row['overhead_at_every']} steps"
+                )
+            continue
         row = run_point(p, args.seed)
         rows.append(row)
         if not args.json:
