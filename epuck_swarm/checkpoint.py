@@ -111,9 +111,8 @@ class _Writer:
         if isinstance(v, tuple):
             return {"t": [self.value(x) for x in v]}
         if isinstance(v, list):
-            if v and all(type(x) is float for x in v):  # a block of draws: one array
-                self.arrays.append(np.array(v, dtype=np.float64))
-                return {"lf": len(self.arrays) - 1}
+            if v and all(type(x) is float for x in v):  # a block of draws, as it is
+                return {"lf": v}
             return {"l": [self.value(x) for x in v]}
         if isinstance(v, frozenset | set):
             items = sorted((self.value(x) for x in v), key=json.dumps)
@@ -180,7 +179,7 @@ class _Reader:
         if tag == "t":
             return tuple(self.value(x) for x in node["t"])
         if tag == "lf":
-            return self.arrays[int(node["lf"])].tolist()
+            return [float(x) for x in node["lf"]]
         if tag == "l":
             items = node["l"]
             if isinstance(fresh, list) and len(fresh) == len(items):
