@@ -120,15 +120,15 @@ def wins_losses(
 
 
 def losses_by_factor(pairs: pd.DataFrame, factors: list[str]) -> pd.DataFrame:
-    """Where each variant loses: its comparisons and losses at every level of every factor.
+    """Where each variant wins and loses: its comparisons at every level of every factor.
 
     Args:
         pairs: :attr:`WinsLosses.pairs` (one row per cell and pair, ``outcome`` for A).
         factors: the cell factors to break down by (those with more than one level).
 
     Returns:
-        One row per (variant, factor, level): ``comparisons``, ``losses``, ``losses_pct``
-        and ``lost_to`` (each rival that beat it there, with the count, most first).
+        One row per (variant, factor, level): ``comparisons``, ``wins``, ``wins_pct``,
+        ``losses``, ``losses_pct`` and ``lost_to`` (each rival that beat it there, with the count, most first).
     """
     if pairs.empty:
         return pd.DataFrame()
@@ -146,6 +146,8 @@ def losses_by_factor(pairs: pd.DataFrame, factors: list[str]) -> pd.DataFrame:
                     "factor": factor,
                     "level": level,
                     "comparisons": len(sub),
+                    "wins": int(len(sub[sub["result"] == 1])),
+                    "wins_pct": 100 * (sub["result"] == 1).mean(),
                     "losses": int(len(sub[sub["result"] == -1])),
                     "losses_pct": 100 * (sub["result"] == -1).mean(),
                     "lost_to": ", ".join(f"{r} {n}" for r, n in lost.items()),

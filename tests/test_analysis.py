@@ -96,6 +96,8 @@ def test_losses_by_factor_counts_each_side_and_names_the_rival():
     assert t.loc[("a", 0.2), "lost_to"] == "c 1" and t.loc[("a", 0.5), "losses"] == 0
     assert t.loc[("c", 0.2), "losses"] == 0 and t.loc[("c", 0.5), "lost_to"] == ""
     assert t["losses"].sum() == res.table["losses"].sum()
+    assert t["wins"].sum() == res.table["wins"].sum() == t["losses"].sum()  # a win is a loss
+    assert t.loc[("c", 0.2), "wins"] == 2 and t.loc[("c", 0.2), "wins_pct"] == 100.0
 
 
 def test_wins_losses_skip_r0_and_missing_cells():
