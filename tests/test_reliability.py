@@ -246,7 +246,7 @@ def test_the_stress_script_reports_a_bad_flag_on_one_line():
         timeout=120,
     )
     assert out.returncode == 2 and "Traceback" not in out.stderr
-    assert out.stderr.strip().endswith("allowed: desert_ant, honey_bee, naive")
+    assert out.stderr.strip().endswith("allowed: braitenberg, desert_ant, honey_bee, naive")
 
 
 # --------------------------------------------------------------------- worker processes
