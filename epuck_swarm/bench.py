@@ -205,9 +205,10 @@ def checkpoint_point(p: Point, seed: int = 0) -> dict:
     """What a checkpoint of the point's trial costs after its warm-up and window.
 
     ``write_seconds`` captures the state and writes the file; ``restore_seconds`` reads it
-    back and rebuilds the trial the run goes on with (``Trial.checkpoint`` does both). The
-    overhead at every :data:`CHECKPOINT_EVERY` steps is their sum over that many of the
-    window's steps.
+    back and rebuilds the trial, as ``--resume`` does and as a continuous run does after each
+    checkpoint (``Trial.checkpoint``). The overhead at every :data:`CHECKPOINT_EVERY` steps
+    is what a run pays per checkpoint (the write, and the restore where the run goes on from
+    it) over that many of the window's steps.
     """
     import statistics
     import tempfile
@@ -234,8 +235,9 @@ def checkpoint_point(p: Point, seed: int = 0) -> dict:
         with tempfile.TemporaryDirectory() as tmp:
             for _ in range(CHECKPOINT_REPEATS):
                 t1 = time.perf_counter()
-                path, ck = checkpoint.save(trial, tmp)
+                path, data = checkpoint.save(trial, tmp)
                 t2 = time.perf_counter()
+                ck = checkpoint.parse(data, path)
                 kept = [o for o in trial.observers if not getattr(type(o), "CHECKPOINT", False)]
                 new = checkpoint.rebuild(
                     spec, seed, ck.state, ck.arrays, kept, world=world, robots=p.robots
@@ -247,6 +249,7 @@ def checkpoint_point(p: Point, seed: int = 0) -> dict:
                 trial = new
                 trial.step()
     write, restore = statistics.median(writes), statistics.median(restores)
+    exact = getattr(type(trial.backend), "CHECKPOINT_EXACT", False)  # goes on unrebuilt
     return {
         "backend": p.backend,
         "algorithm": p.algorithm,
@@ -258,7 +261,7 @@ def checkpoint_point(p: Point, seed: int = 0) -> dict:
         "restore_seconds": restore,
         "seconds_per_step": per_step,
         "overhead_at_every": CHECKPOINT_EVERY,
-        "overhead": (write + restore) / (CHECKPOINT_EVERY * per_step),
+        "overhead": (write + (0.0 if exact else restore)) / (CHECKPOINT_EVERY * per_step),
         "machine": machine(),
     }
 

@@ -93,46 +93,70 @@ class _Writer:
         self.arrays: list[np.ndarray] = []
         self._ids: dict[int, int] = {}
         self._keep: list[Any] = []  # the objects whose ids are memoised stay alive
+        self._by_type: dict[type, Any] = {}
+        self._enums: dict[enum.Enum, Any] = {}
 
     def value(self, v: Any) -> Any:
         if v is None or type(v) in _PLAIN:  # JSON writes a float exactly (shortest repr)
             return v
+        write = self._by_type.get(type(v))
+        if write is None:
+            write = self._by_type[type(v)] = self._writer_of(v)
+        return write(v)
+
+    def _writer_of(self, v: Any) -> Any:
+        """How values of ``type(v)`` are written (decided once per type)."""
         if isinstance(v, enum.Enum):
-            return {"e": _name(type(v)), "v": self.value(v.value)}
+            return self._enum
         if isinstance(v, np.ndarray):
-            if v.dtype.hasobject:
-                raise TypeError("an object array cannot be checkpointed")
-            self.arrays.append(np.ascontiguousarray(v))
-            return {"a": len(self.arrays) - 1}
+            return self._array
         if isinstance(v, np.generic):
-            return {"np": v.dtype.str, "v": self.value(v.item())}
+            return lambda x: {"np": x.dtype.str, "v": self.value(x.item())}
         if isinstance(v, tuple) and hasattr(v, "_fields"):
-            return {"n": _name(type(v)), "f": [self.value(x) for x in v]}
+            return lambda x: {"n": _name(type(x)), "f": [self.value(y) for y in x]}
         if isinstance(v, tuple):
-            return {"t": [self.value(x) for x in v]}
+            return lambda x: {"t": [self.value(y) for y in x]}
         if isinstance(v, list):
-            if v and all(type(x) is float for x in v):  # a block of draws, as it is
-                return {"lf": v}
-            return {"l": [self.value(x) for x in v]}
+            return self._list
         if isinstance(v, frozenset | set):
-            items = sorted((self.value(x) for x in v), key=json.dumps)
-            return {"fs" if isinstance(v, frozenset) else "s": items}
+            tag = "fs" if isinstance(v, frozenset) else "s"
+            return lambda x: {tag: sorted((self.value(y) for y in x), key=json.dumps)}
         if isinstance(v, dict):
-            pairs = [[self.value(k), self.value(x)] for k, x in v.items()]
-            if isinstance(v, collections.Counter):
-                return {"C": pairs}
-            if isinstance(v, collections.defaultdict):
-                factory = getattr(v.default_factory, "__name__", "")
-                if factory not in _BUILTIN_FACTORIES:
-                    raise TypeError(f"a defaultdict of {factory!r} cannot be checkpointed")
-                return {"dd": factory, "d": pairs}
-            return {"d": pairs}
+            return self._dict
         if isinstance(v, np.random.Generator):
-            bits = v.bit_generator
-            return {"g": type(bits).__name__, "st": self.value(bits.state)}
+            # its state is plain JSON already (names and integers)
+            return lambda x: {"g": type(x.bit_generator).__name__, "st": x.bit_generator.state}
         if callable(v) and hasattr(v, "__qualname__") and not hasattr(v, "__self__"):
-            return {"fn": f"{v.__module__}:{v.__qualname__}"}
-        return self.obj(v)
+            return lambda x: {"fn": f"{x.__module__}:{x.__qualname__}"}
+        return self.obj
+
+    def _enum(self, v: enum.Enum) -> Any:
+        node = self._enums.get(v)
+        if node is None:
+            node = self._enums[v] = {"e": _name(type(v)), "v": self.value(v.value)}
+        return node
+
+    def _array(self, v: np.ndarray) -> Any:
+        if v.dtype.hasobject:
+            raise TypeError("an object array cannot be checkpointed")
+        self.arrays.append(np.ascontiguousarray(v))
+        return {"a": len(self.arrays) - 1}
+
+    def _list(self, v: list) -> Any:
+        if v and all(type(x) is float for x in v):  # a block of draws, as it is
+            return {"lf": v}
+        return {"l": [self.value(x) for x in v]}
+
+    def _dict(self, v: dict) -> Any:
+        pairs = [[self.value(k), self.value(x)] for k, x in v.items()]
+        if isinstance(v, collections.Counter):
+            return {"C": pairs}
+        if isinstance(v, collections.defaultdict):
+            factory = getattr(v.default_factory, "__name__", "")
+            if factory not in _BUILTIN_FACTORIES:
+                raise TypeError(f"a defaultdict of {factory!r} cannot be checkpointed")
+            return {"dd": factory, "d": pairs}
+        return {"d": pairs}
 
     def obj(self, o: Any) -> Any:
         key = id(o)
@@ -198,7 +222,9 @@ class _Reader:
         if tag == "g":
             if node["g"] not in _BIT_GENERATORS:
                 raise ValueError(f"names the bit generator {node['g']!r}")
-            state = self.value(node["st"])
+            state = node["st"]
+            if not isinstance(state, dict):
+                raise ValueError("holds a generator without a state")
             if (
                 isinstance(fresh, np.random.Generator)
                 and type(fresh.bit_generator).__name__ == (node["g"])
@@ -305,10 +331,10 @@ def capture(trial: Any) -> tuple[dict[str, Any], bytes]:
     return header, out.getvalue()
 
 
-def save(trial: Any, directory: str | Path, keep: int = 2) -> tuple[Path, Checkpoint]:
+def save(trial: Any, directory: str | Path, keep: int = 2) -> tuple[Path, bytes]:
     """Write ``directory/step_<t>.ckpt`` atomically and keep the newest ``keep`` of them.
 
-    Returns the path and the checkpoint as read back from the bytes written.
+    Returns the path and the bytes written (:func:`parse` reads them back).
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -316,7 +342,7 @@ def save(trial: Any, directory: str | Path, keep: int = 2) -> tuple[Path, Checkp
     path = files.write_bytes(directory / f"step_{trial.t}.ckpt", data)
     for old in sorted(directory.glob("step_*.ckpt"), key=_step_of)[:-keep]:
         old.unlink(missing_ok=True)
-    return path, parse(data, path)
+    return path, data
 
 
 def _step_of(path: Path) -> int:

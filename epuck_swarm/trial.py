@@ -162,11 +162,16 @@ class Trial:
         The trial continues on exactly what a resumed trial continues on (the state read
         back from the bytes just written, laid over a trial built afresh), so that a run
         resumed from any of its checkpoints is the same run (``epuck_swarm.checkpoint``).
-        Observers that are not checkpointed (a viewer, painters) carry on.
+        Observers that are not checkpointed (a viewer, painters) carry on. A backend whose
+        restored state is its state exactly (``CHECKPOINT_EXACT``: the grid) goes on as it
+        is.
         """
         from . import checkpoint
 
-        path, ck = checkpoint.save(self, directory)
+        path, data = checkpoint.save(self, directory)
+        if getattr(type(self.backend), "CHECKPOINT_EXACT", False):
+            return path  # nothing but caches would be rebuilt: going on is the same run
+        ck = checkpoint.parse(data, path)
         kept = [o for o in self.observers if not getattr(type(o), "CHECKPOINT", False)]
         new = checkpoint.rebuild(
             self.spec,

@@ -169,6 +169,9 @@ class GridBackend:
         #: Seconds spent so far in sensing, avoidance and moves (the bench's split).
         self.timing: dict[str, float] = defaultdict(float)
 
+    #: A restored grid is this grid exactly (it keeps no state but arrays and caches), so a
+    #: run that checkpoints need not go on from the rebuilt trial (``Trial.checkpoint``).
+    CHECKPOINT_EXACT = True
     #: Rebuilt from the configuration when a checkpoint is restored (``checkpoint.py``).
     CHECKPOINT_DERIVED = (
         "world",
