@@ -128,7 +128,8 @@ def losses_by_factor(pairs: pd.DataFrame, factors: list[str]) -> pd.DataFrame:
 
     Returns:
         One row per (variant, factor, level): ``comparisons``, ``wins``, ``wins_pct``,
-        ``losses``, ``losses_pct`` and ``lost_to`` (each rival that beat it there, with the count, most first).
+        ``losses``, ``losses_pct`` and ``lost_to`` (each rival that beat it there, with the
+        count, most first).
     """
     if pairs.empty:
         return pd.DataFrame()

@@ -85,7 +85,8 @@ def add_spec_flags(p: argparse.ArgumentParser) -> None:
     )
 
 
-_FLAG_KEYS = (
+#: The run flags that set a RunSpec field of the same name.
+FLAG_KEYS = (
     "algorithm",
     "backend",
     "distribution",
@@ -103,7 +104,7 @@ def spec_from_args(args: argparse.Namespace, base: dict[str, Any] | None = None)
     """A RunSpec from defaults < ``base`` (a scenario file) < flags (``--param`` text parsed)."""
     kw: dict[str, Any] = dict(base or {})
     params = {k: dict(v) for k, v in kw.pop("params", {}).items()}
-    for key in _FLAG_KEYS:
+    for key in FLAG_KEYS:
         value = getattr(args, key, None)
         if value is not None:
             kw[key] = value

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 from ..crash import TrialCrashed, describe, write_report
 from ..errors import ConfigError
 from .common import (
+    FLAG_KEYS,
     add_spec_flags,
     check_output_file,
     print_json,
@@ -202,22 +203,7 @@ def mean_series(results: list[TrialResult]) -> dict[str, list]:
 
 
 #: The flags that say what to run, which a resumed run takes from its checkpoint.
-_SPEC_FLAGS = (
-    "source",
-    "algorithm",
-    "backend",
-    "distribution",
-    "size",
-    "density",
-    "ratio",
-    "tau",
-    "swarm_density",
-    "steps",
-    "record_every",
-    "world_file",
-    "seed",
-    "runs",
-)
+_SPEC_FLAGS = ("source", *FLAG_KEYS, "world_file", "seed", "runs")
 
 
 def _checkpoint_args(args):
