@@ -254,3 +254,20 @@ def test_a_braitenberg_robot_turns_back_from_a_wall_on_the_body():
             break
     assert math.cos(heading) < 0 and x > 15.0  # turned back before it left the wall's side
     assert 0.0 < closest < 1.0  # it came within the infrared's reach, then turned
+
+
+def test_the_real_epuck_study_pairs_every_variant_on_the_same_seeds():
+    from analysis.real_epuck import VARIANTS, designs
+
+    seeds: dict[str, set[tuple[str, int]]] = {}
+    models = {}
+    for study, variant, design in designs():
+        runs = list(design.runs_of())
+        seeds.setdefault(study, set()).add(tuple((r.config.spec().algorithm, r.seed) for r in runs))
+        models[(study, variant)] = runs[0].config.spec().engine().sensors
+    assert all(len(s) == 1 for s in seeds.values())  # every variant: the same seeds
+    assert models[("scenario_b", "source")] == engine_with({}).sensors
+    assert models[("scenario_b", "epuck")] == engine_with(EPUCK).sensors
+    back = models[("scenario_b", "epuck, source comm range")]
+    assert back.comm_radius == 5.0 and back.ring == "epuck"
+    assert {v for s, v in models if s == "scenario_b"} == set(VARIANTS)
