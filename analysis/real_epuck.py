@@ -153,7 +153,7 @@ def rankings(df: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for senses, sub in df.groupby("senses", sort=False):
         table = wins_losses(sub).table.sort_values(["wins", "losses"], ascending=[False, True])
-        order = " > ".join(table["variant"])
+        order = _order(table)
         for _, r in table.iterrows():
             rows.append(
                 {
@@ -166,6 +166,19 @@ def rankings(df: pd.DataFrame) -> pd.DataFrame:
                 }
             )
     return pd.DataFrame(rows)
+
+
+def _order(table: pd.DataFrame) -> str:
+    """The ranking by wins (then fewer losses), ties joined by ``=``."""
+    groups: list[list[str]] = []
+    last = None
+    for _, r in table.iterrows():
+        key = (r["wins"], r["losses"])
+        if key != last:
+            groups.append([])
+            last = key
+        groups[-1].append(str(r["variant"]))
+    return " > ".join(" = ".join(sorted(g)) for g in groups)
 
 
 def _markdown(df: pd.DataFrame) -> str:
