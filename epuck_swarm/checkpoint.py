@@ -94,6 +94,8 @@ class _Writer:
         self._ids: dict[int, int] = {}
         self._keep: list[Any] = []  # the objects whose ids are memoised stay alive
         self._by_type: dict[type, Any] = {}
+        #: Every list of floats (a robot's block of draws), as one array at the end.
+        self.floats: list[float] = []
         self._enums: dict[enum.Enum, Any] = {}
 
     def value(self, v: Any) -> Any:
@@ -143,8 +145,10 @@ class _Writer:
         return {"a": len(self.arrays) - 1}
 
     def _list(self, v: list) -> Any:
-        if v and all(type(x) is float for x in v):  # a block of draws, as it is
-            return {"lf": v}
+        if v and all(type(x) is float for x in v):  # a block of draws: into the float pool
+            start = len(self.floats)
+            self.floats.extend(v)
+            return {"lf": [start, len(v)]}
         return {"l": [self.value(x) for x in v]}
 
     def _dict(self, v: dict) -> Any:
@@ -184,6 +188,7 @@ class _Reader:
 
     def __init__(self, arrays: list[np.ndarray]) -> None:
         self.arrays = arrays
+        self.floats = arrays[-1] if arrays else np.zeros(0)  # the float pool (``_Writer``)
         self._objects: dict[int, Any] = {}
 
     def value(self, node: Any, fresh: Any = None) -> Any:
@@ -203,7 +208,10 @@ class _Reader:
         if tag == "t":
             return tuple(self.value(x) for x in node["t"])
         if tag == "lf":
-            return [float(x) for x in node["lf"]]
+            start, n = (int(x) for x in node["lf"])
+            if not 0 <= start <= start + n <= self.floats.size:
+                raise ValueError("holds a list of floats outside its pool")
+            return self.floats[start : start + n].tolist()
         if tag == "l":
             items = node["l"]
             if isinstance(fresh, list) and len(fresh) == len(items):
@@ -304,6 +312,7 @@ def capture(trial: Any) -> tuple[dict[str, Any], bytes]:
         "controllers": w.value(list(trial.controllers)),
         "observers": w.value(observers),
     }
+    w.arrays.append(np.array(w.floats, dtype=np.float64))  # the float pool, always last
     header = {
         "kind": KIND,
         "format": FORMAT,
@@ -320,14 +329,14 @@ def capture(trial: Any) -> tuple[dict[str, Any], bytes]:
     header["arrays"] = len(w.arrays)
     header["sha256"] = _digest(header, body, arrays.getvalue())
     out = io.BytesIO()
-    with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as z:
+    with zipfile.ZipFile(out, "w") as z:  # stored: deflate cost a third of a write
         for name, data in (
             ("header.json", json.dumps(header, indent=1).encode()),
             ("state.json", body),
             ("arrays.npy", arrays.getvalue()),
         ):
             # A fixed date: the same state always gives the same bytes.
-            z.writestr(zipfile.ZipInfo(name, _EPOCH), data, zipfile.ZIP_DEFLATED, 1)
+            z.writestr(zipfile.ZipInfo(name, _EPOCH), data, zipfile.ZIP_STORED)
     return header, out.getvalue()
 
 
