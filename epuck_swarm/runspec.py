@@ -26,6 +26,14 @@ from .world import World, load_world
 GRID_SENSORS = {"model": "source", "ring": "regular", "response": "linear"}
 
 
+def beyond_grid(sensors: Any) -> tuple[str, str] | None:
+    """The first sensor choice the grid cannot model, as (field, value), or None."""
+    for name, idealised in GRID_SENSORS.items():
+        if getattr(sensors, name) != idealised:
+            return name, getattr(sensors, name)
+    return None
+
+
 def known_sections() -> list[str]:
     """Every ``params`` section: the shared ones and each controller's, sorted."""
     return sorted(set(SHARED_SECTIONS) | set(registry.names()))
@@ -110,16 +118,16 @@ class RunSpec:
         for section in self.params:
             if section not in known:
                 raise ConfigError("--param", section, "a section among " + ", ".join(known))
-        sensors = self.engine().sensors
-        if self.backend == "grid":
-            for name, idealised in GRID_SENSORS.items():
-                if getattr(sensors, name) != idealised:
-                    raise ConfigError(
-                        f"sensors.{name}",
-                        getattr(sensors, name),
-                        f"{idealised} on the grid backend (its sensors are lattice "
-                        "directions); use --backend continuous",
-                    )
+        sensors = self.engine().sensors  # every engine section checked here
+        beyond = beyond_grid(sensors) if self.backend == "grid" else None
+        if beyond is not None:
+            name, value = beyond
+            raise ConfigError(
+                f"sensors.{name}",
+                value,
+                f"{GRID_SENSORS[name]} on the grid backend (its sensors are lattice "
+                "directions); use --backend continuous",
+            )
         self.controller_params()
         for section, values in self.params.items():  # another algorithm's: checked, unused
             if section not in SHARED_SECTIONS and section != self.algorithm:

@@ -125,16 +125,15 @@ def _continuous_only(algorithm: str, params: dict[str, dict[str, Any]]) -> str:
     """Why a run with these settings needs the continuous backend, or ''."""
     from .. import registry
     from ..config import engine_with
-    from ..runspec import GRID_SENSORS
+    from ..runspec import beyond_grid
 
     try:
-        sensors = engine_with(params).sensors
+        beyond = beyond_grid(engine_with(params).sensors)
         spec = registry.get(algorithm)
     except ConfigError:
         return ""  # RunSpec reports it
-    for name, idealised in GRID_SENSORS.items():
-        if getattr(sensors, name) != idealised:
-            return f"sensors.{name} = {getattr(sensors, name)}"
+    if beyond is not None:
+        return f"sensors.{beyond[0]} = {beyond[1]}"
     return "" if spec.runs_on("grid") else f"{algorithm} drives its wheels itself"
 
 
