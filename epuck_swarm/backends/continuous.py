@@ -264,12 +264,11 @@ class ContinuousBackend:
             self._sink_rects,
             phys.sink_reach,
         )
-        k = raw = r.proximity
+        k, raw = r.proximity, None  # raw None: the linear sensors' own units are k
         if self._infrared is not None:
             raw, k = self._infrared.read(k, sens.proximity_range, self.rng)
         if sens.proximity_noise > 0:
             k = np.clip(k + self.rng.normal(0.0, sens.proximity_noise, size=k.shape), 0.0, 1.0)
-            raw = raw if self._infrared is not None else k
         out = self._perceptions(r, k, raw, self._deliver())
         self.timing["sensing"] += time.perf_counter() - t0
         return out
@@ -278,13 +277,11 @@ class ContinuousBackend:
         self,
         r: sensing.Readings,
         k: np.ndarray,
-        raw: np.ndarray,
+        raw: np.ndarray | None,
         messages: list[tuple[Message, ...]],
     ) -> list[Perception | None]:
         """The readings as one Perception per robot (the only per-robot Python of a step)."""
-        out = self._build.perceptions(
-            r, k, None if raw is k else raw, self._bearings, messages, self._carried, self.pi
-        )
+        out = self._build.perceptions(r, k, raw, self._bearings, messages, self._carried, self.pi)
         return mechanics.mask_perceptions(out, self.disabled)
 
     def step(self, actions: Sequence[Action]) -> None:
