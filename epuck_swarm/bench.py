@@ -120,18 +120,27 @@ def bench_world(p: Point, seed: int) -> World:
     return World(items=world.items, sinks=world.sinks, start_cells=start, meta=world.meta)
 
 
-def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
-    """Time one point and return its row."""
+def point_trial(p: Point, seed: int = 0) -> tuple[Trial, Recorder]:
+    """The point's trial (endless, its recorder attached) and the recorder."""
     from .recorder import Recorder
-    from .trial import Trial, paced_collector
+    from .trial import Trial
 
-    t0 = time.perf_counter()
-    world = bench_world(p, seed)
     spec = RunSpec(
         algorithm=p.algorithm, backend=p.backend, size=p.size, density=p.density, steps=10**9
     )
     recorder = Recorder(spec.record_every)
-    trial = Trial.build(spec, seed, world=world, observers=[recorder], n_robots=p.robots)
+    trial = Trial.build(
+        spec, seed, world=bench_world(p, seed), observers=[recorder], n_robots=p.robots
+    )
+    return trial, recorder
+
+
+def run_point(p: Point, seed: int = 0, floor: bool = True) -> dict:
+    """Time one point and return its row."""
+    from .trial import paced_collector
+
+    t0 = time.perf_counter()
+    trial, recorder = point_trial(p, seed)
     setup = time.perf_counter() - t0
     with paced_collector():  # as Trial.run steps
         return _measure(p, trial, recorder, setup, floor)
@@ -214,15 +223,9 @@ def checkpoint_point(p: Point, seed: int = 0) -> dict:
     import tempfile
 
     from . import checkpoint
-    from .recorder import Recorder
-    from .trial import Trial, paced_collector
+    from .trial import paced_collector
 
-    world = bench_world(p, seed)
-    spec = RunSpec(
-        algorithm=p.algorithm, backend=p.backend, size=p.size, density=p.density, steps=10**9
-    )
-    recorder = Recorder(spec.record_every)
-    trial = Trial.build(spec, seed, world=world, observers=[recorder], n_robots=p.robots)
+    trial, recorder = point_trial(p, seed)
     with paced_collector():
         recorder.start(trial)
         for _ in range(p.warmup):
@@ -237,11 +240,7 @@ def checkpoint_point(p: Point, seed: int = 0) -> dict:
                 t1 = time.perf_counter()
                 path, data = checkpoint.save(trial, tmp)
                 t2 = time.perf_counter()
-                ck = checkpoint.parse(data, path)
-                kept = [o for o in trial.observers if not getattr(type(o), "CHECKPOINT", False)]
-                new = checkpoint.rebuild(
-                    spec, seed, ck.state, ck.arrays, kept, world=world, robots=p.robots
-                )
+                new = checkpoint.continued(trial, checkpoint.parse(data, path))
                 t3 = time.perf_counter()
                 writes.append(t2 - t1)
                 restores.append(t3 - t2)

@@ -296,16 +296,32 @@ class Checkpoint:
         """The steps done when it was taken."""
         return int(self.header["t"])
 
+    def spec(self) -> Any:
+        """The RunSpec of the run it was taken from (a ConfigError if it holds none)."""
+        from .runspec import RunSpec
+
+        try:
+            return RunSpec(**self.header["spec"])
+        except (TypeError, KeyError) as e:
+            raise ConfigError(
+                "--resume", str(self.path), f"a checkpoint with a run spec ({e})"
+            ) from None
+
 
 def spec_fields(spec: Any) -> dict[str, Any]:
     """A RunSpec's own fields as plain data (what RunSpec(**fields) rebuilds)."""
     return {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)}
 
 
-def capture(trial: Any) -> tuple[dict[str, Any], bytes]:
-    """The header and the zipped bytes of ``trial``'s checkpoint now."""
+def saved(observer: Any) -> bool:
+    """Whether a checkpoint holds this observer (its class sets ``CHECKPOINT``)."""
+    return getattr(type(observer), "CHECKPOINT", False)
+
+
+def capture(trial: Any) -> bytes:
+    """The zipped bytes of ``trial``'s checkpoint now."""
     w = _Writer()
-    observers = [o for o in trial.observers if getattr(type(o), "CHECKPOINT", False)]
+    observers = [o for o in trial.observers if saved(o)]
     state = {
         "t": trial.t,
         "backend": w.obj(trial.backend),
@@ -337,7 +353,7 @@ def capture(trial: Any) -> tuple[dict[str, Any], bytes]:
         ):
             # A fixed date: the same state always gives the same bytes.
             z.writestr(zipfile.ZipInfo(name, _EPOCH), data, zipfile.ZIP_STORED)
-    return header, out.getvalue()
+    return out.getvalue()
 
 
 def save(trial: Any, directory: str | Path, keep: int = 2) -> tuple[Path, bytes]:
@@ -347,9 +363,9 @@ def save(trial: Any, directory: str | Path, keep: int = 2) -> tuple[Path, bytes]
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    _, data = capture(trial)
+    data = capture(trial)
     path = files.write_bytes(directory / f"step_{trial.t}.ckpt", data)
-    for old in sorted(directory.glob("step_*.ckpt"), key=_step_of)[:-keep]:
+    for old in _by_step(directory)[:-keep]:
         old.unlink(missing_ok=True)
     return path, data
 
@@ -361,9 +377,14 @@ def _step_of(path: Path) -> int:
         return -1
 
 
+def _by_step(directory: str | Path) -> list[Path]:
+    """The ``step_<t>.ckpt`` files of ``directory``, oldest first."""
+    return sorted(Path(directory).glob("step_*.ckpt"), key=_step_of)
+
+
 def latest(directory: str | Path) -> Path | None:
     """The newest ``step_<t>.ckpt`` in ``directory``, or None."""
-    found = sorted(Path(directory).glob("step_*.ckpt"), key=_step_of)
+    found = _by_step(directory)
     return found[-1] if found else None
 
 
@@ -424,15 +445,32 @@ def restore(ck: Checkpoint, observers: Any = (), spec: Any = None) -> Any:
         spec: the run spec to go on with: a branch's (:func:`branch_spec`); None: the
             checkpoint's own.
     """
-    from .runspec import RunSpec
-
-    try:
-        spec = spec if spec is not None else RunSpec(**ck.header["spec"])
-        seed = int(ck.header["seed"])
-    except (TypeError, KeyError, ValueError) as e:
-        raise ConfigError("--resume", str(ck.path), f"a checkpoint with a run spec ({e})") from None
     return rebuild(
-        spec, seed, ck.state, ck.arrays, observers, where=str(ck.path), robots=ck.header["robots"]
+        spec if spec is not None else ck.spec(),
+        int(ck.header["seed"]),
+        ck.state,
+        ck.arrays,
+        observers,
+        where=str(ck.path),
+        robots=ck.header["robots"],
+    )
+
+
+def continued(trial: Any, ck: Checkpoint) -> Any:
+    """The trial a running ``trial`` goes on as after writing ``ck``: rebuilt from it.
+
+    Its world and swarm size are the running trial's; the observers a checkpoint does not
+    hold (a viewer, painters) carry on.
+    """
+    return rebuild(
+        trial.spec,
+        trial.seed,
+        ck.state,
+        ck.arrays,
+        [o for o in trial.observers if not saved(o)],
+        str(ck.path),
+        world=trial.world,
+        robots=trial.backend.n_robots,
     )
 
 
@@ -462,22 +500,20 @@ def rebuild(
     try:
         node = state["observers"]
         fresh = [_fresh_observer(item, own, trial.spec.record_every) for item in node["l"]]
-        saved = r.value(node, fresh)
+        restored = r.value(node, fresh)
         trial.backend = r.obj(state["backend"], trial.backend)
         trial.controllers = r.value(state["controllers"], trial.controllers)
         trial.t = int(state["t"])
     except (ValueError, TypeError, KeyError, IndexError, AttributeError, ImportError) as e:
         raise ConfigError("--resume", where, f"an epuck-swarm checkpoint; this one {e}") from None
-    if len(trial.controllers) != trial.backend.n_robots or not all(
-        getattr(type(o), "CHECKPOINT", False) for o in saved
-    ):
+    if len(trial.controllers) != trial.backend.n_robots or not all(map(saved, restored)):
         raise ConfigError("--resume", where, "a checkpoint whose swarm matches its backend")
-    if not any(isinstance(o, Recorder) for o in saved):
+    if not any(isinstance(o, Recorder) for o in restored):
         raise ConfigError("--resume", where, "a checkpoint with a recorder")
-    ids = {id(o) for o in saved}
+    ids = {id(o) for o in restored}
     extra = [o for o in trial.observers if id(o) not in ids]
-    trial.observers = [*saved, *extra, *observers]
-    trial.restored = list(saved)
+    trial.observers = [*restored, *extra, *observers]
+    trial.restored = list(restored)
     return trial
 
 
@@ -507,9 +543,7 @@ def branch_spec(ck: Checkpoint, params: dict[str, dict[str, Any]], steps: int | 
         ConfigError: naming the first field a branch may not change, or a fault that cannot
             strike any more (its step is past, or its robots were chosen at step 0).
     """
-    from .runspec import RunSpec
-
-    base = RunSpec(**ck.header["spec"])
+    base = ck.spec()
     allowed = ", ".join(
         f"{s}.*" if names is None else ", ".join(f"{s}.{n}" for n in names)
         for s, names in BRANCHABLE.items()

@@ -129,10 +129,8 @@ class Trial:
                 (:meth:`checkpoint`).
             checkpoints: the checkpoint directory.
         """
-        recorder = next((o for o in self.observers if isinstance(o, Recorder)), None)
-        if recorder is None:
-            recorder = Recorder(self.spec.record_every)
-            self.observers.insert(0, recorder)
+        if not any(isinstance(o, Recorder) for o in self.observers):
+            self.observers.insert(0, Recorder(self.spec.record_every))
         t0 = time.perf_counter()
         every = self.spec.record_every
         self.check_items()
@@ -148,12 +146,13 @@ class Trial:
                 if checkpoint_every and self.t % checkpoint_every == 0 and self.t < self.spec.steps:
                     assert checkpoints is not None
                     self.checkpoint(checkpoints)
-                    recorder = next(o for o in self.observers if isinstance(o, Recorder))
                 if progress is not None:
                     progress(1)
         self.check_items()
         for obs in self.observers:
             obs.finish(self)
+        # after the loop: a checkpoint rebuilds the recorder with the rest of the trial
+        recorder = next(o for o in self.observers if isinstance(o, Recorder))
         return TrialResult.of(self, recorder, time.perf_counter() - t0)
 
     def checkpoint(self, directory: Path) -> Path:
@@ -171,18 +170,7 @@ class Trial:
         path, data = checkpoint.save(self, directory)
         if getattr(type(self.backend), "CHECKPOINT_EXACT", False):
             return path  # nothing but caches would be rebuilt: going on is the same run
-        ck = checkpoint.parse(data, path)
-        kept = [o for o in self.observers if not getattr(type(o), "CHECKPOINT", False)]
-        new = checkpoint.rebuild(
-            self.spec,
-            self.seed,
-            ck.state,
-            ck.arrays,
-            kept,
-            str(path),
-            world=self.world,
-            robots=self.backend.n_robots,
-        )
+        new = checkpoint.continued(self, checkpoint.parse(data, path))
         self.backend, self.controllers = new.backend, new.controllers
         self.observers, self.restored = new.observers, new.restored
         return path

@@ -250,11 +250,9 @@ def cmd_run(args) -> int:
 
     ck, branch = _checkpoint_args(args)
     if ck is not None:
-        from ..runspec import RunSpec
-
         base: dict = {}
         description = ""
-        spec = branch if branch is not None else RunSpec(**ck.header["spec"])
+        spec = branch if branch is not None else ck.spec()
         seeds = [int(ck.header["seed"])]
     else:
         base, file_seed, file_runs, description = _source(args)
