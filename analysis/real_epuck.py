@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.frame import tidy
+from analysis.report import md_table
 from analysis.wins import wins_losses
 from epuck_swarm.design import Design, parse_design
 from epuck_swarm.errors import read_toml
@@ -181,18 +182,12 @@ def _order(table: pd.DataFrame) -> str:
     return " > ".join(" = ".join(sorted(g)) for g in groups)
 
 
-def _markdown(df: pd.DataFrame) -> str:
-    cols = list(df.columns)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    lines += ["| " + " | ".join(str(v) for v in row) + " |" for row in df.itertuples(index=False)]
-    return "\n".join(lines)
-
-
 def report(df: pd.DataFrame) -> str:
     """The Markdown tables of every study in ``df``."""
     parts = []
     for study, sub in df.groupby("study", sort=False):
-        parts += [f"## {study}", "", _markdown(finals(sub)), "", _markdown(rankings(sub)), ""]
+        tables = [md_table(t, max_rows=len(t)) for t in (finals(sub), rankings(sub))]
+        parts += [f"## {study}", "", *tables]
     return "\n".join(parts)
 
 
