@@ -396,8 +396,28 @@ def load(path: str | Path, field: str = "--resume") -> Checkpoint:
     return parse(path.read_bytes(), path, field)
 
 
-def parse(data: bytes, path: Path, field: str = "--resume") -> Checkpoint:
-    """A checkpoint from its bytes; every problem is a one-line ConfigError naming ``field``."""
+def peek(path: str | Path, field: str = "--resume") -> Checkpoint:
+    """A checkpoint checked whole but read only as far as its header (``state`` empty).
+
+    What a design asks of its ``from`` checkpoints each time it lists its configurations:
+    kept per file and modification time, so the state is not decoded again and again.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(field, str(path), "an existing checkpoint file (step_<t>.ckpt)")
+    return _header(str(path), path.stat().st_mtime_ns, field)
+
+
+@functools.lru_cache(maxsize=256)
+def _header(path: str, mtime_ns: int, field: str) -> Checkpoint:
+    return parse(Path(path).read_bytes(), Path(path), field, whole=False)
+
+
+def parse(data: bytes, path: Path, field: str = "--resume", whole: bool = True) -> Checkpoint:
+    """A checkpoint from its bytes; every problem is a one-line ConfigError naming ``field``.
+
+    ``whole=False`` checks everything but decodes only the header.
+    """
 
     def bad(why: str) -> ConfigError:
         return ConfigError(field, str(path), f"an epuck-swarm checkpoint; this one {why}")
@@ -422,6 +442,8 @@ def parse(data: bytes, path: Path, field: str = "--resume") -> Checkpoint:
         )
     if _digest(header, body, arrays_bytes) != header.get("sha256"):
         raise bad("does not match its checksum (corrupt)")
+    if not whole:
+        return Checkpoint(header, {}, [], path)
     try:
         state = json.loads(body)
         stream = io.BytesIO(arrays_bytes)

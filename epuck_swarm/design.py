@@ -155,7 +155,7 @@ class Configuration:
         if FROM in kw:
             from . import checkpoint
 
-            return checkpoint.branch_spec(checkpoint.load(kw[FROM], FROM), params, self.steps)
+            return checkpoint.branch_spec(checkpoint.peek(kw[FROM], FROM), params, self.steps)
         return RunSpec(**kw, steps=self.steps, record_every=self.record_every, params=params)
 
     def label(self) -> str:
@@ -336,7 +336,7 @@ class Design:
         keys = [k for k, _ in self.factors]
         out = []
         for path in self.start:
-            spec = checkpoint.load(path, FROM).header["spec"]
+            spec = checkpoint.peek(path, FROM).header["spec"]
             core = {k: spec[k] for k in CORE_FACTORS}
             for combo in itertools.product(*(v for _, v in self.factors)):
                 values = {**core, FROM: path, **dict(zip(keys, combo, strict=True))}
@@ -495,7 +495,7 @@ def _from_checkpoints(
     resolved = []
     for p in paths:
         path = Path(p) if Path(p).is_absolute() or root is None else (root / p).resolve()
-        ck = checkpoint.load(path, f"{where}: from")
+        ck = checkpoint.peek(path, f"{where}: from")
         if design.steps <= ck.t:
             raise ConfigError(f"{where}: steps", design.steps, f"more than {path.name}'s {ck.t}")
         resolved.append(str(path))

@@ -383,3 +383,14 @@ def test_a_design_from_checkpoints_checks_runs_steps_and_files(two_states):
         parse_design({**base, "steps": 30}, "d")
     with pytest.raises(ConfigError, match="d: from: .*an existing checkpoint"):
         parse_design({**base, "from": "nowhere.ckpt"}, "d")
+
+
+def test_peek_checks_the_whole_file_but_decodes_only_the_header(ckpt, tmp_path):
+    whole, head = checkpoint.load(ckpt), checkpoint.peek(ckpt)
+    assert head.header == whole.header and head.state == {} and head.t == whole.t
+    broken = tmp_path / "broken.ckpt"
+    data = bytearray(ckpt.read_bytes())
+    data[len(data) // 2] ^= 0xFF  # in the state or the arrays, not the header
+    broken.write_bytes(bytes(data))
+    with pytest.raises(ConfigError, match="corrupt"):
+        checkpoint.peek(broken)
