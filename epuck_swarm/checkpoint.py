@@ -12,8 +12,9 @@ What is saved is what the trial's future depends on and cannot be rebuilt from i
 configuration: every controller, every random generator's state, the backend's robots and
 items, the recorder's series, the motion meter, the fault injector. What is rebuilt (tables,
 caches, the physics engine's objects) is named by each class's ``CHECKPOINT_DERIVED``; a
-class with a ``checkpoint_state()`` / ``restore_state()`` pair (the continuous backend's
-pymunk space) saves and rebuilds that part itself.
+class with a ``checkpoint_state()`` (the continuous backend's pymunk space) saves that part
+itself, and its ``restore_state(saved)`` (called with None when nothing was saved)
+rebuilds what derives from the restored attributes.
 
 To resume is to build the trial afresh from its configuration and seed, then lay the saved
 state over it (:func:`restore`). A trial that writes checkpoints continues, after each one,
@@ -270,8 +271,8 @@ class _Reader:
         for k, v in node["s"].items():
             old = getattr(o, k, None)
             object.__setattr__(o, k, self.value(v, old))
-        if "x" in node:
-            o.restore_state(self.value(node["x"]))
+        if hasattr(o, "restore_state"):  # what the class saves itself, or None
+            o.restore_state(self.value(node["x"]) if "x" in node else None)
         return o
 
 

@@ -185,12 +185,8 @@ class GridBackend:
         "timing",
     )
 
-    def checkpoint_state(self) -> dict[str, np.ndarray]:
-        """Nothing beyond the saved attributes: the grid's whole state is arrays."""
-        return {}
-
-    def restore_state(self, _: dict[str, np.ndarray]) -> None:
-        """Point the flat view at the restored occupancy again."""
+    def restore_state(self, _: None) -> None:
+        """Point the flat view at the restored occupancy (the grid saves nothing itself)."""
         self._flat = self._occ.reshape(-1)
 
     def place(self, cells: np.ndarray, headings: Sequence[int]) -> None:
