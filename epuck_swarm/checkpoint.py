@@ -559,6 +559,19 @@ BRANCHABLE = {
 }
 
 
+def branchable(section: str, name: str) -> bool:
+    """Whether a branch may change parameter ``section.name`` (:data:`BRANCHABLE`)."""
+    names = BRANCHABLE.get(section, ())
+    return names is None or name in names
+
+
+#: The fields a branch may change, in words (for the errors that refuse the others).
+BRANCHABLE_TEXT = ", ".join(
+    f"{s}.*" if names is None else ", ".join(f"{s}.{n}" for n in names)
+    for s, names in BRANCHABLE.items()
+)
+
+
 def branch_spec(ck: Checkpoint, params: dict[str, dict[str, Any]], steps: int | None) -> Any:
     """The RunSpec of a branch of ``ck`` with ``params`` and ``steps`` changed.
 
@@ -567,19 +580,14 @@ def branch_spec(ck: Checkpoint, params: dict[str, dict[str, Any]], steps: int | 
             strike any more (its step is past, or its robots were chosen at step 0).
     """
     base = ck.spec()
-    allowed = ", ".join(
-        f"{s}.*" if names is None else ", ".join(f"{s}.{n}" for n in names)
-        for s, names in BRANCHABLE.items()
-    )
     for section, values in params.items():
-        names = BRANCHABLE.get(section, ())
         for name in values:
-            if names is not None and name not in names:
+            if not branchable(section, name):
                 raise ConfigError(
                     f"{section}.{name}",
                     values[name],
-                    f"a field a branch may change: {allowed} or --steps (a branch keeps its "
-                    "checkpoint's world, swarm and algorithm)",
+                    f"a field a branch may change: {BRANCHABLE_TEXT} or --steps (a branch "
+                    "keeps its checkpoint's world, swarm and algorithm)",
                 )
     merged = {s: dict(v) for s, v in base.params.items()}
     for section, values in params.items():

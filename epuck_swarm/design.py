@@ -507,15 +507,12 @@ def _from_checkpoints(
             "checkpoints to repeat a configuration)",
         )
     for key, values in design.factors:
-        section = key.split(".")[1] if _is_param(key) else ""
-        names = checkpoint.BRANCHABLE.get(section, ())
-        if not _is_param(key) or (names is not None and key.split(".")[2] not in names):
+        if not (_is_param(key) and checkpoint.branchable(*key.split(".")[1:])):
             raise ConfigError(
                 f"{where}: factors.{key}",
                 list(values),
-                "a fault or noise factor with from (param.faults.*, "
-                "param.sensors.proximity_noise, param.physics.odometry_noise): the world, "
-                "swarm and algorithm are the checkpoint's",
+                f"a fault or noise factor with from (param.<field> for {checkpoint.BRANCHABLE_TEXT}): "
+                "the world, swarm and algorithm are the checkpoint's",
             )
     if design.same_seeds:
         raise ConfigError(f"{where}: same_seeds", list(design.same_seeds), "none with from")
