@@ -511,8 +511,9 @@ def _from_checkpoints(
             raise ConfigError(
                 f"{where}: factors.{key}",
                 list(values),
-                f"a fault or noise factor with from (param.<field> for {checkpoint.BRANCHABLE_TEXT}): "
-                "the world, swarm and algorithm are the checkpoint's",
+                "a fault or noise factor with from (param.<field> for "
+                f"{checkpoint.BRANCHABLE_TEXT}): the world, swarm and algorithm are the "
+                "checkpoint's",
             )
     if design.same_seeds:
         raise ConfigError(f"{where}: same_seeds", list(design.same_seeds), "none with from")
