@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Iterable, Sequence
 
+import numpy as np
 import pandas as pd
 
 #: The SPEC 6 factors beside the algorithm, with the symbols the report prints.
@@ -119,3 +121,12 @@ def missing_cells(planned: pd.DataFrame, done: pd.DataFrame, runs: int) -> pd.Da
     out["runs_planned"] = runs
     out = out[out["runs_done"] < runs]
     return out.drop(columns=["design_config"]).reset_index(drop=True)
+
+
+def mean_se(x: pd.Series) -> str:
+    """The mean ± its standard error over the non-missing values, as text (n/a if none)."""
+    x = x.astype(float).dropna()
+    if not len(x):
+        return "n/a"
+    se = x.std(ddof=1) / np.sqrt(len(x)) if len(x) > 1 else float("nan")
+    return f"{x.mean():.3f} ± {se:.3f}" if math.isfinite(se) else f"{x.mean():.3f}"

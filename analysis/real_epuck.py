@@ -21,12 +21,11 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
-from analysis.frame import tidy
+from analysis.frame import mean_se, tidy
 from analysis.report import md_table
-from analysis.wins import wins_losses
+from analysis.wins import order_by_wins, wins_losses
 from epuck_swarm.design import Design, parse_design
 from epuck_swarm.errors import read_toml
 from epuck_swarm.sweep import design_rows, run_sweep
@@ -128,20 +127,12 @@ def results(out: Path, which: str = "all") -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
-def _mean_se(x: pd.Series) -> str:
-    x = x.astype(float).dropna()
-    if not len(x):
-        return "n/a"
-    se = x.std(ddof=1) / np.sqrt(len(x)) if len(x) > 1 else float("nan")
-    return f"{x.mean():.3f} ± {se:.3f}" if math.isfinite(se) else f"{x.mean():.3f}"
-
-
 def finals(df: pd.DataFrame) -> pd.DataFrame:
     """Final E_P and E_NP (mean ± standard error over runs) per sense set and algorithm."""
     rows = []
     for (senses, alg), sub in df.groupby(["senses", "algorithm"], sort=False):
         row = {"senses": senses, "algorithm": alg, "runs": len(sub)}
-        row["E_P"], row["E_NP"] = _mean_se(sub["E_P"]), _mean_se(sub["E_NP"])
+        row["E_P"], row["E_NP"] = mean_se(sub["E_P"]), mean_se(sub["E_NP"])
         for m in MECHANISMS:
             if m in sub.columns and sub[m].notna().any():
                 row[m] = f"{sub[m].astype(float).mean():.4g}"
@@ -154,7 +145,7 @@ def rankings(df: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for senses, sub in df.groupby("senses", sort=False):
         table = wins_losses(sub).table.sort_values(["wins", "losses"], ascending=[False, True])
-        order = _order(table)
+        order = order_by_wins(table)
         for _, r in table.iterrows():
             rows.append(
                 {
@@ -167,19 +158,6 @@ def rankings(df: pd.DataFrame) -> pd.DataFrame:
                 }
             )
     return pd.DataFrame(rows)
-
-
-def _order(table: pd.DataFrame) -> str:
-    """The ranking by wins (then fewer losses), ties joined by ``=``."""
-    groups: list[list[str]] = []
-    last = None
-    for _, r in table.iterrows():
-        key = (r["wins"], r["losses"])
-        if key != last:
-            groups.append([])
-            last = key
-        groups[-1].append(str(r["variant"]))
-    return " > ".join(" = ".join(sorted(g)) for g in groups)
 
 
 def report(df: pd.DataFrame) -> str:

@@ -155,3 +155,16 @@ def losses_by_factor(pairs: pd.DataFrame, factors: list[str]) -> pd.DataFrame:
                 }
             )
     return pd.DataFrame(out)
+
+
+def order_by_wins(table: pd.DataFrame) -> str:
+    """The ranking by wins (then fewer losses), ties joined by ``=``."""
+    groups: list[list[str]] = []
+    last = None
+    for _, r in table.iterrows():
+        key = (r["wins"], r["losses"])
+        if key != last:
+            groups.append([])
+            last = key
+        groups[-1].append(str(r["variant"]))
+    return " > ".join(" = ".join(sorted(g)) for g in groups)

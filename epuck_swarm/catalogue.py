@@ -15,6 +15,8 @@ CONTROLLERS: dict[str, str] = {
     "desert_ant": "controllers.desert_ant",
     "honey_bee": "controllers.honey_bee",
     "braitenberg": "controllers.braitenberg",
+    "threshold": "controllers.threshold",
+    "threshold_learning": "controllers.threshold_learning",
 }
 
 #: Item distribution name -> module that registers its generator (``@worlds.register(name)``).

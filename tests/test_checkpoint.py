@@ -60,7 +60,7 @@ def outcome(result) -> str:
     return repr(d)
 
 
-@pytest.mark.parametrize("algorithm", ["naive", "desert_ant", "honey_bee"])
+@pytest.mark.parametrize("algorithm", ["naive", "desert_ant", "honey_bee", "threshold_learning"])
 @pytest.mark.parametrize("backend", ["grid", "continuous"])
 def test_a_resumed_run_is_the_uninterrupted_run(backend, algorithm, tmp_path):
     s = spec(backend, algorithm)

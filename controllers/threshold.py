@@ -1,0 +1,159 @@
+"""The response-threshold forager: fixed thresholds choose between P and NP work.
+
+Division of labour after Bonabeau, Theraulaz and Deneubourg (1996), as Krieger and Billeter
+(2000) put it on foraging robots: every robot has a threshold for each item type, drawn once at
+the start, and takes a type up with probability T = s^n / (s^n + theta^n) of that type's
+stimulus s (:mod:`controllers.response`). The stimulus is local: how often the robot's own
+camera has shown it items of the type over the last ``stimulus_window`` steps. No robot talks
+to another and none knows anything global.
+
+Foraging itself is the desert ant's (:mod:`controllers.desert_ant`): random-walk exploration,
+path-integration site fidelity, homing to the carried kind's sink. That is the one fidelity
+mechanism of the source that needs no communication, and it makes the comparison clean: the
+threshold forager differs from the desert ant only by its task choice, and from the honey bee
+by choosing its task from its own senses instead of by recruitment and rules 1-3.
+
+The task choice: while unloaded and exploring or walking back to its site, every ``t_decide``
+steps the robot considers the P task first, then the NP task, and takes up the first whose
+response draw succeeds (P first: it is the prioritized kind; NP work is taken up only where
+rubble is what the robot sees). A robot that changes type forgets its site, which was the old
+type's, and explores.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Annotated, Any
+
+import numpy as np
+
+from epuck_swarm.contract import Action, Controller, Kind, Perception
+from epuck_swarm.registry import ControllerSpec
+from epuck_swarm.validation import above, at_least, between, check
+
+from .desert_ant import CONTINUOUS_DEFAULTS, DesertAnt, DesertAntParams, State
+from .response import Stimuli, response
+
+_NOTHING = Kind.NOTHING
+_P = Kind.P
+_NP = Kind.NP
+
+SECTION = "threshold"
+
+#: The states in which a robot reconsiders its task: unloaded, and not committed to an item.
+DECIDING = (State.EXPLORE, State.LOCATE)
+
+
+@dataclass(frozen=True)
+class ThresholdParams(DesertAntParams):
+    """Parameters of the response-threshold forager (and of the desert ant it forages as).
+
+    The desert ant's fields (random walk, t_load, t_forage, arrival_radius, home_by,
+    pi_handover) keep its defaults and their evidence (:class:`DesertAntParams`). The
+    threshold fields' defaults come from the tuner on the calibration worlds
+    (docs/division-of-labour.md, "Tuning").
+
+    Attributes:
+        theta_p: the mean of the robots' P thresholds (stimulus units, [0, 1]).
+        theta_np: the mean of the robots' NP thresholds.
+        theta_spread: each robot's threshold for a type is drawn uniformly from
+            theta (1 - spread) .. theta (1 + spread) at the start, from its own generator:
+            the individual variation that lets some robots take a task up before others
+            (Bonabeau et al. 1996). In [0, 1): a threshold never reaches 0.
+        exponent: n, the steepness of the response. 2, Bonabeau et al.'s value.
+        stimulus_window: the time constant of the stimuli's moving average (steps). A short
+            window reacts to the last few sightings; a long one to the site as a whole.
+        t_decide: steps between two task decisions while the robot explores or walks to its
+            site. With a decision every step, the response probability would be a rate per
+            step and a robot would change type after a handful of sightings.
+    """
+
+    theta_p: Annotated[float, between(0, 1)] = 0.2
+    theta_np: Annotated[float, between(0, 1)] = 0.5
+    theta_spread: Annotated[float, between(0, 1, high_open=True)] = 0.5
+    exponent: Annotated[float, above(0)] = 2.0
+    stimulus_window: Annotated[float, at_least(1, unit="steps")] = 50.0
+    t_decide: Annotated[int, at_least(1, unit="steps")] = 10
+
+    def __post_init__(self):
+        check(self, SECTION)
+
+
+class ThresholdForager(DesertAnt):
+    """One response-threshold robot: a desert ant whose item type follows its stimuli.
+
+    Attributes:
+        theta: its thresholds, ``{Kind.P: theta_P, Kind.NP: theta_NP}``.
+        stimuli: its stimuli s_P and s_NP.
+        switches: how often it changed its item type.
+    """
+
+    def __init__(self, params: ThresholdParams, rng: np.random.Generator, item_type: Kind):
+        super().__init__(params, rng, item_type)
+        self.params: ThresholdParams = params
+        spread = params.theta_spread
+        self.theta = {
+            kind: mean * (1.0 + spread * (2.0 * self.draw() - 1.0))
+            for kind, mean in ((_P, params.theta_p), (_NP, params.theta_np))
+        }
+        self.stimuli = Stimuli(params.stimulus_window)
+        self.switches = 0
+        self._since_decision = 0
+
+    def act(self, p: Perception) -> Action:
+        """Sense the stimuli, perhaps choose a task, then forage as a desert ant."""
+        self.stimuli.sense(p)
+        if p.carrying == _NOTHING and self._state in DECIDING:
+            self._since_decision += 1
+            if self._since_decision >= self.params.t_decide:
+                self._since_decision = 0
+                self._decide()
+        return super().act(p)
+
+    def _decide(self) -> None:
+        """Take up P, else NP, with each one's response probability; else keep the type."""
+        prm = self.params
+        for kind in (_P, _NP):
+            if self.draw() < response(self.stimuli.of(kind), self.theta[kind], prm.exponent):
+                if kind != self.item_type:
+                    self.item_type = kind
+                    self.site = None  # the old type's site; locate now explores
+                    self.switches += 1
+                return
+
+
+def build_swarm(
+    params: ThresholdParams, item_types: list[Kind], rngs: list[np.random.Generator]
+) -> list[Controller]:
+    """A threshold swarm: every robot explores from next to the sinks with its tau(0) type."""
+    return [ThresholdForager(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
+
+
+def swarm_measures(swarm: Sequence[Any]) -> dict[str, float]:
+    """A run's task switching and its robots' thresholds at the end.
+
+    ``theta_P_mean`` and ``theta_NP_mean`` are over every robot; ``theta_P_of_P`` is the mean
+    P threshold of the robots foraging P at the end (with learning, specialists have the low
+    ones).
+    """
+    if not swarm:
+        return {}
+    p_foragers = [r.theta[_P] for r in swarm if r.item_type == _P]
+    return {
+        "switches": sum(r.switches for r in swarm),
+        "theta_P_mean": float(np.mean([r.theta[_P] for r in swarm])),
+        "theta_NP_mean": float(np.mean([r.theta[_NP] for r in swarm])),
+        "theta_P_of_P": float(np.mean(p_foragers)) if p_foragers else float("nan"),
+    }
+
+
+SPEC = ControllerSpec(
+    SECTION,
+    ThresholdParams,
+    build_swarm,
+    swarm_measures,
+    states=tuple(s.value for s in State),
+    roles=(ThresholdForager.role,),
+    backend_defaults={"continuous": CONTINUOUS_DEFAULTS},
+)

@@ -1,0 +1,100 @@
+"""The response-threshold forager with learned thresholds (Theraulaz et al. 1998).
+
+The forager of :mod:`controllers.threshold`, whose thresholds change as it works: every step,
+the threshold of the type it forages falls by xi and the other type's rises by phi, within
+[theta_min, theta_max]. A robot that has done P work for a while takes P up at a weaker
+stimulus and NP only at a stronger one: it specialises, and the swarm's allocation keeps a
+memory of where the work was. Everything else (stimuli, decisions, foraging) is the fixed
+threshold forager's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Annotated
+
+import numpy as np
+
+from epuck_swarm.contract import Action, Controller, Kind, Perception
+from epuck_swarm.errors import ConfigError
+from epuck_swarm.registry import ControllerSpec
+from epuck_swarm.validation import above, between, check
+
+from .desert_ant import CONTINUOUS_DEFAULTS, State
+from .response import learned
+from .threshold import ThresholdForager, ThresholdParams, swarm_measures
+
+_P = Kind.P
+_NP = Kind.NP
+
+SECTION = "threshold_learning"
+
+
+@dataclass(frozen=True)
+class ThresholdLearningParams(ThresholdParams):
+    """Parameters of the learning threshold forager (and of :class:`ThresholdParams`).
+
+    Theraulaz et al. (1998) learn in continuous time with xi > phi (learning is faster than
+    forgetting); here per step. The defaults come from the tuner on the calibration worlds
+    (docs/division-of-labour.md, "Tuning").
+
+    Attributes:
+        xi: how much the threshold of the type being foraged falls per step.
+        phi: how much the other type's threshold rises per step.
+        theta_min: the lowest a threshold can learn to (stimulus units).
+        theta_max: the highest a threshold can learn to. A threshold of 1 still responds to
+            a stimulus of 1 with probability 1/2.
+    """
+
+    xi: Annotated[float, between(0, 1)] = 0.001
+    phi: Annotated[float, between(0, 1)] = 0.0005
+    theta_min: Annotated[float, between(0, 1)] = 0.02
+    theta_max: Annotated[float, above(0)] = 1.0
+
+    def __post_init__(self):
+        check(self, SECTION)
+        if self.theta_min > self.theta_max:
+            raise ConfigError(
+                f"{SECTION}.theta_min", self.theta_min, f"a number <= theta_max ({self.theta_max})"
+            )
+
+
+class LearningThresholdForager(ThresholdForager):
+    """One robot whose thresholds learn from the work it does."""
+
+    def __init__(self, params: ThresholdLearningParams, rng: np.random.Generator, item_type: Kind):
+        super().__init__(params, rng, item_type)
+        self.params: ThresholdLearningParams = params
+        low, high = params.theta_min, params.theta_max
+        self.theta = {kind: min(max(t, low), high) for kind, t in self.theta.items()}
+
+    def act(self, p: Perception) -> Action:
+        """Learn from the type foraged this step, then act as the fixed-threshold forager."""
+        prm = self.params
+        theta, doing = self.theta, self.item_type
+        for kind in (_P, _NP):
+            theta[kind] = learned(
+                theta[kind], kind == doing, prm.xi, prm.phi, prm.theta_min, prm.theta_max
+            )
+        return super().act(p)
+
+
+def build_swarm(
+    params: ThresholdLearningParams, item_types: list[Kind], rngs: list[np.random.Generator]
+) -> list[Controller]:
+    """A learning threshold swarm: like the fixed one, thresholds clipped to their bounds."""
+    return [
+        LearningThresholdForager(params, rng, kind)
+        for kind, rng in zip(item_types, rngs, strict=True)
+    ]
+
+
+SPEC = ControllerSpec(
+    SECTION,
+    ThresholdLearningParams,
+    build_swarm,
+    swarm_measures,
+    states=tuple(s.value for s in State),
+    roles=(LearningThresholdForager.role,),
+    backend_defaults={"continuous": CONTINUOUS_DEFAULTS},
+)
