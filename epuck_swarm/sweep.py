@@ -13,6 +13,9 @@ parts, so there is one writer and every write is atomic (a temporary file, then 
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import logging
 import multiprocessing
 import os
 import shutil
@@ -251,6 +254,25 @@ def _pool(
                     inflight[pool.submit(fn, nxt)] = nxt
 
 
+class SchedulerLost(ConnectionError):
+    """The Dask scheduler went away mid-sweep (killed, its job ended, the network dropped).
+
+    Not a failure of the runs in flight: Dask cancels all of them at once, so recording
+    them as failed would fill ``errors/`` with runs that never ran wrong (and, once the
+    cancelled window was refilled, with every run left). The sweep stops instead; the
+    parts already written are kept, and the same command against a new scheduler resumes.
+    An ``OSError``, so the command line prints it as one line (exit code 2).
+    """
+
+    def __init__(self, address: str, stored: int):
+        super().__init__(
+            errno.ECONNRESET,
+            f"--scheduler {address}: the Dask scheduler went away mid-sweep ({stored} runs "
+            "finished in this invocation are kept); start a scheduler and its workers and "
+            "run the same command again to resume",
+        )
+
+
 def _dask(
     runs: Iterable[Run],
     fn: Callable[[Run], dict],
@@ -265,12 +287,16 @@ def _dask(
     few seconds so that a cluster that scales up is used, and the 3.6-million-run design is
     never submitted at once. A tuner, whose next runs depend on the results, keeps one per
     thread.
+
+    A worker that dies under a run is Dask's to handle: the scheduler runs the task again
+    elsewhere (``distributed.scheduler.allowed-failures``, 3 by default; after that the
+    run is recorded as failed with ``KilledWorker``), and a result lost with its worker
+    before the parent fetched it is computed again. Each future is yielded once, so each
+    run is stored once. A lost scheduler raises :class:`SchedulerLost`.
     """
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:  # pragma: no cover - the dist extra is missing
-        from .errors import ConfigError
-
         raise ConfigError(
             "--scheduler",
             address,
@@ -283,17 +309,28 @@ def _dask(
         )
         client = Client(cluster)
     else:
-        client = Client(address)
+        try:  # a malformed address is a ValueError, an unreachable one an OSError (30 s)
+            client = Client(address)
+        except (OSError, ValueError) as e:
+            reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+            raise ConfigError(
+                "--scheduler",
+                address,
+                f"the address of a running Dask scheduler, tcp://HOST:PORT, or "
+                f"'{LOCAL_DASK}' ({reason})",
+            ) from None
+    lost = False
     try:
         pending = iter(runs)
         owner: dict[Hashable, Run] = {}  # by Dask key
         ac = as_completed()
-        checked, window = 0.0, least
+        checked, window, stored = 0.0, least, 0
 
         def top_up() -> None:
             nonlocal checked, window
-            if time.monotonic() - checked > 5.0:
-                window = max(least, per_thread * sum(client.nthreads().values()))
+            if time.monotonic() - checked > 5.0 and client.status == "running":
+                with contextlib.suppress(OSError):  # gone: the cancelled runs say so next
+                    window = max(least, per_thread * sum(client.nthreads().values()))
                 checked = time.monotonic()
             while len(owner) < window:
                 run = next(pending, None)
@@ -308,15 +345,51 @@ def _dask(
             run = owner.pop(fut.key)
             try:
                 row = fut.result()
-            except Exception as e:  # noqa: BLE001  (a lost worker fails one run, not all)
+            except Exception as e:  # noqa: BLE001  (KilledWorker: a run under which workers died)
+                if _disconnected(client, fut):
+                    lost = True
+                    raise SchedulerLost(address, stored) from None
                 row = error_row(run, e, traceback.format_exc())
             fut.release()
             yield run, row
+            stored += 1
             top_up()
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        # Closing a client that lost its scheduler cancels its reconnection attempt, which
+        # Dask logs with a traceback: not news to a user who is told the scheduler went.
+        with _quiet(DASK_LOGGERS if lost else ()):
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def _disconnected(client: Any, fut: Any) -> bool:
+    """Whether fetching a run's row failed because the scheduler went away.
+
+    The client cancels every future when it loses the scheduler and tries to reconnect
+    (status ``connecting``), so either says so. Anything else is the run's: ``KilledWorker``
+    (workers died under it), or what a per-run function other than :func:`execute` raised
+    (:func:`execute` returns an error row instead).
+    """
+    return bool(fut.cancelled()) or client.status != "running"
+
+
+#: The loggers of a Dask client that report its own lost connection.
+DASK_LOGGERS = ("distributed.client", "distributed.utils", "distributed.core")
+
+
+@contextlib.contextmanager
+def _quiet(names: Iterable[str]) -> Iterator[None]:
+    """Only critical records from the loggers ``names`` while inside (levels restored)."""
+    loggers = [logging.getLogger(name) for name in names]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,8 @@ INSTALL = {
     "imageio": "pip install -e '.[test]'",
     "imageio_ffmpeg": "pip install -e '.[test]'",
     "distributed": "pip install -e '.[dist]'",
+    "dask": "pip install -e '.[dist]'",
+    "epuck-swarm": "pip install -e .",
     "optuna": "pip install -e '.[tune]'",
     "chromium": "apt-get install chromium chromium-driver",
     "chromedriver": "apt-get install chromium chromium-driver",

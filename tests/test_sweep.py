@@ -1,6 +1,7 @@
 """Sweeps end to end on real tiny trials: parts, resume, recorded failures, worker counts."""
 
 import json
+import socket
 
 import pandas as pd
 import pytest
@@ -9,7 +10,7 @@ import epuck_swarm.sweep as sweep_mod
 from epuck_swarm.cli import main
 from epuck_swarm.design import load_design
 from epuck_swarm.results import read_results
-from epuck_swarm.sweep import finished_ids, run_sweep
+from epuck_swarm.sweep import SchedulerLost, finished_ids, run_sweep
 from tests.helpers import require
 
 #: Every test here runs a real sweep: the slow lane.
@@ -113,6 +114,44 @@ def test_dask_local_cluster_gives_the_same_rows(serial, tiny, tmp_path):
     assert summary.mode == "dask" and summary.ok == 4
     a, b = by_run(read_results(out1)), by_run(read_results(tmp_path))
     pd.testing.assert_frame_equal(a[COMPARED], b[COMPARED])
+
+
+def test_a_lost_dask_scheduler_stops_the_sweep_and_fails_no_run(tiny, tmp_path):
+    distributed = require("distributed")
+    cluster = distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+    )
+
+    def lose_the_scheduler(run, row):
+        cluster.close()  # after the first stored run; three are still in flight
+
+    try:
+        with pytest.raises(SchedulerLost, match="went away mid-sweep .1 runs finished"):
+            run_sweep(
+                load_design(tiny),
+                tmp_path,
+                scheduler=cluster.scheduler_address,
+                on_result=lose_the_scheduler,
+            )
+    finally:
+        cluster.close()
+    assert len(finished_ids(tmp_path)) == 1
+    assert read_results(tmp_path, kind="errors").empty  # the cancelled runs did not fail
+
+
+@pytest.mark.parametrize("address", ["foo", "bogus://x:1", "tcp://127.0.0.1:{port}"])
+def test_a_bad_dask_scheduler_address_is_one_line(address, tiny, tmp_path, capsys):
+    dask = require("dask")
+    require("distributed")
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        address = address.format(port=s.getsockname()[1])
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        code = main(["sweep", str(tiny), "--out", str(tmp_path), "--scheduler", address, "--quiet"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"epuck-swarm: error: --scheduler: {address!r} is not allowed; ")
+    assert len(err.splitlines()) == 1 and "tcp://HOST:PORT" in err
 
 
 def test_report_from_the_sweep_directory(serial, tmp_path):
