@@ -1,10 +1,11 @@
 """Response thresholds against the honey bee: the studies of docs/division-of-labour.md.
 
-Five algorithms (naive, desert ant, honey bee, threshold, threshold_learning), every study's
-algorithms on the same seeds (``same_seeds``), so each difference between two of them is
-paired:
+Five algorithms (naive, desert ant, honey bee, threshold, threshold_learning). Every study
+but the first runs its algorithms on the same seeds (``same_seeds``), so that each difference
+between two of them is paired:
 
-- ``calibration``: ``designs/calibration.toml`` on the grid (wins and losses, F_r, F_eps);
+- ``calibration``: ``designs/calibration.toml`` on the grid, as the file is (so its runs are
+  those of ``epuck-swarm sweep designs/calibration.toml``): wins and losses, F_r, F_eps;
 - ``crossval``: ``designs/crossval.toml`` on both backends (its continuous half is the
   calibration design the body can run here);
 - ``scenario_b`` and ``scenario_a``: the source's scenarios on both backends, tau(t);
@@ -36,10 +37,14 @@ from epuck_swarm.sweep import design_rows, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 
-FIVE = ["naive", "desert_ant", "honey_bee", "threshold", "threshold_learning"]
+#: The source's algorithms (SPEC 4).
+SOURCE = ["naive", "desert_ant", "honey_bee"]
+FIVE = [*SOURCE, "threshold", "threshold_learning"]
 #: The algorithms whose item type changes: the others keep tau(0) for a whole run.
 ADAPTIVE = ["honey_bee", "threshold", "threshold_learning"]
 BOTH = ["grid", "continuous"]
+#: A paired study's ``same_seeds``: every algorithm on the same worlds and robot draws.
+PAIRED = ["algorithm"]
 
 #: The source's scenarios (SPEC 8) as design factors, without the backend.
 SCENARIO_B = {"distribution": ["gaussian"], "size": [100], "density": [0.9], "ratio": [0.2],
@@ -59,9 +64,7 @@ MECHANISMS = ("switches", "recruits", "stuck_share", "pickups_per_robot_step")
 
 
 def _file(name: str) -> dict[str, Any]:
-    design = read_toml(ROOT / "designs" / name, "design file", name)
-    design.pop("same_seeds", None)
-    return design
+    return read_toml(ROOT / "designs" / name, "design file", name)
 
 
 def studies() -> dict[str, dict[str, Any]]:
@@ -69,7 +72,8 @@ def studies() -> dict[str, dict[str, Any]]:
     calibration = _file("calibration.toml")
     crossval = _file("crossval.toml")
     crossval["factors"] = {**crossval["factors"], "algorithm": FIVE, "backend": BOTH}
-    scenario = {"runs": 4, "steps": 10_000, "record_every": 200, "seed": 1}
+    crossval["same_seeds"] = PAIRED
+    scenario = {"runs": 4, "steps": 10_000, "record_every": 200, "seed": 1, "same_seeds": PAIRED}
     out = {
         "calibration": calibration,
         "crossval": crossval,
@@ -84,6 +88,7 @@ def studies() -> dict[str, dict[str, Any]]:
             "steps": d["steps"],
             "record_every": 500,
             "seed": 2027,
+            "same_seeds": PAIRED,
             "description": f"swarm density at Lambda = {d['size']}, {backend}",
             "factors": {
                 "algorithm": FIVE,
@@ -100,10 +105,10 @@ def studies() -> dict[str, dict[str, Any]]:
 
 
 def designs(which: str = "all") -> Iterator[tuple[str, Design]]:
-    """(study, design) for the study ``which`` (or every one), algorithms paired by seed."""
+    """(study, design) for the study ``which`` (or every one)."""
     for study, base in studies().items():
         if which in ("all", study):
-            yield study, parse_design({**base, "same_seeds": ["algorithm"]}, where=study)
+            yield study, parse_design(base, where=study)
 
 
 def results(out: Path, which: str = "all") -> dict[str, pd.DataFrame]:
@@ -127,6 +132,11 @@ def rankings(df: pd.DataFrame) -> pd.DataFrame:
                          "comparisons": int(r["comparisons"]), "wins %": r["wins_pct"],
                          "losses %": r["losses_pct"], "order by wins": order})  # fmt: skip
     return pd.DataFrame(rows)
+
+
+def source_rankings(df: pd.DataFrame) -> pd.DataFrame:
+    """:func:`rankings` of the source's three algorithms among themselves (docs/calibration.md)."""
+    return rankings(df[df["variant"].isin(SOURCE)])
 
 
 def flexibilities(df: pd.DataFrame) -> pd.DataFrame:
@@ -208,7 +218,7 @@ def swarm_scalability(df: pd.DataFrame) -> pd.DataFrame:
 
 
 TABLES = {
-    "calibration": (finals, rankings, flexibilities),
+    "calibration": (finals, rankings, source_rankings, flexibilities),
     "crossval": (finals, rankings, flexibilities),
     "scenario_b": (finals, allocation),
     "scenario_a": (finals, allocation),

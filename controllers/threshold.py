@@ -51,30 +51,40 @@ class ThresholdParams(DesertAntParams):
 
     The desert ant's fields (random walk, t_load, t_forage, arrival_radius, home_by,
     pi_handover) keep its defaults and their evidence (:class:`DesertAntParams`). The
-    threshold fields' defaults come from the tuner on the calibration worlds
-    (docs/division-of-labour.md, "Tuning").
+    threshold fields are unknown to any source; their defaults are the best trial of the
+    tuner on the calibration world "uniform" (``designs/tuning/cal_uniform_threshold.toml``:
+    Lambda = 100, p = 0.5, r = 0.5, tau(0) = 0.5, 3,000 steps, 20 trials), rounded. On fresh
+    seeds it also beat the clustered world's best, on that world and in scenario B
+    (docs/division-of-labour.md, "Tuning": mean E_P over the three worlds 0.400 against 0.389,
+    and 0.310 for the starting values theta 0.2/0.5, spread 0.5, window 50, t_decide 10).
 
     Attributes:
-        theta_p: the mean of the robots' P thresholds (stimulus units, [0, 1]).
-        theta_np: the mean of the robots' NP thresholds.
+        theta_p: the mean of the robots' P thresholds (stimulus units, [0, 1]). 0.06: one P
+            sighting within the stimulus window (s_P about 0.15) is taken up with probability
+            0.86. Every tuned study put it low (0.06-0.19): P is worth taking up on any sign.
+        theta_np: the mean of the robots' NP thresholds. 0.85: NP is taken up only where
+            rubble has been in view most of the time (T_NP = 0.26 at s_NP = 0.5, 0.58 at 1),
+            so a P forager keeps searching for P through scattered rubble.
         theta_spread: each robot's threshold for a type is drawn uniformly from
             theta (1 - spread) .. theta (1 + spread) at the start, from its own generator:
             the individual variation that lets some robots take a task up before others
-            (Bonabeau et al. 1996). In [0, 1): a threshold never reaches 0.
-        exponent: n, the steepness of the response. 2, Bonabeau et al.'s value.
-        stimulus_window: the time constant of the stimuli's moving average (steps). A short
-            window reacts to the last few sightings; a long one to the site as a whole.
+            (Bonabeau et al. 1996). In [0, 1): a threshold never reaches 0. 0.35 (tuned).
+        exponent: n, the steepness of the response. 2, Bonabeau et al.'s value (not tuned).
+        stimulus_window: the time constant of the stimuli's moving average (steps). 6.5: every
+            tuned study chose 5-7 (from 5-500): the stimulus says what is in view now, about
+            one camera range of walking (5 cells), not the history of the trip.
         t_decide: steps between two task decisions while the robot explores or walks to its
             site. With a decision every step, the response probability would be a rate per
-            step and a robot would change type after a handful of sightings.
+            step and a robot would change type after a handful of sightings. 27 (tuned; the
+            clustered world's best took 9, its E_P is within 0.01 on the uniform world).
     """
 
-    theta_p: Annotated[float, between(0, 1)] = 0.2
-    theta_np: Annotated[float, between(0, 1)] = 0.5
-    theta_spread: Annotated[float, between(0, 1, high_open=True)] = 0.5
+    theta_p: Annotated[float, between(0, 1)] = 0.06
+    theta_np: Annotated[float, between(0, 1)] = 0.85
+    theta_spread: Annotated[float, between(0, 1, high_open=True)] = 0.35
     exponent: Annotated[float, above(0)] = 2.0
-    stimulus_window: Annotated[float, at_least(1, unit="steps")] = 50.0
-    t_decide: Annotated[int, at_least(1, unit="steps")] = 10
+    stimulus_window: Annotated[float, at_least(1, unit="steps")] = 6.5
+    t_decide: Annotated[int, at_least(1, unit="steps")] = 27
 
     def __post_init__(self):
         check(self, SECTION)

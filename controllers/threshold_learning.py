@@ -34,20 +34,30 @@ SECTION = "threshold_learning"
 class ThresholdLearningParams(ThresholdParams):
     """Parameters of the learning threshold forager (and of :class:`ThresholdParams`).
 
-    Theraulaz et al. (1998) learn in continuous time with xi > phi (learning is faster than
-    forgetting); here per step. The defaults come from the tuner on the calibration worlds
+    Theraulaz et al. (1998) learn in continuous time; here per step, and since a robot always
+    forages one of the two types, one threshold falls while the other rises every step. The
+    thresholds, stimuli and decisions keep the fixed forager's tuned defaults; xi and phi are
+    the best trial of the tuner with those fixed (``designs/tuning/
+    cal_uniform_threshold_learning_rates.toml``, 16 trials over 1e-5..1e-2 each), rounded.
+    The landscape is flat on that world (E_P 0.42-0.44 on the tuning seeds over every trial;
+    the starting rates, xi = 1e-3 and phi = 5e-4, 0.432) and the best rates are small: over a
+    3,000-step run they move a threshold by 0.1-0.2. On fresh seeds the tuned rates score
+    0.427 there, 0.511 on the clustered world and 0.247 in scenario B's first 3,000 steps
     (docs/division-of-labour.md, "Tuning").
 
     Attributes:
-        xi: how much the threshold of the type being foraged falls per step.
-        phi: how much the other type's threshold rises per step.
-        theta_min: the lowest a threshold can learn to (stimulus units).
-        theta_max: the highest a threshold can learn to. A threshold of 1 still responds to
-            a stimulus of 1 with probability 1/2.
+        xi: how much the threshold of the type being foraged falls per step. 3.7e-5.
+        phi: how much the other type's threshold rises per step. 6.0e-5.
+        theta_min: the lowest a threshold can learn to (stimulus units). 0.02: below the
+            fixed forager's lowest draw (0.06 x 0.65 = 0.039), so a P specialist can still
+            go lower; not tuned.
+        theta_max: the highest a threshold can learn to. 1: a threshold of 1 still responds
+            to a stimulus of 1 with probability 1/2, so no robot loses a task for good; not
+            tuned.
     """
 
-    xi: Annotated[float, between(0, 1)] = 0.001
-    phi: Annotated[float, between(0, 1)] = 0.0005
+    xi: Annotated[float, between(0, 1)] = 3.7e-5
+    phi: Annotated[float, between(0, 1)] = 6.0e-5
     theta_min: Annotated[float, between(0, 1)] = 0.02
     theta_max: Annotated[float, above(0)] = 1.0
 

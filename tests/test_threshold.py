@@ -15,8 +15,11 @@ from epuck_swarm.cli import main
 from epuck_swarm.contract import Kind
 from epuck_swarm.errors import ConfigError
 
-FIXED = ThresholdParams(theta_spread=0.0)
-LEARNING = ThresholdLearningParams(theta_spread=0.0)
+#: The tests' own baseline, independent of the tuned defaults: equal thresholds for every
+#: robot (no spread), a long stimulus window and a decision every 10 steps.
+BASE = dict(theta_p=0.2, theta_np=0.5, theta_spread=0.0, stimulus_window=50.0, t_decide=10)
+FIXED = ThresholdParams(**BASE)
+LEARNING = ThresholdLearningParams(**BASE)
 
 P_IN_VIEW = perceive(camera=[seen(Kind.P, distance=4.0)])
 NP_IN_VIEW = perceive(camera=[seen(Kind.NP, distance=4.0)])
@@ -225,17 +228,20 @@ def test_scenario_b_runs_with_learned_thresholds_on_both_backends(backend, capsy
 
 def test_the_study_pairs_the_algorithms_by_seed_and_covers_both_backends():
     from analysis.division_of_labour import FIVE, designs
+    from epuck_swarm.design import load_design
 
     for study, design in designs():
         runs = list(design.runs_of())
         by_alg: dict[str, list] = {}
         for r in runs:
             s = r.config.spec()
-            by_alg.setdefault(s.algorithm, []).append(
-                (s.backend, r.seed, r.config.as_dict()["tau"])
-            )
-        seeds = {a: sorted(v) for a, v in by_alg.items()}
-        assert len({tuple(v) for v in seeds.values()}) == 1, study  # the same seeds for all
+            by_alg.setdefault(s.algorithm, []).append((s.backend, r.seed, s.tau))
+        if study == "calibration":  # the design file as it is: the runs of a plain sweep
+            plain = load_design("designs/calibration.toml")
+            assert {r.run_id for r in runs} == {r.run_id for r in plain.runs_of()}
+        else:
+            seeds = {a: sorted(v) for a, v in by_alg.items()}
+            assert len({tuple(v) for v in seeds.values()}) == 1, study  # the same seeds
         if study in ("calibration", "crossval", "scenario_b") or study.startswith("density"):
             assert sorted(by_alg) == sorted(FIVE), study
     backends = {s: {r.config.spec().backend for r in d.runs_of()} for s, d in designs()}

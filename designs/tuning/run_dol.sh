@@ -7,22 +7,22 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 OUT=${1:-out/tuning_dol}
 mkdir -p "$OUT"
-for env in uniform clustered; do
-  for alg in threshold threshold_learning; do
-    name=cal_${env}_${alg}
-    fresh=8
-    nice -n 10 epuck-swarm tune "designs/tuning/$name.toml" --out "$OUT/$name" --workers 1 \
-      --json > "$OUT/$name.json"
-    for arm in best defaults; do
-      file="$OUT/$name/fresh_$arm.parquet"
-      if [ ! -f "$file" ]; then   # written whole, then renamed: a rerun redoes only missing ones
-        nice -n 10 epuck-swarm run "$OUT/$name/$arm.toml" --seed 1000 --runs "$fresh" \
-          --out "$OUT/$name/.fresh_$arm.parquet" --quiet
-        mv "$OUT/$name/.fresh_$arm.parquet" "$file"
-      fi
-    done
-    echo "$name done $(date +%T)"
+# The two algorithms on two worlds, then threshold_learning's learning rates alone with the
+# other fields at the defaults that the fixed forager's studies gave.
+for name in cal_uniform_threshold cal_uniform_threshold_learning cal_clustered_threshold \
+    cal_clustered_threshold_learning cal_uniform_threshold_learning_rates; do
+  fresh=8
+  nice -n 10 epuck-swarm tune "designs/tuning/$name.toml" --out "$OUT/$name" --workers 1 \
+    --json > "$OUT/$name.json"
+  for arm in best defaults; do
+    file="$OUT/$name/fresh_$arm.parquet"
+    if [ ! -f "$file" ]; then   # written whole, then renamed: a rerun redoes only missing ones
+      nice -n 10 epuck-swarm run "$OUT/$name/$arm.toml" --seed 1000 --runs "$fresh" \
+        --out "$OUT/$name/.fresh_$arm.parquet" --quiet
+      mv "$OUT/$name/.fresh_$arm.parquet" "$file"
+    fi
   done
+  echo "$name done $(date +%T)"
 done
 python -m analysis.tuned "$OUT" > "$OUT/table.md"
 # Every candidate (each world's best, and the defaults) on every world, fresh seeds: the
@@ -34,9 +34,14 @@ declare -A WORLDS=(
 )
 for alg in threshold threshold_learning; do
   mkdir -p "$OUT/cross/$alg"
-  for cand in uniform clustered defaults; do
-    if [ "$cand" = defaults ]; then src="$OUT/cal_uniform_$alg/defaults.toml"
-    else src="$OUT/cal_${cand}_$alg/best.toml"; fi
+  candidates="uniform clustered defaults"
+  [ "$alg" = threshold_learning ] && candidates="$candidates rates"
+  for cand in $candidates; do
+    case $cand in
+      defaults) src="$OUT/cal_uniform_$alg/defaults.toml" ;;
+      rates) src="$OUT/cal_uniform_threshold_learning_rates/best.toml" ;;
+      *) src="$OUT/cal_${cand}_$alg/best.toml" ;;
+    esac
     for world in "${!WORLDS[@]}"; do
       file="$OUT/cross/$alg/${cand}_on_$world.parquet"
       if [ ! -f "$file" ]; then
