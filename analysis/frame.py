@@ -39,7 +39,7 @@ def tidy(rows: pd.DataFrame) -> pd.DataFrame:
     varied any (``honey_bee (t_wait=300)``), so that each variant is compared as its own
     algorithm. Frames that already have the short names pass through unchanged.
     """
-    df = rows.copy()
+    df = rows.copy(deep=False)  # copy-on-write: the new columns never reach ``rows``
     for name in ("algorithm", *FACTORS, "steps"):
         col = _source(df, name)
         if col is not None:

@@ -111,7 +111,10 @@ def build_report(
     """
     w = _Writer(out)
     w.text(f"# {title}", *header)
-    df = tidy(rows) if len(rows) else rows
+    series = tidy(rows) if len(rows) else rows
+    # Every measure but behaviour groups scalars only: without the time series, each of the
+    # many group-bys copies a few numeric columns, not a million lists.
+    df = series[[c for c in series.columns if not str(c).startswith("series.")]]
     _coverage(w, df, errors, planned, runs)
     if df.empty or "E_P" not in df.columns:
         w.text("No finished runs: nothing to analyse yet.")
@@ -130,7 +133,7 @@ def build_report(
     _scalability(w, df)
     _robustness(w, df)
     _branches(w, df)
-    _behaviour(w, df)
+    _behaviour(w, series, df)
     return _finish(w)
 
 
@@ -412,7 +415,7 @@ def _scalability(w, df) -> None:
         )
 
 
-def _behaviour(w, df) -> None:
+def _behaviour(w, df, flat) -> None:
     w.text(
         "## Behaviour over time (SPEC 7)",
         "τ(t), E_P^t and E_NP^t averaged over runs at each sample time.",
@@ -425,13 +428,14 @@ def _behaviour(w, df) -> None:
     png = plots.plot_time_series(series, w.out / "behaviour_all.png", "all configurations")
     w.figure(
         png,
-        f"τ(t), E_P and E_NP over time, all configurations pooled. Covers: {describe_levels(df)}.",
+        "τ(t), E_P and E_NP over time, all configurations pooled. "
+        f"Covers: {describe_levels(flat)}.",
     )
     for name, cell in SCENARIOS.items():
-        mask = pd.Series(True, index=df.index)
+        mask = pd.Series(True, index=flat.index)
         for k, v in cell.items():
-            mask &= (df[k] == v) if k in df.columns else False
-        sub = df[mask]
+            mask &= (flat[k] == v) if k in flat.columns else False
+        sub = df[mask] if mask.any() else flat[mask]
         if sub.empty:
             w.text(f"{name}: not in these results.")
             continue
@@ -439,7 +443,7 @@ def _behaviour(w, df) -> None:
         slug = name.split(" (")[0].replace(" ", "_")
         png = plots.plot_time_series(s, w.out / f"behaviour_{slug}.png", name)
         s.to_csv(w.out / f"behaviour_{slug}.csv", index=False)
-        w.figure(png, f"{name}. Covers: {describe_levels(sub)}.")
+        w.figure(png, f"{name}. Covers: {describe_levels(flat[mask])}.")
     w.text("### Time budgets: waiting and recruitment (honey bee)")
     budgets = budget_table(df, by=("variant", "distribution", "ratio"))
     if budgets.empty:
@@ -462,7 +466,7 @@ def _behaviour(w, df) -> None:
                 png = plots.plot_recruitment(
                     sub, w.out / f"recruitment_{slug}.png", f"recruitment time, {variant}"
                 )
-                cover = describe_levels(df[df["variant"] == v], keys=FACTORS)
+                cover = describe_levels(flat[flat["variant"] == v], keys=FACTORS)
                 w.figure(
                     png,
                     f"Recruitment time share of {variant} by distribution and r. Covers: {cover}.",

@@ -20,6 +20,9 @@ of ``backend = "continuous"`` are the same world, swarm and random streams on tw
 without replacement from a permutation seeded by the base seed alone: the same N and seed give
 the same configurations, a larger N keeps a smaller one's, and a sampled configuration's runs
 are the same runs (ids and seeds) as in the whole design.
+
+``detail = true`` (optional) makes a sweep of the design store each run's stuck map and
+pickup events beside its summary row (as ``sweep --detail``); it changes no run.
 """
 
 from __future__ import annotations
@@ -68,6 +71,7 @@ TOP_KEYS = (
     "description",
     "same_seeds",
     "sample",
+    "detail",
     "factors",
 )
 
@@ -254,6 +258,8 @@ class Design:
         start: checkpoints every run starts from (the ``from`` key; empty: none). Each
             configuration then runs once from each, its world, swarm and algorithm the
             checkpoint's, so the levels of a fault factor are paired on one state.
+        detail: a sweep of it also stores each run's stuck map and pickup events
+            (``results/detail/``; the ``detail`` key, as ``sweep --detail``).
     """
 
     factors: tuple[tuple[str, tuple[Any, ...]], ...]
@@ -265,6 +271,7 @@ class Design:
     same_seeds: tuple[str, ...] = ()
     sample: int | None = None
     start: tuple[str, ...] = ()
+    detail: bool = False
 
     @property
     def n_configurations(self) -> int:
@@ -403,6 +410,8 @@ class Design:
             data["sample"] = self.sample
         if self.start:
             data["from"] = list(self.start)
+        if self.detail:
+            data["detail"] = True
         data["factors"] = {key: list(values) for key, values in self.factors}
         return files.toml_text(data)
 
@@ -468,6 +477,7 @@ def parse_design(data: dict[str, Any], where: str = "design", root: Path | None 
         record_every=record_every,
         description=str(data.get("description", "")),
         same_seeds=_same_seeds(data.get("same_seeds", []), f"{where}: same_seeds"),
+        detail=_detail(data.get("detail", False), f"{where}: detail"),
     )
     if "from" in data:
         design = _from_checkpoints(design, data, where, root)
@@ -518,6 +528,13 @@ def _from_checkpoints(
     if design.same_seeds:
         raise ConfigError(f"{where}: same_seeds", list(design.same_seeds), "none with from")
     return dataclasses.replace(design, start=tuple(resolved))
+
+
+def _detail(value: Any, where: str) -> bool:
+    """The ``detail`` key: true or false."""
+    if not isinstance(value, bool):
+        raise ConfigError(where, value, "true or false")
+    return value
 
 
 def _same_seeds(value: Any, where: str) -> tuple[str, ...]:

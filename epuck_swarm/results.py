@@ -1,4 +1,4 @@
-"""Result rows and Parquet files: one row per run, readable with plain pandas.
+"""Result rows and reading them back: one row per run, as a pandas DataFrame.
 
 A row holds the full resolved configuration (flattened, ``cfg.<section>.<name>``), the seed,
 backend, algorithm, final efficiencies, the time mapping, the wall time, the time series
@@ -8,19 +8,27 @@ as list columns (``series.t``, ``series.E_P``, ...), and the run's motion totals
 ``stuck_share_by_state.<state>``, the stuck map as the list columns ``stuck_cells``
 (flat cell ``x * size + y``) and ``stuck_counts``, and the totals the algorithm declares
 (``ControllerSpec.measures``: the honey bee's ``dances``, ``recruits`` and site qualities).
+
+A sweep stores these rows split (:mod:`epuck_swarm.store`): the configuration once per
+configuration, the stuck map and pickup events only on request. :func:`read_results` puts
+the requested columns back together with one ``pyarrow.dataset`` scan per table.
 """
 
 from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
+import pyarrow as pa
+import pyarrow.dataset as pads
+import pyarrow.parquet as pq
 
-from . import files
+from . import files, store
+from .errors import ConfigError
 from .trial import TrialResult
 
 #: Bumped whenever the meaning or layout of a column changes.
@@ -75,22 +83,146 @@ def write_parquet(rows: Iterable[dict[str, Any]], path: str | os.PathLike) -> Pa
     return files.write_with(path, lambda f: frame.to_parquet(f, index=False))
 
 
-def read_results(directory: str | os.PathLike, kind: str = "parts") -> pd.DataFrame:
-    """Every part of a sweep directory as one DataFrame (empty if there is none).
+#: What ``kind`` may be: the summary rows (``parts`` is the same, its older name), the
+#: configurations, the per-run detail (``--detail``) and the runs that raised.
+KINDS = ("summary", "parts", "configs", "detail", "errors")
+#: The command that converts a sweep directory of one Parquet part per run.
+CONVERT = "epuck-swarm convert-results"
+
+
+def is_legacy(directory: str | os.PathLike) -> bool:
+    """Whether ``directory`` is a sweep directory of one part per run (``parts/``, ``errors/``)."""
+    d = Path(directory)
+    return any(
+        (d / kind).is_dir() and next((d / kind).glob("*/*.parquet"), None) is not None
+        for kind in ("parts", "errors")
+    )
+
+
+def refuse_legacy(directory: str | os.PathLike) -> None:
+    """A one-line ConfigError for a sweep directory in the per-run-part layout."""
+    if is_legacy(directory):
+        raise ConfigError(
+            "DIR",
+            str(directory),
+            f"a sweep directory with results/ (this one has one part per run under parts/; "
+            f"convert it with: {CONVERT} {directory})",
+        )
+
+
+def read_results(
+    directory: str | os.PathLike,
+    kind: str = "summary",
+    columns: Sequence[str] | None = None,
+) -> pd.DataFrame:
+    """A sweep's result rows as one DataFrame (empty if there is none).
 
     Args:
         directory: a sweep directory (``epuck-swarm sweep --out``), or any folder of
             Parquet files (searched recursively; hidden temporary files are ignored).
-        kind: ``parts`` (finished runs) or ``errors`` (runs that raised); if the folder has
-            no such subfolder, the folder itself is read.
+        kind: ``summary`` (finished runs; ``parts`` is the same), ``configs`` (one row per
+            resolved configuration), ``detail`` (stuck maps and pickup events of the runs
+            swept with ``--detail``) or ``errors`` (runs that raised and have not finished
+            since; the last error of each).
+        columns: the columns to read (None: all of the table). A name ending in ``*`` is a
+            prefix (``series.*``). Summary rows get the configuration's columns
+            (``cfg.*``, ``config_json``) joined back when they are asked for, and all of
+            them when ``columns`` is None. Columns no row has are left out.
+
+    Raises:
+        ConfigError: ``kind`` is not one of :data:`KINDS`, or ``directory`` has the older
+            one-part-per-run layout (the message names the command that converts it).
     """
+    if kind not in KINDS:
+        raise ConfigError("kind", kind, ", ".join(KINDS))
     root = Path(directory)
-    sweep_dir = any((root / d).exists() for d in ("parts", "errors", "design.toml"))
-    base = root / kind if sweep_dir else root
-    if not base.is_dir() or (kind == "errors" and not sweep_dir):
+    if (root / store.RESULTS).is_dir():
+        return _read_store(root, "summary" if kind == "parts" else kind, columns)
+    refuse_legacy(root)
+    if (root / "design.toml").is_file() or kind != "summary" and kind != "parts":
         return pd.DataFrame()
-    files = sorted(p for p in base.rglob("*.parquet") if not p.name.startswith("."))
-    if not files:
+    paths = sorted(p for p in root.rglob("*.parquet") if not p.name.startswith("."))
+    frame = _scan(paths, columns)
+    return frame
+
+
+def _wanted(names: Sequence[str], columns: Sequence[str] | None) -> list[str]:
+    """The names among ``names`` that ``columns`` selects (patterns ending in ``*``)."""
+    if columns is None:
+        return list(names)
+    out = []
+    for c in columns:
+        if c.endswith("*"):
+            out += [n for n in names if n.startswith(c[:-1])]
+        elif c in names:
+            out.append(c)
+    return list(dict.fromkeys(out))
+
+
+def _scan(paths: Sequence[Path], columns: Sequence[str] | None) -> pd.DataFrame:
+    """One dataset scan of Parquet files whose schemas may differ (unified, nulls filled)."""
+    if not paths:
         return pd.DataFrame()
-    frames = [pd.read_parquet(p) for p in files]
-    return pd.concat(frames, ignore_index=True, sort=False)
+    schema = pa.unify_schemas([pq.read_schema(p) for p in paths], promote_options="permissive")
+    schema = pa.schema([f for f in schema if f.name != "__index_level_0__"])
+    names = _wanted(schema.names, columns)
+    dataset = pads.dataset([str(p) for p in paths], schema=schema, format="parquet")
+    return dataset.to_table(columns=names).to_pandas(types_mapper=_arrow_lists)
+
+
+def _arrow_lists(typ: pa.DataType) -> pd.ArrowDtype | None:
+    """List columns stay Arrow arrays in pandas (``pd.ArrowDtype``), not one object per cell.
+
+    A cell still reads as a Python list (``row["series.t"]``); a million rows of twenty
+    series would otherwise be twenty million numpy arrays, gigabytes of object headers.
+    """
+    return pd.ArrowDtype(typ) if pa.types.is_list(typ) or pa.types.is_large_list(typ) else None
+
+
+def _read_store(root: Path, kind: str, columns: Sequence[str] | None) -> pd.DataFrame:
+    if kind in ("configs", "detail"):
+        frame = _scan(store.table_files(root, kind), columns)
+        key = "config_hash" if kind == "configs" else "run_id"
+        if key in frame.columns:
+            frame = frame.drop_duplicates(key, keep="last").reset_index(drop=True)
+        return frame
+    if kind == "errors":
+        frame = _scan(store.table_files(root, "errors"), columns and [*columns, "run_id"])
+        if frame.empty:
+            return frame
+        done = store.read_ids(store.table_files(root, "summary"))
+        frame = frame.drop_duplicates("run_id", keep="last")
+        frame = frame[~frame["run_id"].isin(done)].reset_index(drop=True)
+        return frame if columns is None or "run_id" in columns else frame.drop(columns="run_id")
+    own = None if columns is None else [c for c in columns if not store.is_config_column(c)]
+    want_config = columns is None or any(
+        store.is_config_column(c) or c.startswith(store.CONFIG_PREFIX) and c.endswith("*")
+        for c in columns
+    )
+    if want_config and own is not None:
+        own = [*own, "config_hash"]
+    frame = _scan(store.table_files(root, "summary"), own)
+    if not want_config or frame.empty or "config_hash" not in frame.columns:
+        return frame
+    configs = read_results(root, "configs", None if columns is None else ["config_hash", *columns])
+    if configs.empty:
+        return frame
+    # One column at a time by position (a merge would copy every summary column); the
+    # configuration's JSON is a categorical, one string per configuration, not per row.
+    where = pd.Index(configs["config_hash"]).get_indexer(frame["config_hash"])
+    known = where >= 0
+    added: dict[str, Any] = {}
+    for c in configs.columns:
+        if c in ("config_hash", "config_id") or c in frame.columns:
+            continue
+        if c == store.CONFIG_JSON:
+            added[c] = pd.Categorical.from_codes(
+                where, categories=pd.Index(configs[c].astype(object))
+            )
+        else:
+            values = configs[c].take(where.clip(min=0)).reset_index(drop=True)
+            added[c] = values.where(pd.Series(known)) if not known.all() else values
+    joined = pd.concat([frame, pd.DataFrame(added, index=frame.index)], axis=1)
+    if columns is not None and "config_hash" not in columns:
+        joined = joined.drop(columns="config_hash")
+    return joined

@@ -1,14 +1,15 @@
-"""Resumable sweeps: every planned run of a design, one Parquet part per finished run.
+"""Resumable sweeps: every planned run of a design, its rows in a batched results store.
 
 The sweep directory holds ``design.toml`` (the canonical design, what ``report`` plans from),
-``design.source.toml`` (the file as written), ``parts/<id[:2]>/<run id>.parquet`` (one row per
-finished run) and ``errors/<id[:2]>/<run id>.parquet`` (one row per run that raised, with the
-message and traceback). Run ids are content hashes, so running the same command again skips
-every finished run, retries the failed ones, and never duplicates a row.
+``design.source.toml`` (the file as written) and ``results/`` (:mod:`epuck_swarm.store`:
+summary rows in batches, each configuration once, per-run detail with ``--detail``, error
+rows of the runs that raised). Run ids are content hashes, so running the same command
+again skips every finished run, retries the failed ones, and never duplicates a row.
 
 Workers receive only a :class:`~epuck_swarm.design.Run` (a configuration and a seed) and
-build the trial themselves; only the result row travels back. The parent process writes the
-parts, so there is one writer and every write is atomic (a temporary file, then a rename).
+build the trial themselves; only the result row travels back. The parent process is the
+only writer: each row goes to the store's journal as it lands (so a killed sweep loses no
+finished run) and into the dataset with its batch.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import shutil
 import socket
 import time
 import traceback
-from collections.abc import Callable, Hashable, Iterable, Iterator
+from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -29,9 +30,10 @@ from typing import Any
 import pandas as pd
 
 from . import checkpoint, files
+from . import store as results_store
 from .design import FROM, Design, Run, load_design
 from .errors import ConfigError
-from .results import read_results, to_row, write_parquet
+from .results import read_results, refuse_legacy, to_row
 from .trial import Trial, run_one
 
 #: Where a sweep's runs keep their in-run checkpoints (``sweep --checkpoint-every``).
@@ -40,15 +42,9 @@ CHECKPOINTS = "checkpoints"
 LOCAL_DASK = "local"
 
 
-def part_path(out: Path, run_id: str, kind: str = "parts") -> Path:
-    """Where the part of a run lives (sharded by the id's first two hex digits)."""
-    return Path(out) / kind / run_id[:2] / f"{run_id}.parquet"
-
-
-def finished_ids(out: Path, kind: str = "parts") -> set[str]:
-    """Run ids that already have a part in ``out`` (``kind``: parts or errors)."""
-    root = Path(out) / kind
-    return {p.stem for p in root.glob("*/*.parquet")} if root.is_dir() else set()
+def finished_ids(out: Path, kind: str = "summary") -> set[str]:
+    """Run ids that finished in ``out`` (``kind`` summary) or failed and have not since (errors)."""
+    return results_store.finished_ids(out, kind)
 
 
 def identity(run: Run) -> dict[str, Any]:
@@ -64,14 +60,19 @@ def identity(run: Run) -> dict[str, Any]:
     return row
 
 
-def design_rows(design: Design, out: Path | str, kind: str = "parts") -> tuple[pd.DataFrame, int]:
-    """The rows of ``out`` (parts or errors) that runs of ``design`` wrote, and how many not.
+def design_rows(
+    design: Design,
+    out: Path | str,
+    kind: str = "summary",
+    columns: Sequence[str] | None = None,
+) -> tuple[pd.DataFrame, int]:
+    """The rows of ``out`` (summary or errors) that runs of ``design`` wrote, and how many not.
 
-    A directory keeps the parts of an earlier design it held (their runs are skipped, not
+    A directory keeps the rows of an earlier design it held (their runs are skipped, not
     deleted, when a new design shares them), so every reader of a design's results filters
-    by its run ids.
+    by its run ids. ``columns`` as for :func:`~epuck_swarm.results.read_results`.
     """
-    rows = read_results(out, kind=kind)
+    rows = read_results(out, kind=kind, columns=None if columns is None else ["run_id", *columns])
     if not len(rows) or "run_id" not in rows.columns:
         return rows, 0
     keep = rows["run_id"].isin({r.run_id for r in design.runs_of()})
@@ -333,6 +334,9 @@ class SweepSummary:
         mode: serial, processes or dask.
         workers: local worker count (None when a remote cluster decides).
         notes: things the user should know (a replaced design, for instance).
+        store_seconds: time this process spent recording rows (journal and batch files),
+            the sweep's bookkeeping.
+        batches: batch files written.
     """
 
     planned: int
@@ -344,6 +348,8 @@ class SweepSummary:
     mode: str
     workers: int | None
     notes: tuple[str, ...] = field(default_factory=tuple)
+    store_seconds: float = 0.0
+    batches: int = 0
 
 
 def default_workers() -> int:
@@ -357,6 +363,7 @@ def default_workers() -> int:
 def prepare(design: Design, out: Path, source: Path | None = None) -> list[str]:
     """Create ``out`` and copy the design into it; notes if it held a different design."""
     out = Path(out)
+    refuse_legacy(out)
     out.mkdir(parents=True, exist_ok=True)
     notes = []
     copy = out / "design.toml"
@@ -372,8 +379,6 @@ def prepare(design: Design, out: Path, source: Path | None = None) -> list[str]:
     )
     if source is not None:
         files.write_text(out / "design.source.toml", Path(source).read_text(encoding="utf-8"))
-    for tmp in out.glob("*/*/.*.tmp"):  # left by a killed sweep mid-write
-        tmp.unlink(missing_ok=True)
     return notes
 
 
@@ -408,19 +413,6 @@ def executor(
     return "processes", _pool(runs, fn, workers if n_todo is None else min(workers, n_todo))
 
 
-def store(out: Path, run: Run, row: dict[str, Any]) -> bool:
-    """Write a finished run's row as its part (or error part), atomically; True if ok.
-
-    A run that succeeds after an earlier failure loses its error part.
-    """
-    if row.get("status") == "ok":
-        write_parquet([row], part_path(out, run.run_id))
-        part_path(out, run.run_id, "errors").unlink(missing_ok=True)
-        return True
-    write_parquet([row], part_path(out, run.run_id, "errors"))
-    return False
-
-
 def run_sweep(
     design: Design,
     out: str | os.PathLike,
@@ -432,8 +424,11 @@ def run_sweep(
     on_start: Callable[[int, int], None] | None = None,
     fn: Callable[[Run], dict] = execute,
     checkpoint_every: int = 0,
+    detail: bool | None = None,
+    batch_rows: int = results_store.BATCH_ROWS,
+    batch_seconds: float = results_store.BATCH_SECONDS,
 ) -> SweepSummary:
-    """Run every unfinished run of ``design``, writing each part as soon as it lands.
+    """Run every unfinished run of ``design``, recording each row as soon as it lands.
 
     Args:
         design: the design (already checked).
@@ -441,19 +436,30 @@ def run_sweep(
         workers: local processes (default: the usable CPUs); 1 runs in this process.
         scheduler: a Dask scheduler address, or ``local`` for a LocalCluster of ``workers``.
         source: the design file, copied verbatim beside the canonical copy.
-        on_result: called after each part is written (progress bars).
+        on_result: called after each row is recorded (progress bars).
         on_start: called with (planned, already finished) before the first run.
         fn: the per-run function (picklable, top-level); :func:`execute` unless testing.
         checkpoint_every: each run writes a checkpoint every this many steps under
             ``out/checkpoints/<run id>/`` and a restarted sweep resumes an unfinished run
-            from its newest one; a finished run's checkpoints are deleted once its part is
-            written. 0: none.
+            from its newest one; a finished run's checkpoints are deleted once its row is
+            recorded. 0: none.
+        detail: also store each run's stuck map and pickup events (``results/detail/``);
+            None: as the design's ``detail`` key says.
+        batch_rows: rows per batch file of the store.
+        batch_seconds: a batch is written when its first row is this old.
     """
     out = Path(out)
     if checkpoint_every:
         fn = Checkpointed(checkpoint_every, str(out / CHECKPOINTS))
     notes = prepare(design, out, source)
-    planned, skipped, runs = schedule(design, finished_ids(out))
+    store = results_store.ResultStore(
+        out,
+        detail=design.detail if detail is None else detail,
+        batch_rows=batch_rows,
+        batch_seconds=batch_seconds,
+    )
+    store.open()
+    planned, skipped, runs = schedule(design, store.ok)
     n_todo = planned - skipped
     if on_start:
         on_start(planned, skipped)
@@ -461,15 +467,24 @@ def run_sweep(
     t0 = time.perf_counter()
     mode, stream = executor(runs, workers=workers, scheduler=scheduler, n_todo=n_todo, fn=fn)
     ok = failed = 0
-    for run, row in stream:
-        if store(out, run, row):
-            ok += 1
-            if checkpoint_every:
-                shutil.rmtree(out / CHECKPOINTS / run.run_id, ignore_errors=True)
-        else:
-            failed += 1
-        if on_result:
-            on_result(run, row)
+    storing = 0.0
+    try:
+        for run, row in stream:
+            t = time.perf_counter()
+            done = store.add(row)
+            storing += time.perf_counter() - t
+            if done:
+                ok += 1
+                if checkpoint_every:
+                    shutil.rmtree(out / CHECKPOINTS / str(row["run_id"]), ignore_errors=True)
+            else:
+                failed += 1
+            if on_result:
+                on_result(run, row)
+    finally:
+        t = time.perf_counter()
+        store.close()
+        storing += time.perf_counter() - t
     return SweepSummary(
         planned=planned,
         skipped=skipped,
@@ -480,4 +495,6 @@ def run_sweep(
         mode=mode,
         workers=None if scheduler and scheduler != LOCAL_DASK else workers,
         notes=tuple(notes),
+        store_seconds=storing,
+        batches=store.batches_written,
     )

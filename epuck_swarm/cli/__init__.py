@@ -18,9 +18,19 @@ import sys
 from ..crash import TrialCrashed, one_line, write_report
 from ..errors import ConfigError
 
-#: Subcommand modules, in the order ``--help`` lists them. Each has ``add_parser(subparsers)``
-#: which sets ``func`` (``args -> exit code``) as the parser default.
-COMMANDS = ("run", "bench", "world", "sweep", "tune", "report", "compare", "show")
+#: Subcommands, in the order ``--help`` lists them; each is the module of its name (``-`` read
+#: as ``_``) with ``add_parser(subparsers)``, which sets ``func`` (``args -> exit code``).
+COMMANDS = (
+    "run",
+    "bench",
+    "world",
+    "sweep",
+    "tune",
+    "report",
+    "compare",
+    "show",
+    "convert-results",
+)
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -39,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     for name in COMMANDS:
-        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
+        importlib.import_module(f"{__name__}.{name.replace('-', '_')}").add_parser(sub)
     return parser
 
 

@@ -9,6 +9,49 @@ from ..design import load_design
 from ..errors import ConfigError
 from .common import print_json
 
+#: What the report reads of each summary row (``*`` is a prefix): identity, outcome, the
+#: measures it tabulates, the factors and the time series, and of the configuration what
+#: names the factors a design left at their defaults and the JSON the cross-validation's
+#: time mapping reads. Not the other per-run totals, nor ``results/detail/``: a million
+#: rows of every column would not fit the report's memory.
+REPORT_COLUMNS = (
+    "run_id",
+    "config_id",
+    "design_config",
+    "run_index",
+    "seed",
+    "status",
+    "worker",
+    "algorithm",
+    "backend",
+    "from",
+    "E_P",
+    "E_NP",
+    "n_robots",
+    "items_P",
+    "items_NP",
+    "delivered_P",
+    "delivered_NP",
+    "step_seconds",
+    "wall_seconds",
+    "stuck_share",
+    "dances",
+    "recruits",
+    "factor.*",
+    "series.*",
+    "cfg.algorithm",
+    "cfg.backend",
+    "cfg.size",
+    "cfg.density",
+    "cfg.ratio",
+    "cfg.distribution",
+    "cfg.tau",
+    "cfg.swarm_density",
+    "cfg.steps",
+    "cfg.faults.*",
+    "config_json",
+)
+
 
 def add_parser(sub) -> None:
     """Register the ``report`` subcommand."""
@@ -37,7 +80,7 @@ def add_parser(sub) -> None:
 
 
 def cmd_report(args) -> int:
-    """Read the parts, the errors and the design; write the report."""
+    """Read the summary rows, the errors and the design; write the report."""
     from analysis.report import build_report
 
     from ..results import read_results
@@ -65,14 +108,14 @@ def cmd_report(args) -> int:
                 "configurations, drawn uniformly (the `sample` key); tables and tests cover "
                 "the sample only."
             )
-        rows, extra = design_rows(design, args.directory)
+        rows, extra = design_rows(design, args.directory, columns=REPORT_COLUMNS)
         errors, _ = design_rows(design, args.directory, kind="errors")
         if extra:
             header.append(
                 f"{extra} result rows from an earlier design are not in this one and are left out."
             )
     else:
-        rows = read_results(args.directory)
+        rows = read_results(args.directory, columns=REPORT_COLUMNS)
         errors = read_results(args.directory, kind="errors")
         header.append(
             "No design.toml: the planned configurations are unknown, so missing "

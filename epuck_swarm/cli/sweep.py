@@ -20,8 +20,9 @@ def add_parser(sub) -> None:
         "sweep",
         help="run every configuration of a design (resumable)",
         description="Run a design (TOML: runs, steps, seed, [factors]). Each finished run is "
-        "written at once as its own Parquet part in DIR; running the same command again skips "
-        "finished runs and retries failed ones. See docs/sweeps.md.",
+        "recorded at once in DIR's journal and written with its batch into DIR/results/; "
+        "running the same command again skips finished runs and retries failed ones. See "
+        "docs/sweeps.md.",
     )
     p.add_argument("design", type=Path, metavar="DESIGN", help="a design file (.toml)")
     p.add_argument(
@@ -29,9 +30,15 @@ def add_parser(sub) -> None:
         type=Path,
         required=True,
         metavar="DIR",
-        help="sweep directory (parts/, errors/, design.toml)",
+        help="sweep directory (results/, design.toml)",
     )
     add_executor_flags(p)
+    p.add_argument(
+        "--detail",
+        action="store_true",
+        help="also store each run's stuck map and pickup events in DIR/results/detail/ "
+        "(about 50 kB a run at Lambda = 500; the design key detail = true does the same)",
+    )
     p.add_argument(
         "--checkpoint-every",
         type=int,
@@ -69,6 +76,8 @@ def cmd_sweep(args) -> int:
                 ),
                 "failures": failures,
                 "notes": list(summary.notes),
+                "store_seconds": summary.store_seconds,
+                "batches": summary.batches,
             }
         )
     elif not args.quiet:
@@ -82,8 +91,8 @@ def cmd_sweep(args) -> int:
         )
         if summary.failed:
             print(
-                f"failed runs are recorded in {args.out / 'errors'}; run the same command "
-                "again to retry them",
+                f"failed runs are recorded in {args.out / 'results' / 'errors'}; run the same "
+                "command again to retry them",
                 file=sys.stderr,
             )
     return 1 if summary.failed else 0
@@ -139,6 +148,7 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
             on_result=on_result,
             on_start=on_start,
             checkpoint_every=getattr(args, "checkpoint_every", 0),
+            detail=True if getattr(args, "detail", False) else None,
         )
     finally:
         if bar:

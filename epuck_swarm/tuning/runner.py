@@ -1,15 +1,15 @@
 """The tuning loop: Optuna asks, the sweep's executors run, each trial is told as it lands.
 
 A study directory holds ``study.db`` (Optuna's SQLite storage: every trial, its parameters,
-value and per-seed values), ``parts/`` and ``errors/`` (one Parquet row per run, exactly as a
-sweep writes them, named by a content hash of the configuration and the seed),
+value and per-seed values), ``results/`` (one row per run, exactly as a sweep stores them,
+each run named by a content hash of the configuration and the seed),
 ``study.source.toml`` and the outputs (:mod:`epuck_swarm.tuning.outputs`).
 
 This process is the only writer. Runs go to :func:`epuck_swarm.sweep.executor` (this
 process, a local pool, or Dask), which pulls them lazily from a generator that asks Optuna for
 a new trial only when the executor has room for its runs, so the sampler sees every result
 that has landed. A trial is told as soon as its last run lands; a run that is already in
-``parts/`` (a killed tuner's, or a trial that repeats a configuration) is read, not rerun.
+``results/`` (a killed tuner's, or a trial that repeats a configuration) is read, not rerun.
 
 Resuming: a trial left unfinished by an earlier invocation (killed mid-trial, or failed
 because a run raised) is marked ``superseded`` and enqueued again with the same parameters,
@@ -30,12 +30,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
 
-import pandas as pd
-
 from ..design import Run
 from ..errors import ConfigError
 from ..files import write_text
-from ..sweep import LOCAL_DASK, default_workers, executor, part_path, store
+from ..results import read_results, refuse_legacy
+from ..store import ResultStore
+from ..sweep import LOCAL_DASK, default_workers, executor
 from . import outputs
 from .optuna_io import import_optuna, locked, make_sampler
 from .study import Study
@@ -84,7 +84,7 @@ class TuneSummary:
         complete: finished trials (state COMPLETE).
         failed_now: trials of this invocation that failed (a run raised).
         executed: runs executed now.
-        cached: runs read from ``parts/`` instead of run.
+        cached: runs read from ``results/`` instead of run.
         wall_seconds: time spent in this invocation.
         mode: serial, processes or dask.
         workers: local worker count (None when a remote cluster decides).
@@ -111,9 +111,13 @@ def _small(row: dict[str, Any]) -> dict[str, Any]:
     return {k: row[k] for k in ROW_KEYS}
 
 
-def _read_part(path: Path) -> dict[str, Any]:
-    row = pd.read_parquet(path, columns=list(ROW_KEYS)).iloc[0].to_dict()
-    return cast("dict[str, Any]", row)  # the column names are str
+def _finished_rows(out: Path) -> dict[str, dict[str, Any]]:
+    """The :data:`ROW_KEYS` of every finished run in ``out``, by run id."""
+    rows = read_results(out, columns=["run_id", *ROW_KEYS])
+    if rows.empty:
+        return {}
+    records = rows.set_index("run_id").to_dict("index")
+    return cast("dict[str, dict[str, Any]]", records)  # the column names are str
 
 
 class Tuner:
@@ -158,6 +162,8 @@ class Tuner:
         self.default_value: float | None = None
         self.best_value = -math.inf
         self.notes: list[str] = []
+        self.store = ResultStore(self.out)
+        self.finished: dict[str, dict[str, Any]] = {}
 
     # -- set-up ---------------------------------------------------------------------------
 
@@ -258,15 +264,14 @@ class Tuner:
     # -- the run stream ---------------------------------------------------------------------
 
     def _open(self, job: Job) -> Iterator[Run]:
-        """The job's runs that must run; the others are attached or read from ``parts/``."""
+        """The job's runs that must run; the others are attached or read from ``results/``."""
         need = []
         for run in job.runs:
             if run.run_id in self.owners:  # already in flight for another job
                 self.owners[run.run_id].append(job)
                 continue
-            part = part_path(self.out, run.run_id)
-            if part.is_file():
-                job.rows[run.run_id] = _read_part(part)
+            if run.run_id in self.finished:
+                job.rows[run.run_id] = self.finished[run.run_id]
                 self.cached += 1
             else:
                 self.owners[run.run_id] = [job]
@@ -293,7 +298,9 @@ class Tuner:
     # -- results ----------------------------------------------------------------------------
 
     def _land(self, run: Run, row: dict[str, Any]) -> None:
-        ok = store(self.out, run, row)
+        ok = self.store.add(row)
+        if ok:
+            self.finished[run.run_id] = _small(row)
         self.executed += 1
         for job in self.owners.pop(run.run_id, []):
             if ok:
@@ -407,8 +414,9 @@ class Tuner:
         with locked(self.out):
             if self.source is not None:
                 write_text(self.out / SOURCE, Path(self.source).read_text(encoding="utf-8"))
-            for tmp in self.out.glob("*/*/.*.tmp"):  # left by a killed tuner mid-write
-                tmp.unlink(missing_ok=True)
+            refuse_legacy(self.out)
+            self.store.open()
+            self.finished = _finished_rows(self.out)
             self._open_study()
             done = self._resume()
             self.todo = max(0, self.n_trials - done)
@@ -424,8 +432,11 @@ class Tuner:
                 tuning=True,
                 **kw,
             )
-            for run, row in stream:
-                self._land(run, row)
+            try:
+                for run, row in stream:
+                    self._land(run, row)
+            finally:
+                self.store.close()
             files = self._write_outputs()
         best = self._best()
         return TuneSummary(
