@@ -146,14 +146,28 @@ def read_results(
     return frame
 
 
+def _order(name: str) -> tuple[int, str]:
+    """A column's place: scalars, factors, series, other totals, configuration; then by name.
+
+    The files' own order is the order in which rows happened to land (which algorithm's run
+    came first), so a pattern's columns are put in this order, the same for any worker count.
+    """
+    if name.startswith(("cfg.", "config_json")):
+        return 4, name
+    for rank, prefix in ((1, "factor."), (2, "series.")):
+        if name.startswith(prefix):
+            return rank, name
+    return (3 if "." in name else 0), name
+
+
 def _wanted(names: Sequence[str], columns: Sequence[str] | None) -> list[str]:
     """The names among ``names`` that ``columns`` selects (patterns ending in ``*``)."""
     if columns is None:
-        return list(names)
+        return sorted(names, key=_order)
     out = []
     for c in columns:
         if c.endswith("*"):
-            out += [n for n in names if n.startswith(c[:-1])]
+            out += sorted((n for n in names if n.startswith(c[:-1])), key=_order)
         elif c in names:
             out.append(c)
     return list(dict.fromkeys(out))

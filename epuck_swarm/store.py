@@ -64,8 +64,9 @@ DETAIL_COLUMNS = ("stuck_cells", "stuck_counts")
 #: Prefix of the per-run event lists (about 30 kB a run at Lambda = 500): detail too.
 DETAIL_PREFIX = "series.pickup_"
 #: Keys of the resolved configuration that differ from run to run of one configuration
-#: (the generated world's seed and layout, the injected faults): kept in the summary row
-#: as ``world_json``, not in the configs table.
+#: (the generated world's seed and layout, the injected faults): their ``cfg.*`` columns
+#: (``cfg.world_meta.seed``, ``cfg.fault_log.destroyed_count``) stay in the summary row, and
+#: the configs table's ``config_json`` leaves them out.
 RUN_KEYS = ("world_meta", "fault_log")
 #: Columns of a result row that belong to its configuration.
 CONFIG_PREFIX = "cfg."
@@ -135,13 +136,10 @@ def split_row(
             summary[k] = v
     key = config_hash(row)
     summary["config_hash"] = key
-    cfg_json = row.get(CONFIG_JSON)
-    full = json.loads(cfg_json) if isinstance(cfg_json, str) else {}
-    per_run = {k: full[k] for k in RUN_KEYS if k in full}
-    if per_run:
-        summary["world_json"] = json.dumps(per_run, sort_keys=True, default=str)
 
     def config() -> dict[str, Any]:
+        cfg_json = row.get(CONFIG_JSON)
+        full = json.loads(cfg_json) if isinstance(cfg_json, str) else {}
         shared = {k: v for k, v in full.items() if k not in RUN_KEYS}
         out = {
             "config_hash": key,

@@ -25,6 +25,7 @@ from epuck_swarm.cli import main
 from epuck_swarm.errors import ConfigError
 from epuck_swarm.results import read_results
 from epuck_swarm.runspec import RunSpec
+from epuck_swarm.sweep import finished_ids
 from epuck_swarm.trial import Trial
 
 K = 15
@@ -304,7 +305,7 @@ def test_a_sigkilled_sweep_resumes_its_run_from_the_checkpoint(tmp_path):
         time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert not list((out / "parts").glob("*/*.parquet")), "the run finished before the kill"
+    assert not finished_ids(out), "the run finished before the kill"
     last = max(checkpoint._step_of(p) for p in checkpoints.glob("*/step_*.ckpt"))
     assert 1000 <= last < 5000
     subprocess.run(_sweep(design, out), check=True)

@@ -13,7 +13,7 @@ from epuck_swarm.cli import main
 from epuck_swarm.cli.crossval import paired_design
 from epuck_swarm.design import load_design
 from epuck_swarm.results import read_results
-from epuck_swarm.sweep import run_sweep
+from epuck_swarm.sweep import finished_ids, run_sweep
 
 TINY = """\
 runs = 1
@@ -102,11 +102,11 @@ def test_an_interrupted_comparison_resumes_without_repeating(tiny, tmp_path, cap
 
     with pytest.raises(KeyboardInterrupt):
         run_sweep(design, tmp_path, workers=1, on_result=interrupt)
-    stamps = {p: p.stat().st_mtime_ns for p in (tmp_path / "parts").glob("*/*.parquet")}
-    assert len(stamps) == 3
+    assert len(finished_ids(tmp_path)) == 3  # the interrupted sweep wrote its batch
+    stamps = {p: p.stat().st_mtime_ns for p in (tmp_path / "results").rglob("*.parquet")}
     result = _json(tiny, tmp_path, capsys)
     assert result["skipped"] == 3 and result["executed"] == 5
-    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps  # finished parts untouched
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps  # finished rows untouched
 
 
 @pytest.mark.slow

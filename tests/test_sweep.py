@@ -1,4 +1,4 @@
-"""Sweeps end to end on real tiny trials: parts, resume, recorded failures, worker counts."""
+"""Sweeps end to end on real tiny trials: the store, resume, recorded failures, worker counts."""
 
 import json
 
@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 import epuck_swarm.sweep as sweep_mod
+from epuck_swarm import store
 from epuck_swarm.cli import main
 from epuck_swarm.design import load_design
 from epuck_swarm.results import read_results
@@ -53,12 +54,13 @@ def by_run(df):
     return df.set_index("run_id").sort_index()
 
 
-def test_parts_written_one_per_run(serial, tiny):
+def test_rows_written_to_the_store(serial, tiny):
     out, summary = serial
     assert summary.executed == summary.ok == 4 and summary.failed == 0
     df = read_results(out)
     assert len(df) == 4 and df["run_id"].is_unique
-    assert len(list((out / "parts").glob("*/*.parquet"))) == 4
+    assert len(store.table_files(out, "summary")) == 1 == summary.batches  # one batch
+    assert len(read_results(out, "configs")) == 2  # once per configuration
     assert set(df["factor.swarm_density"]) == {0.3, 0.5}
     assert (out / "design.toml").is_file() and (out / "design.source.toml").read_text() == TINY
     assert all(len(s) == 3 for s in df["series.t"])  # t = 0, 25, 50
@@ -66,11 +68,11 @@ def test_parts_written_one_per_run(serial, tiny):
 
 def test_resume_executes_nothing_the_second_time(serial, tiny, capsys):
     out, _ = serial
-    before = {p: p.stat().st_mtime_ns for p in (out / "parts").glob("*/*.parquet")}
+    before = {p: p.stat().st_mtime_ns for p in (out / "results").rglob("*.parquet")}
     assert main(["sweep", str(tiny), "--out", str(out), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["executed"] == 0 and result["skipped"] == 4 and result["planned"] == 4
-    assert {p: p.stat().st_mtime_ns for p in (out / "parts").glob("*/*.parquet")} == before
+    assert {p: p.stat().st_mtime_ns for p in (out / "results").rglob("*.parquet")} == before
 
 
 def test_same_results_with_one_and_two_workers(serial, tiny, tmp_path):

@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 
 from epuck_swarm.cli import main
+from epuck_swarm.results import read_results
 from epuck_swarm.sweep import finished_ids
 from epuck_swarm.tuning.objective import parse_objective
 from epuck_swarm.tuning.runner import DB, STUDY_NAME, locked
@@ -206,14 +207,15 @@ def test_a_killed_tuner_resumes_without_repeating_finished_trials(tiny, tmp_path
     assert proc.returncode == -signal.SIGKILL
     before = {t.number: (t.params, t.value) for t in _complete(out)}
     assert 2 <= len(before) < 6, "killed too late to test resuming"
-    parts = {p: p.stat().st_mtime_ns for p in (out / "parts").glob("*/*.parquet")}
+    parts = {p: p.stat().st_mtime_ns for p in (out / "results").rglob("*.parquet")}
+    ids = finished_ids(out)  # the batches and the killed tuner's journal
     result = tune_json(capsys, str(study), "--out", str(out), "--workers", "1")
     assert result["complete"] == 6
     after = {t.number: (t.params, t.value) for t in _complete(out)}
     assert {k: after[k] for k in before} == before  # finished trials kept as they were
     assert {p: p.stat().st_mtime_ns for p in parts} == parts  # no finished run rewritten
-    new_parts = set((out / "parts").glob("*/*.parquet")) - set(parts)
-    assert result["executed_runs"] == len(new_parts)  # each missing run once, none again
+    assert result["executed_runs"] == len(finished_ids(out) - ids)  # each missing run once
+    assert read_results(out)["run_id"].is_unique  # and none twice
     assert result["executed_runs"] <= 2 * (6 - len(before))
     # The resumed study is the same sequence of trials as the uninterrupted one.
     assert [(t["params"], t["value"]) for t in result["trials"]] == [
