@@ -140,7 +140,10 @@ def replicate(work: Path) -> dict:
     design = load_design(DESIGN)
     big = dataclasses.replace(design, runs=design.runs * REPLICAS)
     (dst / "design.toml").write_text(big.to_toml())
-    table = pa.concat_tables([pq.read_table(p) for p in sorted((src / "summary").glob("*"))])
+    table = pa.concat_tables(
+        [pq.read_table(p) for p in sorted((src / "summary").glob("part-*.parquet"))],
+        promote_options="permissive",
+    )
     # real row of (configuration, run index i) for every run of the big design
     by_key = {
         (c, int(i)): n

@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
         type=Path,
         required=True,
         metavar="DIR",
-        help="study directory (study.db, parts/, best.toml, trials.parquet)",
+        help="study directory (study.db, results/, best.toml, trials.parquet)",
     )
     p.add_argument(
         "--trials",
