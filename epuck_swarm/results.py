@@ -86,6 +86,8 @@ def write_parquet(rows: Iterable[dict[str, Any]], path: str | os.PathLike) -> Pa
 #: What ``kind`` may be: the summary rows (``parts`` is the same, its older name), the
 #: configurations, the per-run detail (``--detail``) and the runs that raised.
 KINDS = ("summary", "parts", "configs", "detail", "errors")
+#: Columns that hold one value per configuration, read as categoricals.
+DICTIONARY_COLUMNS = ("design_config",)
 #: The command that converts a sweep directory of one Parquet part per run.
 CONVERT = "epuck-swarm convert-results"
 
@@ -180,7 +182,16 @@ def _scan(paths: Sequence[Path], columns: Sequence[str] | None) -> pd.DataFrame:
     schema = pa.unify_schemas([pq.read_schema(p) for p in paths], promote_options="permissive")
     schema = pa.schema([f for f in schema if f.name != "__index_level_0__"])
     names = _wanted(schema.names, columns)
-    dataset = pads.dataset([str(p) for p in paths], schema=schema, format="parquet")
+    # Columns with one value per configuration are read dictionary-encoded (categoricals):
+    # the design's canonical JSON is 300 bytes, a million times over otherwise.
+    shared = [
+        n for n in DICTIONARY_COLUMNS if n in names and pa.types.is_string(schema.field(n).type)
+    ]
+    fmt = pads.ParquetFileFormat(read_options=pads.ParquetReadOptions(dictionary_columns=shared))
+    schema = pa.schema(
+        [f.with_type(pa.dictionary(pa.int32(), f.type)) if f.name in shared else f for f in schema]
+    )
+    dataset = pads.dataset([str(p) for p in paths], schema=schema, format=fmt)
     return dataset.to_table(columns=names).to_pandas(types_mapper=_arrow_lists)
 
 

@@ -49,9 +49,9 @@ from . import files
 RESULTS = "results"
 #: The tables of the store (each a folder of Parquet files, one per batch).
 TABLES = ("summary", "configs", "detail", "errors")
-#: Rows per batch file. At about 2 kB of Parquet per short run a batch is a few MB: few
-#: enough files for 3.6 million runs (1,800) and little to rewrite after a crash. Writing a
-#: batch of 2,000 short-run rows takes about 0.3 s of the parent (docs/sweeps.md).
+#: Rows per batch file: 1,823 files for the 3.6 million runs of designs/full.toml, each
+#: about 7 MB at the 3.3 kB a row of a 10,000-step run, little to rewrite after a crash. The
+#: journal and the batches cost the parent about 0.4 ms a row (docs/sweeps.md).
 BATCH_ROWS = 2000
 #: A batch is also written when its first row is this old (checked as rows arrive), so
 #: that a slow sweep's finished rows reach the dataset within about half a minute.

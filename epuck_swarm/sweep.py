@@ -76,6 +76,8 @@ def design_rows(
     if not len(rows) or "run_id" not in rows.columns:
         return rows, 0
     keep = rows["run_id"].isin({r.run_id for r in design.runs_of()})
+    if keep.all():  # the usual case: no copy of a million rows
+        return rows, 0
     return rows[keep].reset_index(drop=True), int((~keep).sum())
 
 
@@ -329,7 +331,7 @@ class SweepSummary:
         skipped: runs already finished before this invocation.
         executed: runs executed now.
         ok: runs of this invocation that finished.
-        failed: runs of this invocation that raised (recorded under ``errors/``).
+        failed: runs of this invocation that raised (recorded in ``results/errors/``).
         wall_seconds: time spent executing (set-up of the workers included).
         mode: serial, processes or dask.
         workers: local worker count (None when a remote cluster decides).
