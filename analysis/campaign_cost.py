@@ -38,7 +38,8 @@ import numpy as np
 from epuck_swarm.design import Configuration, Design, load_design
 from epuck_swarm.errors import ConfigError
 from epuck_swarm.results import to_row
-from epuck_swarm.sweep import identity, schedule, store
+from epuck_swarm.store import ResultStore
+from epuck_swarm.sweep import identity, schedule
 from epuck_swarm.trial import run_one
 
 #: The factors whose levels stratify the sample (the swarm is round(c x Λ) robots).
@@ -161,7 +162,7 @@ def cost(design: Design, points: list[dict], strata: Strata) -> dict[str, Any]:
 
 
 def bookkeeping(design: Design, row: dict[str, Any], writes: int) -> dict[str, float]:
-    """The sweep process's own time: planning the runs, and writing one run's part."""
+    """The sweep process's own time: planning the runs, and storing one run's row."""
     t0 = time.perf_counter()
     schedule(design, set())
     plan_s = time.perf_counter() - t0
@@ -169,12 +170,13 @@ def bookkeeping(design: Design, row: dict[str, Any], writes: int) -> dict[str, f
     t0 = time.perf_counter()
     n = sum(1 for _ in design.runs_of(configs))
     ids_per_s = n / (time.perf_counter() - t0)
-    run = next(design.runs_of(configs))
+    runs = list(design.runs_of(configs))[:writes]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        for _ in range(writes):
-            store(Path(tmp), run, row)
-        store_s = (time.perf_counter() - t0) / writes
+        with ResultStore(Path(tmp)) as store:  # journal and batches, as a sweep stores rows
+            for run in runs:
+                store.add({**row, **identity(run)})
+        store_s = (time.perf_counter() - t0) / len(runs)
     return {"plan_s": plan_s, "run_ids_per_s": ids_per_s, "store_s": store_s}
 
 
