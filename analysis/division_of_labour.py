@@ -27,7 +27,8 @@ import numpy as np
 import pandas as pd
 
 from analysis.flexibility import flexibility
-from analysis.frame import mean_se, tidy
+from analysis.frame import finals as frame_finals
+from analysis.frame import tidy
 from analysis.report import md_table
 from analysis.scalability import scalability
 from analysis.wins import order_by_wins, wins_losses
@@ -155,15 +156,7 @@ def flexibilities(df: pd.DataFrame) -> pd.DataFrame:
 
 def finals(df: pd.DataFrame) -> pd.DataFrame:
     """Final E_P and E_NP (mean ± standard error) and the mechanisms, per backend and algorithm."""
-    rows = []
-    for (backend, alg), sub in df.groupby(["backend", "variant"], sort=True):
-        row = {"backend": backend, "algorithm": alg, "runs": len(sub),
-               "E_P": mean_se(sub["E_P"]), "E_NP": mean_se(sub["E_NP"])}  # fmt: skip
-        for m in MECHANISMS:
-            if m in sub.columns and sub[m].notna().any():
-                row[m] = f"{sub[m].astype(float).mean():.4g}"
-        rows.append(row)
-    return pd.DataFrame(rows)
+    return frame_finals(df, ["backend", "variant"], ["backend", "algorithm"], MECHANISMS)
 
 
 def allocation(df: pd.DataFrame) -> pd.DataFrame:
@@ -220,8 +213,8 @@ def swarm_scalability(df: pd.DataFrame) -> pd.DataFrame:
 TABLES = {
     "calibration": (finals, rankings, source_rankings, flexibilities),
     "crossval": (finals, rankings, flexibilities),
-    "scenario_b": (finals, allocation),
-    "scenario_a": (finals, allocation),
+    "scenario_b": (finals, rankings, allocation),
+    "scenario_a": (finals, rankings, allocation),
     "density_grid": (swarm_scalability,),
     "density_continuous": (swarm_scalability,),
 }

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -130,3 +131,30 @@ def mean_se(x: pd.Series) -> str:
         return "n/a"
     se = x.std(ddof=1) / np.sqrt(len(x)) if len(x) > 1 else float("nan")
     return f"{x.mean():.3f} ± {se:.3f}" if math.isfinite(se) else f"{x.mean():.3f}"
+
+
+def finals(
+    df: pd.DataFrame,
+    by: Sequence[str],
+    names: Sequence[str] | None = None,
+    measures: Sequence[str] = (),
+    sort: bool = True,
+) -> pd.DataFrame:
+    """Final E_P and E_NP (mean ± standard error over runs) and mean ``measures`` per group.
+
+    Args:
+        df: runs (a tidy frame).
+        by: the grouping columns.
+        names: the table's names for them (default: ``by``).
+        measures: run measures shown as means where present (``recruits``, ``switches``).
+        sort: groups in sorted order (else as they first appear).
+    """
+    rows = []
+    for key, sub in df.groupby(list(by), sort=sort):
+        row: dict[str, Any] = dict(zip(names or by, key, strict=True))
+        row.update(runs=len(sub), E_P=mean_se(sub["E_P"]), E_NP=mean_se(sub["E_NP"]))
+        for m in measures:
+            if m in sub.columns and sub[m].notna().any():
+                row[m] = f"{sub[m].astype(float).mean():.4g}"
+        rows.append(row)
+    return pd.DataFrame(rows)

@@ -23,7 +23,8 @@ from typing import Any
 
 import pandas as pd
 
-from analysis.frame import mean_se, tidy
+from analysis.frame import finals as frame_finals
+from analysis.frame import tidy
 from analysis.report import md_table
 from analysis.wins import order_by_wins, wins_losses
 from epuck_swarm.design import Design, parse_design
@@ -129,15 +130,7 @@ def results(out: Path, which: str = "all") -> pd.DataFrame:
 
 def finals(df: pd.DataFrame) -> pd.DataFrame:
     """Final E_P and E_NP (mean ± standard error over runs) per sense set and algorithm."""
-    rows = []
-    for (senses, alg), sub in df.groupby(["senses", "algorithm"], sort=False):
-        row = {"senses": senses, "algorithm": alg, "runs": len(sub)}
-        row["E_P"], row["E_NP"] = mean_se(sub["E_P"]), mean_se(sub["E_NP"])
-        for m in MECHANISMS:
-            if m in sub.columns and sub[m].notna().any():
-                row[m] = f"{sub[m].astype(float).mean():.4g}"
-        rows.append(row)
-    return pd.DataFrame(rows)
+    return frame_finals(df, ["senses", "algorithm"], measures=MECHANISMS, sort=False)
 
 
 def rankings(df: pd.DataFrame) -> pd.DataFrame:

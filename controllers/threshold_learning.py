@@ -42,8 +42,11 @@ class ThresholdLearningParams(ThresholdParams):
     The landscape is flat on that world (E_P 0.42-0.44 on the tuning seeds over every trial;
     the starting rates, xi = 1e-3 and phi = 5e-4, 0.432) and the best rates are small: over a
     3,000-step run they move a threshold by 0.1-0.2. On fresh seeds the tuned rates score
-    0.427 there, 0.511 on the clustered world and 0.247 in scenario B's first 3,000 steps
-    (docs/division-of-labour.md, "Tuning").
+    0.427 there, 0.511 on the clustered world and 0.247 in scenario B's first 3,000 steps.
+    The starting rates with the same thresholds score 0.064 there: after the rubble phase the
+    mean theta_P has climbed to 0.91 and theta_NP fallen to 0.065, so the swarm, specialised
+    on NP, no longer takes P up when it comes into view (docs/division-of-labour.md,
+    "Tuning").
 
     Attributes:
         xi: how much the threshold of the type being foraged falls per step. 3.7e-5.
