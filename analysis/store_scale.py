@@ -12,7 +12,7 @@ long run's summary row costs after conversion.
 
 Usage::
 
-    python benchmarks/store_scale.py --work /tmp/store_scale --workers 2 \
+    python -m analysis.store_scale --work /tmp/store_scale --workers 2 \
         [--large /path/to/old/sweep] > store_scale.txt
 
 Each phase keeps its measurements in ``WORK/<phase>.json`` and is skipped when that file
@@ -252,7 +252,7 @@ def main() -> None:
     share_wall = s["store_seconds"] / s["wall_seconds"]
     share_runs = s["store_seconds"] / (s["run_seconds"] / s["workers"])
     overhead = 1 - s["run_seconds"] / (s["wall_seconds"] * s["workers"])
-    print("# Results store at scale (benchmarks/store_scale.py)")
+    print("# Results store at scale (analysis/store_scale.py)")
     print(f"design: {DESIGN.relative_to(ROOT)}; {s['workers']} workers on this machine")
     print()
     print("| measure | value | target |")
