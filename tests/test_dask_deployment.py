@@ -25,20 +25,21 @@ import pytest
 
 import epuck_swarm
 from epuck_swarm.design import load_design
-from epuck_swarm.sweep import design_rows, run_sweep
+from epuck_swarm.sweep import design_rows, finished_ids, run_sweep
 from tests.helpers import require
 
 pytestmark = pytest.mark.slow
 
 distributed = require("distributed")
 
-#: 2 algorithms x 6 runs of a small grid trial: about 0.4 s a run here, so that a kill
-#: reliably lands mid-sweep, and the whole file stays well under a minute.
+#: 2 algorithms x 6 runs of a small grid trial: about 0.6 s a run on an idle 2-core machine,
+#: so that after 3 recorded runs some seconds of the sweep remain for a kill to land in, and
+#: the whole file stays well under a minute.
 DESIGN = """\
 description = "the Dask deployment test"
 runs = 6
-steps = 800
-record_every = 200
+steps = 1500
+record_every = 300
 seed = 5
 
 [factors]
@@ -197,11 +198,16 @@ def rows(design_file: Path, out: Path) -> pd.DataFrame:
 
 
 def stored(design_file: Path, out: Path) -> int:
-    """How many of the design's runs have a row in ``out`` now."""
+    """How many of the design's runs ``out`` holds as finished now.
+
+    The store's ledger (``finished_ids``): its batches and the journal of the batch being
+    filled, so a run counts the moment the sweep has recorded it, not when its batch is
+    written (a batch of this small design is written only when the sweep ends).
+    """
     if not out.is_dir():
         return 0
-    df, _ = design_rows(load_design(design_file), out)
-    return len(df)
+    planned = {r.run_id for r in load_design(design_file).runs_of()}
+    return len(finished_ids(out) & planned)
 
 
 def when(

@@ -55,7 +55,7 @@ def test_the_registry_imports_no_controller_and_a_controller_imports_alone():
         "names = registry.names(); "
         "print(names, any(m.startswith('controllers.') for m in sys.modules))"
     )
-    assert _fresh(code) == "['braitenberg', 'desert_ant', 'honey_bee', 'naive'] False"
+    assert _fresh(code) == f"{sorted(catalogue.CONTROLLERS)} False"
     # each controller module imports first, on its own (no cycle through the registry)
     for module in catalogue.CONTROLLERS.values():
         assert _fresh(f"import {module} as m; print(m.SPEC.name)") in catalogue.CONTROLLERS
