@@ -309,7 +309,7 @@ def main() -> None:
     read_row = r6["wall_seconds"] / r6["runs"]
     mem_row = r6["peak_gb"] / r6["runs"]
     print(f"## Extrapolation to designs/full.toml ({FULL_RUNS:,} runs)")
-    if long_row:
+    if lg and long_row:
         print(
             f"- summary on disk: {FULL_RUNS * long_row / 1e9:.1f} GB at the measured "
             f"{long_row:.0f} B a run of 10,000 steps (51 samples of every series); "
