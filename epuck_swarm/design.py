@@ -102,6 +102,13 @@ def _order(key: str) -> tuple[int, str]:
     return (keys.index(key), "") if key in keys else (len(keys), key)
 
 
+def _kind(value: Any) -> str:
+    """A factor level's kind: a bool is not a number here, an int and a float are both."""
+    if isinstance(value, bool):
+        return "bool"
+    return "number" if isinstance(value, int | float) else type(value).__name__
+
+
 def _normalise(key: str, value: Any, where: str) -> Any:
     """One factor value, typed like its RunSpec field (ints become floats for float fields)."""
     if isinstance(value, dict | list):
@@ -456,6 +463,10 @@ def parse_design(data: dict[str, Any], where: str = "design", root: Path | None 
         if not isinstance(values, list) or not values:
             raise ConfigError(field, values, "a non-empty list of values")
         values = [_normalise(key, v, field) for v in values]
+        if len({_kind(v) for v in values}) > 1:  # one column type in every results batch
+            raise ConfigError(
+                field, values, "levels of one kind: all numbers, all strings or all booleans"
+            )
         if key == "world":
             values = [
                 str(

@@ -219,7 +219,13 @@ def _read_store(root: Path, kind: str, columns: Sequence[str] | None) -> pd.Data
         frame = frame.drop_duplicates("run_id", keep="last")
         frame = frame[~frame["run_id"].isin(done)].reset_index(drop=True)
         return frame if columns is None or "run_id" in columns else frame.drop(columns="run_id")
-    own = None if columns is None else [c for c in columns if not store.is_config_column(c)]
+    # A pattern (``cfg.*``) also matches the per-run configuration columns the summary keeps
+    # (``cfg.world_meta.*``, ``cfg.fault_log.*``), so it is asked of both tables.
+    own = (
+        None
+        if columns is None
+        else [c for c in columns if not store.is_config_column(c) or c.endswith("*")]
+    )
     want_config = columns is None or any(
         store.is_config_column(c) or c.startswith(store.CONFIG_PREFIX) and c.endswith("*")
         for c in columns

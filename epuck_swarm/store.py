@@ -16,8 +16,9 @@ buffers finished rows and writes them as one Parquet file per batch into four ta
 
 Crash safety. Every finished row is appended to the journal of the open generation before
 it counts as done (flushed to the operating system at once, so a killed sweep loses none;
-fsynced every :data:`JOURNAL_SYNC_SECONDS`, so a power cut loses at most that much, which
-then runs again). A batch is written table by table, each file atomically (temporary file,
+fsynced when a row arrives at least :data:`JOURNAL_SYNC_SECONDS` after the last fsync, and
+whenever a batch is written, so a power cut can lose the rows recorded since the last fsync,
+which then run again). A batch is written table by table, each file atomically (temporary file,
 fsync, rename), summary last, and only then is its journal deleted. On opening, a journal
 left by a killed sweep is written out as its own generation's files (replacing any of them
 the kill left), so a crash at any point neither loses a finished run nor writes one twice:

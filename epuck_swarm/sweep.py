@@ -349,7 +349,7 @@ def _dask(
             try:
                 row = fut.result()
             except Exception as e:  # noqa: BLE001  (KilledWorker: a run under which workers died)
-                if _disconnected(client, fut):
+                if _disconnected(client, fut, e):
                     lost = True
                     raise SchedulerLost(address, stored) from None
                 row = error_row(run, e, traceback.format_exc())
@@ -366,14 +366,18 @@ def _dask(
                 cluster.close()
 
 
-def _disconnected(client: Any, fut: Any) -> bool:
+def _disconnected(client: Any, fut: Any, error: BaseException | None = None) -> bool:
     """Whether fetching a run's row failed because the scheduler went away.
 
     The client cancels every future when it loses the scheduler and tries to reconnect
     (status ``connecting``), so either says so. Anything else is the run's: ``KilledWorker``
     (workers died under it), or what a per-run function other than :func:`execute` raised
-    (:func:`execute` returns an error row instead).
+    (:func:`execute` returns an error row instead). An ``OSError`` (distributed's
+    ``CommClosedError``) while fetching the row is the connection's too: the scheduler can
+    die during the fetch, before the client has noticed.
     """
+    if isinstance(error, OSError):
+        return True
     return bool(fut.cancelled()) or client.status != "running"
 
 

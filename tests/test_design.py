@@ -90,6 +90,14 @@ def test_check_rejects_bad_values_naming_the_factor():
         design({"param.navigation.nonsense": [1]}).check()
 
 
+@pytest.mark.parametrize("levels", [[100, "inf"], [True, 1], ["a", False]])
+def test_a_factors_levels_are_of_one_kind(levels):
+    """One type per factor column, so that every batch of a sweep's results reads together."""
+    with pytest.raises(ConfigError, match="factors.param.honey_bee.t_wait.*of one kind"):
+        design({"param.honey_bee.t_wait": levels})
+    assert design({"param.honey_bee.phi": [0.5, 1]})  # an int and a float are both numbers
+
+
 def test_cli_reports_a_bad_design_on_one_line(tmp_path, capsys):
     f = tmp_path / "bad.toml"
     f.write_text("runs = 2\nsteps = 10\n[factors]\nsize = []\n")

@@ -129,6 +129,13 @@ def test_read_results_selects_columns(tmp_path, design_file):
     assert all(len(t) == 3 for t in both["series.t"])  # t = 0, 10, 20
     with pytest.raises(ConfigError, match="kind"):
         read_results(tmp_path, kind="everything")
+    # a cfg.* pattern is the whole resolved configuration: the configs table's columns and
+    # the per-run ones the summary keeps (the generated world's)
+    whole = read_results(tmp_path)
+    cfg = read_results(tmp_path, columns=["run_id", "cfg.*"])
+    expected = sorted(c for c in whole.columns if c.startswith("cfg."))
+    assert any(c.startswith("cfg.world_meta.") for c in expected)
+    assert sorted(c for c in cfg.columns if c != "run_id") == expected
 
 
 def test_detail_is_written_only_when_asked_for(tmp_path, design_file, capsys):
