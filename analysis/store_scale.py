@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import json
 import os
 import re
@@ -38,6 +39,8 @@ import pyarrow.parquet as pq
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "store_scale.toml"
 FULL = ROOT / "designs" / "full.toml"
+#: Runs timed, then stored, by the bookkeeping phase (one batch of that many rows).
+BOOKKEEPING_RUNS = 2000
 #: Runs of designs/full.toml (121,500 configurations x 30 runs).
 FULL_RUNS = 3_645_000
 #: The replicated dataset has this many times the real rows.
@@ -117,6 +120,33 @@ def sweep(work: Path, workers: int) -> dict:
         "rows": len(runs),
         "bytes": tables,
     }
+
+
+def bookkeeping(work: Path, runs: int = BOOKKEEPING_RUNS) -> dict:
+    """The store's cost per row against the runs' own time, in one process, unshared.
+
+    The first ``runs`` runs of the design run here one after another (their own wall time
+    each), and their rows then go through a :class:`~epuck_swarm.store.ResultStore` as a
+    sweep's parent records them (journal, fsync, one batch): the ratio does not depend on
+    how loaded the machine is while the big sweep runs.
+    """
+    from epuck_swarm.design import load_design
+    from epuck_swarm.store import ResultStore
+    from epuck_swarm.sweep import execute
+
+    design = load_design(DESIGN)
+    todo = list(itertools.islice(design.runs_of(), runs))
+    t0 = time.perf_counter()
+    rows = [execute(run) for run in todo]
+    run_seconds = time.perf_counter() - t0
+    out = work / "bookkeeping"
+    shutil.rmtree(out, ignore_errors=True)
+    t0 = time.perf_counter()
+    with ResultStore(out, batch_rows=len(rows) + 1) as store:
+        for row in rows:
+            store.add(row)
+    store_seconds = time.perf_counter() - t0
+    return {"runs": len(rows), "run_seconds": run_seconds, "store_seconds": store_seconds}
 
 
 def report(work: Path, directory: Path, name: str) -> dict:
@@ -246,6 +276,7 @@ def main() -> None:
     r6 = phase(work, "report_1e6", lambda: report(work, work / "replicated", "1e6"))
     rd = phase(work, "read_1e6", lambda: read_speed(work / "replicated"))
     lg = phase(work, "large", lambda: large(work, args.large)) if args.large else None
+    bk = phase(work, "bookkeeping", lambda: bookkeeping(work))
 
     rows = s["rows"]
     per_row = s["bytes"]["summary"] / rows
@@ -271,6 +302,14 @@ def main() -> None:
     print(
         f"| all overhead (1 - run time / (wall x workers): spawn, IPC, store, scheduling) | "
         f"{100 * overhead:.1f} % | |"
+    )
+    row_ms = 1000 * bk["store_seconds"] / bk["runs"]
+    run_ms = 1000 * bk["run_seconds"] / bk["runs"]
+    print(
+        f"| the store per row, unshared ({bk['runs']} rows of {run_ms:.1f} ms runs, one "
+        f"process) | {row_ms:.3f} ms: {100 * row_ms / run_ms:.2f} % of a run at one worker, "
+        f"{100 * row_ms / (run_ms / s['workers']):.2f} % at {s['workers']} workers; at 20 ms runs "
+        f"{100 * row_ms / (20 / s['workers']):.2f} % | <= {100 * TARGET_BOOKKEEPING:.0f} % |"
     )
     print(f"| batch files written (summary) | {s['batches']} | |")
     print(f"| summary bytes per run (short runs) | {per_row:.0f} B | <= {TARGET_BYTES} B |")
