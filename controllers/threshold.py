@@ -61,7 +61,8 @@ class ThresholdParams(DesertAntParams):
     Attributes:
         theta_p: the mean of the robots' P thresholds (stimulus units, [0, 1]). 0.06: one P
             sighting within the stimulus window (s_P about 0.15) is taken up with probability
-            0.86. Every study whose best left the start put it low (0.06-0.19): P is worth taking up on any sign.
+            0.86. Every study whose best left the start put it low (0.06-0.19): P is worth
+            taking up on any sign.
         theta_np: the mean of the robots' NP thresholds. 0.85: NP is taken up only where
             rubble has been in view most of the time (T_NP = 0.26 at s_NP = 0.5, 0.58 at 1),
             so a P forager keeps searching for P through scattered rubble.
