@@ -71,9 +71,10 @@ class ThresholdParams(DesertAntParams):
             the individual variation that lets some robots take a task up before others
             (Bonabeau et al. 1996). In [0, 1): a threshold never reaches 0. 0.35 (tuned).
         exponent: n, the steepness of the response. 2, Bonabeau et al.'s value (not tuned).
-        stimulus_window: the time constant of the stimuli's moving average (steps). 6.5: every
-            tuned study chose 5-7 (from 5-500): the stimulus says what is in view now, about
-            one camera range of walking (5 cells), not the history of the trip.
+        stimulus_window: the time constant of the stimuli's moving average (steps). 6.5:
+            every study whose best left the start chose 5-7 (from 5-500): the stimulus says
+            what is in view now, about one camera range of walking (5 cells), not the history
+            of the trip.
         t_decide: steps between two task decisions while the robot explores or walks to its
             site. With a decision every step, the response probability would be a rate per
             step and a robot would change type after a handful of sightings. 27 (tuned; the
