@@ -135,11 +135,27 @@ class ThresholdForager(DesertAnt):
                 return
 
 
-def build_swarm(
-    params: ThresholdParams, item_types: list[Kind], rngs: list[np.random.Generator]
-) -> list[Controller]:
-    """A threshold swarm: every robot explores from next to the sinks with its tau(0) type."""
-    return [ThresholdForager(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
+@dataclass(frozen=True)
+class SwarmOf:
+    """``build_swarm`` of a threshold forager class (picklable, as a spec's parts are).
+
+    Every robot explores from next to the sinks with its tau(0) type; the fixed and the
+    learning forager differ only in their class.
+
+    Attributes:
+        forager: the robot class, built as ``forager(params, rng, item_type)``.
+    """
+
+    forager: type[ThresholdForager]
+
+    def __call__(
+        self, params: ThresholdParams, item_types: list[Kind], rngs: list[np.random.Generator]
+    ) -> list[Controller]:
+        """One robot per initial item type and generator."""
+        return [self.forager(params, rng, kind) for kind, rng in zip(item_types, rngs, strict=True)]
+
+
+build_swarm = SwarmOf(ThresholdForager)
 
 
 def swarm_measures(swarm: Sequence[Any]) -> dict[str, float]:
@@ -160,12 +176,21 @@ def swarm_measures(swarm: Sequence[Any]) -> dict[str, float]:
     }
 
 
-SPEC = ControllerSpec(
-    SECTION,
-    ThresholdParams,
-    build_swarm,
-    swarm_measures,
-    states=tuple(s.value for s in State),
-    roles=(ThresholdForager.role,),
-    backend_defaults={"continuous": CONTINUOUS_DEFAULTS},
-)
+def spec(section: str, params_type: type, forager: type[ThresholdForager]) -> ControllerSpec:
+    """The ControllerSpec of a threshold forager class.
+
+    The desert ant's states, the forager's one role, the desert ant's defaults on the body
+    and the thresholds' run measures: the same for the fixed and the learning forager.
+    """
+    return ControllerSpec(
+        section,
+        params_type,
+        SwarmOf(forager),
+        swarm_measures,
+        states=tuple(s.value for s in State),
+        roles=(forager.role,),
+        backend_defaults={"continuous": CONTINUOUS_DEFAULTS},
+    )
+
+
+SPEC = spec(SECTION, ThresholdParams, ThresholdForager)

@@ -15,14 +15,12 @@ from typing import Annotated
 
 import numpy as np
 
-from epuck_swarm.contract import Action, Controller, Kind, Perception
+from epuck_swarm.contract import Action, Kind, Perception
 from epuck_swarm.errors import ConfigError
-from epuck_swarm.registry import ControllerSpec
 from epuck_swarm.validation import above, between, check
 
-from .desert_ant import CONTINUOUS_DEFAULTS, State
 from .response import learned
-from .threshold import ThresholdForager, ThresholdParams, swarm_measures
+from .threshold import ThresholdForager, ThresholdParams, spec
 
 _P = Kind.P
 _NP = Kind.NP
@@ -92,22 +90,4 @@ class LearningThresholdForager(ThresholdForager):
         return super().act(p)
 
 
-def build_swarm(
-    params: ThresholdLearningParams, item_types: list[Kind], rngs: list[np.random.Generator]
-) -> list[Controller]:
-    """A learning threshold swarm: like the fixed one, thresholds clipped to their bounds."""
-    return [
-        LearningThresholdForager(params, rng, kind)
-        for kind, rng in zip(item_types, rngs, strict=True)
-    ]
-
-
-SPEC = ControllerSpec(
-    SECTION,
-    ThresholdLearningParams,
-    build_swarm,
-    swarm_measures,
-    states=tuple(s.value for s in State),
-    roles=(LearningThresholdForager.role,),
-    backend_defaults={"continuous": CONTINUOUS_DEFAULTS},
-)
+SPEC = spec(SECTION, ThresholdLearningParams, LearningThresholdForager)
