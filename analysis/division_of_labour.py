@@ -31,7 +31,7 @@ from analysis.frame import finals as frame_finals
 from analysis.frame import tidy
 from analysis.report import md_table
 from analysis.scalability import scalability
-from analysis.wins import order_by_wins, wins_losses
+from analysis.wins import rankings_by
 from epuck_swarm.design import Design, parse_design
 from epuck_swarm.errors import read_toml
 from epuck_swarm.sweep import design_rows, run_sweep
@@ -123,16 +123,8 @@ def results(out: Path, which: str = "all") -> dict[str, pd.DataFrame]:
 
 
 def rankings(df: pd.DataFrame) -> pd.DataFrame:
-    """Wins and losses (SPEC 7) per backend, with the order by wins."""
-    rows = []
-    for backend, sub in df.groupby("backend", sort=True):
-        table = wins_losses(sub).table.sort_values(["wins", "losses"], ascending=[False, True])
-        order = order_by_wins(table)
-        for _, r in table.iterrows():
-            rows.append({"backend": backend, "algorithm": r["variant"],
-                         "comparisons": int(r["comparisons"]), "wins %": r["wins_pct"],
-                         "losses %": r["losses_pct"], "order by wins": order})  # fmt: skip
-    return pd.DataFrame(rows)
+    """Wins and losses (SPEC 7) per backend, as shares of the comparisons, with the order."""
+    return rankings_by(df, "backend", shares=True)
 
 
 def source_rankings(df: pd.DataFrame) -> pd.DataFrame:

@@ -26,7 +26,7 @@ import pandas as pd
 from analysis.frame import finals as frame_finals
 from analysis.frame import tidy
 from analysis.report import md_table
-from analysis.wins import order_by_wins, wins_losses
+from analysis.wins import rankings_by
 from epuck_swarm.design import Design, parse_design
 from epuck_swarm.errors import read_toml
 from epuck_swarm.sweep import design_rows, run_sweep
@@ -135,22 +135,7 @@ def finals(df: pd.DataFrame) -> pd.DataFrame:
 
 def rankings(df: pd.DataFrame) -> pd.DataFrame:
     """Wins and losses (SPEC 7) per sense set: does the ranking hold on the real senses?"""
-    rows = []
-    for senses, sub in df.groupby("senses", sort=False):
-        table = wins_losses(sub).table.sort_values(["wins", "losses"], ascending=[False, True])
-        order = order_by_wins(table)
-        for _, r in table.iterrows():
-            rows.append(
-                {
-                    "senses": senses,
-                    "algorithm": r["variant"],
-                    "comparisons": int(r["comparisons"]),
-                    "wins": int(r["wins"]),
-                    "losses": int(r["losses"]),
-                    "order by wins": order,
-                }
-            )
-    return pd.DataFrame(rows)
+    return rankings_by(df, "senses", sort=False)
 
 
 def report(df: pd.DataFrame) -> str:

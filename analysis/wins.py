@@ -168,3 +168,29 @@ def order_by_wins(table: pd.DataFrame) -> str:
             last = key
         groups[-1].append(str(r["variant"]))
     return " > ".join(" = ".join(sorted(g)) for g in groups)
+
+
+def rankings_by(
+    df: pd.DataFrame, by: str, *, shares: bool = False, sort: bool = True
+) -> pd.DataFrame:
+    """Wins and losses (SPEC 7) within each group of ``by``, best first, with the order.
+
+    Args:
+        df: runs (a tidy frame with ``variant``).
+        by: the column whose groups are ranked apart (a backend, a sense set).
+        shares: wins and losses as % of the comparisons (``wins %``, ``losses %``);
+            otherwise as counts.
+        sort: the groups in sorted order (else as they first appear).
+    """
+    rows = []
+    for group, sub in df.groupby(by, sort=sort):
+        table = wins_losses(sub).table.sort_values(["wins", "losses"], ascending=[False, True])
+        order = order_by_wins(table)
+        for _, r in table.iterrows():
+            row = {by: group, "algorithm": r["variant"], "comparisons": int(r["comparisons"])}
+            if shares:
+                row.update({"wins %": r["wins_pct"], "losses %": r["losses_pct"]})
+            else:
+                row.update(wins=int(r["wins"]), losses=int(r["losses"]))
+            rows.append({**row, "order by wins": order})
+    return pd.DataFrame(rows)
