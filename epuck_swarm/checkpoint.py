@@ -361,6 +361,9 @@ def capture(trial: Any) -> bytes:
     with _owning(trial.plan.controller):
         state = {
             "t": trial.t,
+            # the path the trial took: the swarm program's (its columns live in the program
+            # the controllers' views refer to) or the per-robot controllers'
+            "path": "robots" if trial.program is None else "swarm",
             "backend": w.obj(trial.backend),
             "controllers": w.value(list(trial.controllers)),
             "observers": w.value(observers),
@@ -546,7 +549,8 @@ def rebuild(
     from .recorder import Recorder
     from .trial import Trial
 
-    trial = Trial.build(plan, observers=[])
+    per_robot = state.get("path") == "robots"
+    trial = Trial.build(plan, observers=[], per_robot=per_robot)
     own = {type(o): o for o in trial.observers}
     r = _Reader(arrays)
     try:

@@ -101,6 +101,30 @@ class ControllerSpec:
         backends: the backends it runs on, or None for every one. A controller that drives
             its wheels itself (``Action.wheels``) runs on ``("continuous",)`` only: the grid
             moves robots by cells.
+        program: ``(params, item_types, rngs) -> SwarmProgram``, the swarm path's twin of
+            ``build_swarm`` (:mod:`epuck_swarm.swarm`): the whole swarm decided in compiled
+            code over state columns, giving the trace the per-robot controllers give. None:
+            the trial takes the per-robot path (``Controller.act``).
+        senses: the senses beyond the Perception's own fields that its robots read
+            (``Perception.senses``, measured on demand: :data:`~epuck_swarm.backends.
+            senses.SENSES`); continuous backend only.
+        decides: how often its robots decide: ``step`` (once a source step) or ``tick``
+            (every physics tick: the trial senses and asks them every tick, and the
+            step's observers see the step's actions merged, :func:`~epuck_swarm.trial.
+            merge_actions`); ``tick`` is for the continuous backend only.
+        engine: ``(params) -> {section: {field: value}}``, the engine settings its runs
+            need, given its parameters (a Webots controller's tick is its basic time
+            step); a run's own ``--param`` of those fields is refused. None: none.
+        observers: ``(controllers) -> [Observer]``, observers its runs carry (the Webots
+            scripts' end of run); None: none.
+        checkpoints: whether a run's controllers can be written to a checkpoint (a
+            running Python script cannot).
+        provenance: ``(params) -> {name: value}``, what a result records, beside its
+            parameters, of code the controller runs that is not its own (a Webots script's
+            SHA-256); None: nothing.
+        backends_for: ``(params) -> backends or None``, for a controller whose backends
+            depend on its parameters (the evolved forager: on what its weights file's
+            network outputs); None: ``backends`` alone decides.
     """
 
     name: str
@@ -115,9 +139,31 @@ class ControllerSpec:
     message_type: type | None = None
     backend_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     backends: tuple[str, ...] | None = None
+    program: Callable[[Any, list[Kind], list[np.random.Generator]], Any] | None = None
+    senses: tuple[str, ...] = ()
+    decides: str = "step"
+    engine: Callable[[Any], dict[str, dict[str, Any]]] | None = None
+    observers: Callable[[Sequence[Any]], Sequence[Any]] | None = None
+    checkpoints: bool = True
+    provenance: Callable[[Any], dict[str, Any]] | None = None
+    backends_for: Callable[[Any], tuple[str, ...] | None] | None = None
 
     def __post_init__(self):
         from .backends import BACKENDS
+        from .backends.senses import SENSES
+
+        if self.decides not in ("step", "tick"):
+            raise TypeError(f"{self.name}: decides is {self.decides!r}, not step or tick")
+        if (self.decides == "tick" or self.senses) and self.backends != ("continuous",):
+            raise TypeError(
+                f"{self.name}: a controller that decides every tick or reads senses runs on "
+                "the continuous backend only: declare backends=('continuous',)"
+            )
+        unknown = sorted(set(self.senses) - set(SENSES))
+        if unknown:
+            raise TypeError(
+                f"{self.name}: senses names {', '.join(unknown)}, not of {', '.join(SENSES)}"
+            )
 
         for backend in self.backends or ():
             if backend not in BACKENDS:
@@ -139,9 +185,16 @@ class ControllerSpec:
                     f"{self.params_type.__name__}"
                 )
 
-    def runs_on(self, backend: str) -> bool:
-        """Whether this controller runs on ``backend``."""
-        return self.backends is None or backend in self.backends
+    def runs_on(self, backend: str, params: Any = None) -> bool:
+        """Whether this controller runs on ``backend`` (with ``params``, if given)."""
+        backends = self.backends_of(params)
+        return backends is None or backend in backends
+
+    def backends_of(self, params: Any = None) -> tuple[str, ...] | None:
+        """The backends it runs on with ``params`` (its defaults when None); None: every one."""
+        if self.backends_for is None:
+            return self.backends
+        return self.backends_for(self.params_type() if params is None else params)
 
 
 #: Where a controller's code comes from (:attr:`Origin.kind`).

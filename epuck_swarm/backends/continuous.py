@@ -34,12 +34,14 @@ from ..contract import (
 )
 from ..rules import ItemLedger
 from ..seeding import BACKEND, stream
+from ..swarm import Commands, Senses
 from ..world import World
 from . import drive, mechanics, sensing
 from .bodies import Bodies
 from .infrared import InfraredResponse
 from .perceptions import PerceptionBuilder
 from .rays import grip_cell
+from .senses import RobotSenses, SwarmSenses
 from .steering import Body as SteeringBody
 from .steering import Steering
 from .touchable import Touchable
@@ -74,7 +76,14 @@ class ContinuousBackend:
         "timing",
     )
 
-    def __init__(self, world: World, engine: Engine, n_robots: int, seed: int):
+    def __init__(
+        self,
+        world: World,
+        engine: Engine,
+        n_robots: int,
+        seed: int,
+        senses: tuple[str, ...] = (),
+    ):
         self.world = world
         self.engine = engine
         self.n_robots = n = n_robots
@@ -84,7 +93,9 @@ class ContinuousBackend:
         self.radius = body.radius / self.cell  # robot radius in cells
         self.half = phys.item_size / 2.0  # item half side in cells
         self.step_seconds = engine.step_seconds(self.cell)
-        self.tick_seconds = self.step_seconds / phys.ticks_per_step
+        self.tick_seconds = (
+            phys.tick_seconds if phys.tick_seconds > 0 else self.step_seconds / phys.ticks_per_step
+        )
         max_travel = phys.cruise_speed * self.tick_seconds
         self.substeps = max(1, math.ceil(max_travel / (phys.substep_travel * body.radius)))
         self.rng = stream(seed, BACKEND)
@@ -150,6 +161,11 @@ class ContinuousBackend:
         self._odo_prev = np.zeros((n, 3))
         self.pi = np.zeros((n, 3))
         self.travelled = np.zeros(n)
+        #: Each wheel's measured rolling since the start (m): the wheel encoders.
+        self.rolled = np.zeros((n, 2))
+        #: The senses beyond the Perception's fields its controllers read (``senses.py``).
+        self.senses = tuple(senses)
+        self._motion = np.zeros((2, n, 3)) if "motion" in self.senses else None
         self._sync()
         self.pi[:, 2] = self._pose[:, 2]
         self._step_start = self._pose[:, :2].copy()
@@ -237,6 +253,7 @@ class ContinuousBackend:
             np.zeros_like(self.pi),
             np.zeros_like(self.travelled),
             self.bodies.velocities(),
+            np.zeros((self.n_robots, 2)),
         )
         self._odo_prev[...] = self._pose
         self._scene_cache = None
@@ -251,6 +268,54 @@ class ContinuousBackend:
     def sense(self) -> list[Perception | None]:
         """Every robot's Perception (distance sensors, camera, gripper, beacons, PI)."""
         t0 = time.perf_counter()
+        r, k, raw = self._readings()
+        out = self._perceptions(r, k, raw, self._deliver())
+        self.timing["sensing"] += time.perf_counter() - t0
+        return out
+
+    def sense_arrays(self) -> Senses:
+        """Every robot's senses as arrays (the swarm path): what :meth:`sense` would give."""
+        t0 = time.perf_counter()
+        r, k, raw = self._readings()
+        pose = self._pose
+        start, m_bearing, m_distance, m_payload = mechanics.NO_MESSAGES
+        if self._pending.senders.size:
+            start, m_bearing, m_distance, m_payload = mechanics.deliver_arrays(
+                self._pending,
+                pose[:, 0],
+                pose[:, 1],
+                pose[:, 2],
+                self.engine.sensors.comm_radius,
+                self.disabled,
+            )
+        else:
+            start = np.zeros(self.n_robots + 1, dtype=np.int64)
+        self._pending = mechanics.NO_BROADCASTS
+        out = Senses(
+            proximity=k,
+            proximity_kinds=r.proximity_kinds,
+            proximity_raw=k if raw is None else raw,
+            bearings=np.asarray(self._bearings, dtype=np.float64),
+            cam_kind=r.camera_kind,
+            cam_bearing=r.camera_bearing,
+            cam_distance=r.camera_distance,
+            cam_count=r.camera_count,
+            loadable=r.grip,
+            beacons=r.beacons,
+            carrying=self._carried,
+            position=self.pi[:, :2].copy(),
+            heading=self.pi[:, 2].copy(),
+            msg_start=start,
+            msg_bearing=m_bearing,
+            msg_distance=m_distance,
+            msg_payload=m_payload,
+            alive=~self.disabled,
+        )
+        self.timing["sensing"] += time.perf_counter() - t0
+        return out
+
+    def _readings(self) -> tuple[sensing.Readings, np.ndarray, np.ndarray | None]:
+        """The compiled sensors' readings, k (with noise) and the raw units (or None)."""
         sens, phys = self.engine.sensors, self.engine.physics
         r = sensing.sense(
             self.scene(),
@@ -269,9 +334,34 @@ class ContinuousBackend:
             raw, k = self._infrared.read(k, sens.proximity_range, self.rng)
         if sens.proximity_noise > 0:
             k = np.clip(k + self.rng.normal(0.0, sens.proximity_noise, size=k.shape), 0.0, 1.0)
-        out = self._perceptions(r, k, raw, self._deliver())
-        self.timing["sensing"] += time.perf_counter() - t0
-        return out
+        return r, k, raw
+
+    def _swarm_senses(self) -> list[RobotSenses] | None:
+        """Each robot's on-demand senses of this instant (``senses.py``), if declared."""
+        if not self.senses:
+            return None
+        motion = self._motion
+        swarm = SwarmSenses(
+            self.scene(),
+            self._pose.copy(),
+            self._carried.copy(),
+            self._sink_rects,
+            tuple(int(k) for k in ITEM_KINDS),
+            None if motion is None else motion[1].copy(),
+            None if motion is None else motion[0].copy(),
+            self.tick_seconds,
+            self.rolled.copy(),
+            self.ticks,
+            self._clock,
+            self.cell,
+            self.engine.body.wheel_radius,
+            self.engine.sensors.comm_radius,
+            self.engine.physics.item_size,
+        )
+        return [RobotSenses(swarm, i) for i in range(self.n_robots)]
+
+    def _clock(self) -> int:
+        return self.ticks
 
     def _perceptions(
         self,
@@ -281,11 +371,19 @@ class ContinuousBackend:
         messages: list[tuple[Message, ...]],
     ) -> list[Perception | None]:
         """The readings as one Perception per robot (the only per-robot Python of a step)."""
-        out = self._build.perceptions(r, k, raw, self._bearings, messages, self._carried, self.pi)
+        out = self._build.perceptions(
+            r, k, raw, self._bearings, messages, self._carried, self.pi, self._swarm_senses()
+        )
         return mechanics.mask_perceptions(out, self.disabled)
 
-    def step(self, actions: Sequence[Action]) -> None:
-        """Grips, releases and broadcasts, then ``ticks_per_step`` ticks of motion."""
+    def step(self, actions: Sequence[Action], ticks: int | None = None) -> None:
+        """Grips, releases and broadcasts, then ``ticks_per_step`` ticks of motion.
+
+        Args:
+            actions: one per robot.
+            ticks: how many ticks to run (a controller that decides every tick asks for
+                one); None: ``physics.ticks_per_step``.
+        """
         actions = mechanics.mask_actions(actions, self.disabled)
         pose = self._pose
         self._count_still(pose)
@@ -295,7 +393,12 @@ class ContinuousBackend:
         self._grip_and_release(grip, release, pose)
         self._pending = mechanics.collect_broadcasts(actions, pose[:, 0], pose[:, 1])
         moving = np.fromiter((h is not None for h in heading), dtype=np.bool_, count=len(heading))
-        self._set_wheels(wheels, moving)
+        if wheels.count(None) == len(wheels):
+            self._wheeled[:] = False
+        else:
+            driven = [i for i, w in enumerate(wheels) if w is not None]
+            lr = np.array([wheels[i] for i in driven], dtype=np.float64).reshape(-1, 2)
+            self._set_wheels(np.array(driven, dtype=np.int64), lr, moving)
         self._moving = moving
         if moving.any():
             rows = np.flatnonzero(moving)
@@ -306,18 +409,54 @@ class ContinuousBackend:
             self._target[rows] = np.array(
                 [math.inf if t is None else t for t in target], dtype=np.float64
             )[rows]
+        self._run_ticks(ticks)
+
+    def step_columns(self, cmd: Commands) -> None:
+        """:meth:`step` for actions as columns (the swarm path; ``epuck_swarm.swarm``)."""
+        d = self.disabled
+        heading, grip, release = cmd.heading, cmd.grip, cmd.release
+        broadcast, wheeled = cmd.broadcast, cmd.wheeled
+        if d.any():  # a wreck neither moves, grips, releases nor broadcasts
+            heading = np.where(d, np.nan, heading)
+            grip = np.where(d, 0, grip)
+            release = release & ~d
+            broadcast = broadcast & ~d
+            wheeled = wheeled & ~d
+        pose = self._pose
+        self._count_still(pose)
+        self._grip_and_release(grip.tolist(), release.tolist(), pose)
+        if broadcast.any():
+            senders = np.flatnonzero(broadcast)
+            self._pending = mechanics.Broadcasts(
+                senders, pose[senders, 0], pose[senders, 1], cmd.payload[senders]
+            )
+        else:
+            self._pending = mechanics.NO_BROADCASTS
+        moving = ~np.isnan(heading)
+        if wheeled.any():
+            rows = np.flatnonzero(wheeled)
+            self._set_wheels(rows, cmd.wheels[rows], moving)
+        else:
+            self._wheeled[:] = False
+        self._moving = moving
+        if moving.any():
+            rows = np.flatnonzero(moving)
+            self._goal[rows] = pose[rows, 2] + heading[rows]
+            self._avoid[rows] = cmd.avoid[rows]
+            self._speed[rows] = np.clip(cmd.speed[rows], 0.0, 1.0)
+            self._target[rows] = cmd.target[rows]
+        self._run_ticks()
+
+    def _run_ticks(self, ticks: int | None = None) -> None:
+        """The back-off, then ``ticks`` ticks (None: ``physics.ticks_per_step``)."""
         self._back_off()
         every = self.engine.physics.replan_every
-        for k in range(self.engine.physics.ticks_per_step):
+        for k in range(self.engine.physics.ticks_per_step if ticks is None else ticks):
             self._tick(replan=k % every == 0)
 
-    def _set_wheels(self, wheels: tuple, moving: np.ndarray) -> None:
-        """The robots whose controllers set their wheel speeds; they plan no heading."""
+    def _set_wheels(self, rows: np.ndarray, lr: np.ndarray, moving: np.ndarray) -> None:
+        """The robots ``rows`` set their wheel speeds ``lr`` (rad/s); they plan no heading."""
         self._wheeled[:] = False
-        if wheels.count(None) == len(wheels):
-            return
-        rows = [i for i, w in enumerate(wheels) if w is not None]
-        lr = np.array([wheels[i] for i in rows], dtype=np.float64).reshape(-1, 2)
         body = self.engine.body
         self._wheel[rows] = drive.wheel_motion(
             lr[:, 0], lr[:, 1], body.wheel_radius, body.axle / 2.0, body.max_wheel_speed
@@ -327,9 +466,14 @@ class ContinuousBackend:
 
     def _count_still(self, pose: np.ndarray) -> None:
         """Count, per robot, the steps in a row it drove (avoiding) but stayed put."""
-        moved = np.hypot(pose[:, 0] - self._step_start[:, 0], pose[:, 1] - self._step_start[:, 1])
-        still = self._moving & self._avoid & (moved < self.engine.navigation.still_distance)
-        self._still_steps = np.where(still, self._still_steps + 1, 0)
+        driving = self._moving & self._avoid
+        if driving.any():
+            start = self._step_start
+            moved = np.hypot(pose[:, 0] - start[:, 0], pose[:, 1] - start[:, 1])
+            still = driving & (moved < self.engine.navigation.still_distance)
+            self._still_steps = np.where(still, self._still_steps + 1, 0)
+        else:
+            self._still_steps = np.zeros(self.n_robots, dtype=np.int64)
         self._step_start = pose[:, :2].copy()
 
     def _back_off(self) -> None:
@@ -353,7 +497,7 @@ class ContinuousBackend:
         self._goal[on] = self._backoff_dir[on]
         self._backoff = np.maximum(self._backoff - 1, 0)
 
-    def _grip_and_release(self, grip: tuple, release: tuple, pose: np.ndarray) -> None:
+    def _grip_and_release(self, grip: Sequence, release: Sequence, pose: np.ndarray) -> None:
         phys = self.engine.physics
         if grip.count(_NO_GRIP) != len(grip):
             reach = self.radius + phys.gripper_reach
@@ -416,7 +560,10 @@ class ContinuousBackend:
         eng = self.engine
         body, phys = eng.body, eng.physics
         t0 = time.perf_counter()
-        if replan:
+        if replan and not self._moving.any():  # the plan of a swarm at rest (attractors.plan)
+            self._direction, self._free = self._goal.copy(), np.zeros(self.n_robots)
+            self._reverse = np.zeros(self.n_robots, dtype=np.bool_)
+        elif replan:
             plan = self._steering.plan(
                 self.scene(),
                 self._goal,
@@ -467,7 +614,11 @@ class ContinuousBackend:
             self.pi,
             self.travelled,
             bodies.velocities(),
+            self.rolled,
         )
+        if self._motion is not None:  # the motion sense: the robots' velocity, and before
+            self._motion[0] = self._motion[1]
+            self._motion[1] = bodies.velocities()[bodies.robot_rows]
         self._scene_cache = None
         self.timing["physics"] += time.perf_counter() - t1
         self.ticks += 1

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 from ..crash import TrialCrashed, describe, write_report
 from ..errors import ConfigError
+from ..webots.errors import WebotsFault
 from .common import (
     FLAG_KEYS,
     add_spec_flags,
@@ -263,6 +264,12 @@ def cmd_run(args) -> int:
         seeds = seeds_for(seed, runs)
     if args.checkpoint is not None and len(seeds) > 1:
         raise ConfigError("--checkpoint", str(args.checkpoint), "one run (--runs 1)")
+    if args.checkpoint_every is not None and not _checkpointable(spec.algorithm):
+        raise ConfigError(
+            "--checkpoint-every",
+            args.checkpoint_every,
+            f"nothing with --algorithm {spec.algorithm} (a running script cannot be saved)",
+        )
     # The first run's plan, before any output: a bad world file, a flag against it or a
     # swarm too large for it fails here.
     plans = {seeds[0]: resolve(spec, seeds[0])} if ck is None else {}
@@ -324,27 +331,40 @@ def cmd_run(args) -> int:
     return 0
 
 
+def _checkpointable(algorithm: str) -> bool:
+    from .. import registry
+
+    return registry.get(algorithm).checkpoints
+
+
 def _run_reported(spec, seed: int, observers: list[Observer], bar, args, ck, plan) -> TrialResult:
     """One trial (fresh, resumed or branched); an unexpected error becomes a crash report."""
-    from ..trial import Trial
+    from ..webots.runtime import quiet
 
     try:
-        if ck is None:
-            trial = Trial.build(plan, observers=observers)
-        else:
-            from .. import checkpoint
-
-            trial = checkpoint.restore(ck, observers, spec)
-        return trial.run(
-            progress=bar.update if bar else None,
-            checkpoint_every=args.checkpoint_every or 0,
-            checkpoints=args.checkpoint,
-        )
-    except (ConfigError, KeyboardInterrupt):
+        with quiet(args.quiet):
+            return _run_trial(spec, observers, bar, args, ck, plan)
+    except (ConfigError, KeyboardInterrupt, WebotsFault):
         raise
     except Exception as e:  # noqa: BLE001  (a bug in a trial: report it, do not dump it)
         context = {"command": "run", "seed": seed, "config": spec.resolved()}
         raise TrialCrashed(seed, describe(spec), write_report(e, context), e) from e
+
+
+def _run_trial(spec, observers: list[Observer], bar, args, ck, plan) -> TrialResult:
+    from ..trial import Trial
+
+    if ck is None:
+        trial = Trial.build(plan, observers=observers)
+    else:
+        from .. import checkpoint
+
+        trial = checkpoint.restore(ck, observers, spec)
+    return trial.run(
+        progress=bar.update if bar else None,
+        checkpoint_every=args.checkpoint_every or 0,
+        checkpoints=args.checkpoint,
+    )
 
 
 def _pictures(args, spec):

@@ -69,3 +69,42 @@ DANCES, DANCE_SITES, SITES = (
     "/world/detail/sites",
 )
 FORAGING, STATES = "/series/foraging", "/series/state"
+
+
+#: The e-puck's LEDs as Webots names them: ``led0``-``led7`` round the ring from the front,
+#: clockwise (rad from the heading), ``led8`` the body, ``led9`` the front; where each is
+#: drawn (cells from the centre along that bearing) and its colour when lit.
+LED_BEARINGS = tuple(-k * math.pi / 4 for k in range(8)) + (0.0, 0.0)
+LED_DISTANCES = (0.42,) * 8 + (0.0, 0.3)
+LED_COLORS = ((255, 40, 40),) * 8 + ((40, 200, 70), (255, 40, 40))
+#: Drawn radius of a lit LED (cells).
+LED_RADIUS = 0.09
+LEDS = "/world/robots/leds"
+
+
+def lit_leds(controllers, xy, heading):
+    """Where the lit LEDs of the robots whose controllers have LEDs are, and their colours.
+
+    A controller with LEDs (a Webots script's robot) reports them as ``leds``, ten values
+    of ``led0``-``led9`` (0: off); others have none.
+
+    Returns:
+        ``(points, colors)``: ``(m, 2)`` float positions (cells) and ``(m, 3)`` uint8 RGB.
+    """
+    import numpy as np
+
+    points, colors = [], []
+    for i, c in enumerate(controllers):
+        leds = getattr(c, "leds", None)
+        if not leds:
+            continue
+        for k, value in enumerate(leds):
+            if value:
+                a = heading[i] + LED_BEARINGS[k]
+                d = LED_DISTANCES[k]
+                points.append((xy[i][0] + d * math.cos(a), xy[i][1] + d * math.sin(a)))
+                colors.append(LED_COLORS[k])
+    return (
+        np.array(points, dtype=np.float32).reshape(-1, 2),
+        np.array(colors, dtype=np.uint8).reshape(-1, 3),
+    )
