@@ -10,7 +10,9 @@ design per algorithm, and every comparison between two names of one algorithm in
 an A/A comparison. Any win or loss there is false. Its rate is printed for the design's own
 target and for each looser one of ``--targets`` (a looser target's counts are a prefix of
 the tighter one's, so the same runs serve), overall and by where the cells stopped (at
-``min_runs``, between, at ``max_runs``), with a 95 % interval from resampling the cells.
+``min_runs``, between, at ``max_runs``), with a 95 % interval from resampling the cells;
+and, as the contrast, what a count per configuration (each name stopped on its own runs)
+would give on the same runs.
 
 ``--simulate N`` adds the same question on synthetic samples (normal, beta and binomial) at
 half-widths that put most cells between ``min_runs`` and ``max_runs``, where the stopping
@@ -87,10 +89,28 @@ def aa_designs(design: Design, arms: int) -> dict[str, Design]:
     return {a: design.with_factor("algorithm", names(a, arms)) for a in algorithms}
 
 
-def comparisons(design: Design, rows: pd.DataFrame, rule: Replicate) -> pd.DataFrame:
-    """Every A/A comparison of one algorithm's design under ``rule``, with its cell's count."""
+def each_alone(rows: pd.DataFrame, rule: Replicate) -> pd.DataFrame:
+    """The rows a count per configuration would keep: each name stopped on its own runs.
+
+    Not the sweep's rule (that counts per cell); the contrast that shows why. Each such
+    count is at most its cell's, so the cell's runs hold it.
+    """
+    keep = []
+    for _, sub in rows.groupby("config_id"):
+        count = decide([dict(zip(sub["run_index"], sub[rule.measure], strict=True))], rule)
+        keep.append(sub[sub["run_index"] < count.runs])
+    return pd.concat(keep, ignore_index=True) if keep else rows
+
+
+def comparisons(
+    design: Design, rows: pd.DataFrame, rule: Replicate, alone: bool = False
+) -> pd.DataFrame:
+    """Every A/A comparison of one algorithm's design under ``rule``, with its cell's count.
+
+    With ``alone``, each configuration keeps the runs of its own count (:func:`each_alone`).
+    """
     sel = select(dataclasses.replace(design, replicate=rule), rows)
-    df = tidy(sel.rows)
+    df = tidy(each_alone(sel.rows, rule) if alone else sel.rows)
     pairs = wins_losses(df).pairs
     if pairs.empty:
         return pairs
@@ -135,18 +155,26 @@ def measure(designs: dict[str, Design], out: Path, targets: list[float]) -> dict
     for target in targets:
         key = "halfwidth" if rule.halfwidth is not None else "relative"
         looser = rule.looser(target)
-        frames = []
+        frames, alone = [], []
         for base, d in designs.items():
             rows, _ = design_rows(d, out / base, columns=list(COLUMNS))
-            pairs = comparisons(d, rows, looser)
-            frames.append(pairs.assign(algorithm=base))
+            frames.append(comparisons(d, rows, looser).assign(algorithm=base))
+            alone.append(comparisons(d, rows, looser, alone=True).assign(algorithm=base))
         pairs = pd.concat(frames, ignore_index=True)
+        each = pd.concat(alone, ignore_index=True)
         entry = {
             "rule": looser.describe(),
             **rate(pairs),
             "mean_runs_per_configuration": float(pairs["count"].mean()) if len(pairs) else 0,
             "by_band": {b: rate(sub) for b, sub in pairs.groupby("band")},
             "by_algorithm": {a: rate(sub) for a, sub in pairs.groupby("algorithm")},
+            "per_configuration": {
+                **rate(each),
+                "mean_runs_per_configuration": float((each["n_A"] + each["n_B"]).mean() / 2)
+                if len(each)
+                else 0,
+                "by_band": {b: rate(sub) for b, sub in each.groupby("band")},
+            },
         }
         result[f"{key}={target:g}"] = entry
     return result
@@ -243,6 +271,51 @@ def simulate(rule: Replicate, reps: int, seed: int, check: int = 200) -> list[di
     return rows
 
 
+def _pct(entry: dict[str, Any]) -> str:
+    if not entry.get("comparisons"):
+        return "-"
+    low, high = entry["ci95"]
+    return (
+        f"{100 * entry['rate']:.1f} % ({entry['false_wins']} of {entry['comparisons']}; "
+        f"{100 * low:.1f}-{100 * high:.1f})"
+    )
+
+
+def markdown(result: dict[str, Any]) -> str:
+    """The false-win rates as Markdown tables."""
+    bands = ("at min_runs", "between", "at max_runs")
+    lines = [
+        "| rule | runs per configuration | false wins, per cell (the sweep's count) | "
+        + " | ".join(bands)
+        + " | per configuration (contrast) |",
+        "|---" * (4 + len(bands)) + "|",
+    ]
+    for entry in result["targets"].values():
+        each = entry["per_configuration"]
+        lines.append(
+            f"| {entry['rule']} | {entry['mean_runs_per_configuration']:.1f} | {_pct(entry)} | "
+            + " | ".join(_pct(entry["by_band"].get(b, {})) for b in bands)
+            + f" | {_pct(each)}, {each['mean_runs_per_configuration']:.1f} runs |"
+        )
+    if result.get("simulated"):
+        labels = [k for k in result["simulated"][0] if k not in ("distribution", "halfwidth/sigma")]
+        rates = [k for k in labels if not k.startswith("runs: ")]
+        lines += [
+            "",
+            "| distribution | half-width / σ | "
+            + " | ".join(f"{k}: false wins (runs)" for k in rates)
+            + " |",
+            "|---" * (2 + len(rates)) + "|",
+        ]
+        for row in result["simulated"]:
+            lines.append(
+                f"| {row['distribution']} | {row['halfwidth/sigma']:g} | "
+                + " | ".join(f"{100 * row[k]:.2f} % ({row['runs: ' + k]:.1f})" for k in rates)
+                + " |"
+            )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Sweep the A/A designs (resumable), measure, print and write the JSON."""
     p = argparse.ArgumentParser(
@@ -257,6 +330,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--simulate", type=int, default=0, metavar="N", help="synthetic repetitions")
     p.add_argument("--seed", type=int, default=46, help="seed of --simulate")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--json", action="store_true", help="print the JSON, not the tables")
     args = p.parse_args(argv)
     if args.arms < 2:
         p.error("--arms: an integer >= 2")
@@ -286,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "aa.json").write_text(json.dumps(result, indent=1))
-    print(json.dumps(result, indent=1))
+    print(json.dumps(result, indent=1) if args.json else markdown(result))
     return 0
 
 

@@ -20,7 +20,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +30,7 @@ import pandas as pd
 
 from epuck_swarm.design import Design, load_design
 from epuck_swarm.errors import ConfigError
-from epuck_swarm.replicate import select
+from epuck_swarm.replicate import Replicate, select
 from epuck_swarm.sweep import design_rows, run_sweep
 
 from .frame import cell_keys, tidy
@@ -100,12 +102,11 @@ def decisions(df: pd.DataFrame) -> pd.DataFrame:
     return pairs[[*cell_keys(df), "A", "B", "outcome", "n_A", "n_B"]]
 
 
-def compare(design: Design, out: Path) -> dict[str, Any]:
-    """The savings and the agreement of the decisions, from ``out``'s rows."""
+def fixed_rows(design: Design, out: Path) -> pd.DataFrame:
+    """The fixed design's rows in ``out`` (all of them, or a one-line error)."""
     fixed = fixed_of(design)
     rows, _ = design_rows(fixed, out, columns=list(COLUMNS))
-    rows = rows.assign(cpu_seconds=core_seconds(rows))
-    per_config = rows.groupby("config_id").size()
+    per_config = rows.groupby("config_id").size() if len(rows) else pd.Series(dtype=int)
     n_configs = len(fixed.configurations())
     if len(per_config) < n_configs or (per_config < fixed.runs).any():
         raise ConfigError(
@@ -114,76 +115,123 @@ def compare(design: Design, out: Path) -> dict[str, Any]:
             f"a directory holding the fixed design's {n_configs} x {fixed.runs} runs "
             f"(it has {len(rows)}): run without --no-sweep to finish them",
         )
-    rule = design.replicate
-    assert rule is not None
-    sel = select(design, rows)
-    arms = {"adaptive": tidy(sel.rows), "fixed": tidy(rows)}
-    out_: dict[str, Any] = {"rule": rule.describe()}
-    for name, df in arms.items():
-        res = wins_losses(df)
-        out_[name] = {
-            "runs": len(df),
-            "core_hours": float(df["cpu_seconds"].sum()) / 3600,
-            "timed_runs": int(df["cpu_seconds"].notna().sum()),
-            "table_7_1": res.table[["variant", "comparisons", "wins_pct", "losses_pct"]].to_dict(
-                "records"
-            ),
+    return rows.assign(cpu_measured=rows.get("cpu_seconds"), cpu_seconds=core_seconds(rows))
+
+
+def summary(df: pd.DataFrame) -> dict[str, Any]:
+    """Runs, core-hours and table 7.1 of one set of rows."""
+    res = wins_losses(df)
+    return {
+        "runs": len(df),
+        "core_hours": float(df["cpu_seconds"].sum()) / 3600,
+        "timed_runs": int(df["cpu_measured"].notna().sum()),
+        "table_7_1": res.table[["variant", "comparisons", "wins_pct", "losses_pct"]].to_dict(
+            "records"
+        ),
+    }
+
+
+def compare(design: Design, out: Path, extra: Sequence[Replicate] = ()) -> dict[str, Any]:
+    """The savings and the agreement of the decisions, from ``out``'s rows.
+
+    Args:
+        design: the adaptive design.
+        out: a directory holding its fixed design's runs.
+        extra: other rules measured on the same rows (a rule's runs are the first n of
+            each configuration, so every rule up to ``max_runs`` is in them).
+    """
+    rows = fixed_rows(design, out)
+    fixed = tidy(rows)
+    result: dict[str, Any] = {"fixed": summary(fixed), "rules": []}
+    f = decisions(fixed)
+    keys = [*cell_keys(fixed), "A", "B"]
+    assert design.replicate is not None
+    for rule in (design.replicate, *extra):
+        sel = select(dataclasses.replace(design, replicate=rule), rows)
+        df = tidy(sel.rows)
+        entry = {"rule": rule.describe(), **summary(df)}
+        both = f.merge(decisions(df), on=keys, suffixes=("_fixed", "_adaptive"), how="left")
+        same: pd.Series = both["outcome_fixed"] == both["outcome_adaptive"]
+        confusion = pd.crosstab(both["outcome_fixed"], both["outcome_adaptive"]).to_dict()
+        entry["agreement"] = {
+            "decisions": len(both),
+            "same": int(same.sum()),
+            "share": float(same.mean()) if len(both) else float("nan"),
+            "by_outcome": {
+                f"fixed {k_f:+d} -> adaptive {k_a:+d}": int(v)
+                for k_a, col in confusion.items()
+                for k_f, v in col.items()
+                if v
+            },
+            "differing": both[~same][
+                [*keys, "outcome_fixed", "outcome_adaptive", "n_A_adaptive"]
+            ].to_dict("records"),
         }
-    keys = [*cell_keys(arms["fixed"]), "A", "B"]
-    a, f = decisions(arms["adaptive"]), decisions(arms["fixed"])
-    both = f.merge(a, on=keys, suffixes=("_fixed", "_adaptive"), how="left")
-    same: pd.Series = both["outcome_fixed"] == both["outcome_adaptive"]
-    confusion = pd.crosstab(both["outcome_fixed"], both["outcome_adaptive"]).to_dict()
-    table = sel.table
-    out_["agreement"] = {
-        "decisions": len(both),
-        "same": int(same.sum()),
-        "share": float(same.mean()) if len(both) else float("nan"),
-        "by_outcome": {
-            f"fixed {k_f:+d} -> adaptive {k_a:+d}": int(v)
-            for k_a, col in confusion.items()
-            for k_f, v in col.items()
-            if v
-        },
-        "differing": both[~same][
-            keys + ["outcome_fixed", "outcome_adaptive", "n_A_adaptive"]
-        ].to_dict("records"),
-    }
-    out_["runs_share"] = out_["adaptive"]["runs"] / out_["fixed"]["runs"]
-    out_["core_hours_share"] = out_["adaptive"]["core_hours"] / out_["fixed"]["core_hours"]
-    out_["counts"] = {
-        "cells": sel.cells,
-        "per_configuration_mean": float(table["runs"].mean()),
-        "at_min_runs": int((table["runs"] == rule.min_runs).sum()),
-        "at_max_runs": int((table["status"] == "max_runs").sum()),
-        "histogram": {str(k): int(v) for k, v in table["runs"].value_counts().sort_index().items()},
-    }
-    return out_
+        entry["runs_share"] = entry["runs"] / result["fixed"]["runs"]
+        total = result["fixed"]["core_hours"]
+        entry["core_hours_share"] = entry["core_hours"] / total if total else math.nan
+        t = sel.table
+        entry["counts"] = {
+            "cells": sel.cells,
+            "per_configuration_mean": float(t["runs"].mean()),
+            "cells_at_min_runs": sum(c.runs == rule.min_runs for c in sel.counts),
+            "cells_at_max_runs": sum(c.decided and not c.met for c in sel.counts),
+        }
+        result["rules"].append(entry)
+    return result
+
+
+def parse_targets(text: str, rule: Replicate) -> list[Replicate]:
+    """``halfwidth=0.02,relative=0.1``: the design's rule with each of these targets."""
+    out = []
+    for item in (t.strip() for t in text.split(",") if t.strip()):
+        kind, _, value = item.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            number = math.nan
+        if kind not in ("halfwidth", "relative") or not number > 0:
+            raise ConfigError("--targets", item, "halfwidth=X or relative=X with X > 0")
+        out.append(
+            dataclasses.replace(
+                rule,
+                halfwidth=number if kind == "halfwidth" else None,
+                relative=number if kind == "relative" else None,
+            )
+        )
+    return out
 
 
 def markdown(result: dict[str, Any]) -> str:
-    """The savings table as Markdown."""
-    a, f, agree = result["adaptive"], result["fixed"], result["agreement"]
+    """The savings table as Markdown: one row per rule, and table 7.1 beside the fixed one."""
+    f = result["fixed"]
+    variants = [r["variant"] for r in f["table_7_1"]]
     lines = [
-        f"Rule: {result['rule']}.",
+        f"Fixed: {f['runs']} runs, {f['core_hours']:.3f} core-hours.",
         "",
-        "| | fixed | adaptive | adaptive / fixed |",
-        "|---|---|---|---|",
-        f"| runs | {f['runs']} | {a['runs']} | {100 * result['runs_share']:.1f} % |",
-        f"| core-hours | {f['core_hours']:.3f} | {a['core_hours']:.3f} | "
-        f"{100 * result['core_hours_share']:.1f} % |",
-        f"| table 7.1 decisions the same | | {agree['same']} of {agree['decisions']} | "
-        f"{100 * agree['share']:.1f} % |",
-        "",
-        "| algorithm | fixed wins % | losses % | adaptive wins % | losses % |",
-        "|---|---|---|---|---|",
+        "| rule | runs | of fixed | core-hours | of fixed | decisions the same | "
+        + " | ".join(f"{v} wins / losses %" for v in variants)
+        + " |",
+        "|---" * (6 + len(variants)) + "|",
     ]
-    ad = {r["variant"]: r for r in a["table_7_1"]}
-    for r in f["table_7_1"]:
-        b = ad.get(r["variant"], {})
+
+    def wl(table: list[dict[str, Any]]) -> list[str]:
+        by = {r["variant"]: r for r in table}
+        return [f"{by[v]['wins_pct']:.1f} / {by[v]['losses_pct']:.1f}" for v in variants]
+
+    lines.append(
+        f"| fixed | {f['runs']} | 100 % | {f['core_hours']:.3f} | 100 % | | "
+        + " | ".join(wl(f["table_7_1"]))
+        + " |"
+    )
+    for r in result["rules"]:
+        a = r["agreement"]
         lines.append(
-            f"| {r['variant']} | {r['wins_pct']:.1f} | {r['losses_pct']:.1f} | "
-            f"{b.get('wins_pct', float('nan')):.1f} | {b.get('losses_pct', float('nan')):.1f} |"
+            f"| {r['rule']} | {r['runs']} | {100 * r['runs_share']:.1f} % | "
+            f"{r['core_hours']:.3f} | {100 * r['core_hours_share']:.1f} % | "
+            f"{a['same']} of {a['decisions']} ({100 * a['share']:.1f} %) | "
+            + " | ".join(wl(r["table_7_1"]))
+            + " |"
         )
     return "\n".join(lines)
 
@@ -197,6 +245,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True, help="the sweep directory of both")
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
     p.add_argument("--no-sweep", action="store_true", help="compare what DIR holds only")
+    p.add_argument(
+        "--targets", default="", help="other targets measured too: halfwidth=0.02,relative=0.1"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--json", action="store_true", help="print the JSON, not the tables")
     args = p.parse_args(argv)
@@ -205,9 +256,10 @@ def main(argv: list[str] | None = None) -> int:
         design.check()
         if design.replicate is None:
             raise ConfigError(str(args.design), "no [replicate]", "a design with [replicate]")
+        extra = parse_targets(args.targets, design.replicate)
         if not args.no_sweep:
             sweep_both(design, args.out, args.workers, args.quiet or args.json)
-        result = compare(design, args.out)
+        result = compare(design, args.out, extra)
     except ConfigError as e:
         print(f"replication_savings: error: {e}", file=sys.stderr)
         return 2

@@ -438,11 +438,19 @@ class Design:
 
     def run_of(self, config: Configuration, index: int) -> Run:
         """Run ``index`` of ``config``: the run :meth:`runs_of` yields at that place."""
+        return self.runs_from(config)(index)
+
+    def runs_from(self, config: Configuration) -> typing.Callable[[int], Run]:
+        """A function from an index to that run of ``config`` (the hashing prefix made once)."""
         tag = _paired_tag(self.same_seeds)
-        run_id, seed = _finish(_prefix(self.seed, config, tag), index)
-        if tag:
-            seed = _finish(_prefix(self.seed, without(config, self.same_seeds)), index)[1]
-        return Run(run_id, config, index, seed)
+        prefix = _prefix(self.seed, config, tag)
+        seeds = _prefix(self.seed, without(config, self.same_seeds)) if tag else prefix
+
+        def run(index: int) -> Run:
+            run_id, seed = _finish(prefix, index)
+            return Run(run_id, config, index, _finish(seeds, index)[1] if tag else seed)
+
+        return run
 
     def paired(self, keys: tuple[str, ...]) -> Design:
         """This design with the levels of ``keys`` sharing seeds (added to ``same_seeds``)."""

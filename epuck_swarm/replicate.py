@@ -38,7 +38,7 @@ import dataclasses
 import functools
 import heapq
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -110,7 +110,9 @@ class Replicate:
     def describe(self) -> str:
         """The rule in one phrase, for reports and notes."""
         target = (
-            f"±{self.halfwidth:g}" if self.halfwidth is not None else f"±{self.relative:g} × |mean|"
+            f"±{self.halfwidth:g}"
+            if self.halfwidth is not None
+            else f"±{100 * self.bound:g} % of the mean"
         )
         return (
             f"{self.min_runs} to {self.max_runs} runs, until the {100 * self.confidence:g} % "
@@ -284,6 +286,7 @@ class _Cell:
     configs: list[Configuration]
     cost: float
     values: list[dict[int, float]]
+    makers: list[Callable[[int], Run]]
     count: Count = field(default_factory=lambda: Count(0, False, False))
     blocked: bool = False
 
@@ -312,17 +315,20 @@ class Plan:
         self._queued: set[str] = set()
         self._seq = 0
         self._cells: list[_Cell] = []
-        self._of: dict[str, _Cell] = {}  # config id -> its cell
+        self._of: dict[Configuration, _Cell] = {}
         self._bound = self._needed = self._undecided = 0  # kept as the counts change
         configs = sorted(design.configurations(), key=cost, reverse=True)
         self.finished = 0
         for members in cells(configs):
-            cell = _Cell(members, max(cost(c) for c in members), [{} for _ in members])
+            makers = [design.runs_from(c) for c in members]
+            cell = _Cell(members, max(cost(c) for c in members), [{} for _ in members], makers)
             for j, cfg in enumerate(members):
-                self._of[cfg.config_id] = cell
-                for i, (run_id, value) in finished.get(cfg.config_id, {}).items():
+                self._of[cfg] = cell
+                for i, (run_id, value) in (
+                    finished.get(cfg.config_id, {}).items() if finished else ()
+                ):
                     # the same configuration under another base seed is another run
-                    if i < self.rule.max_runs and design.run_of(cfg, i).run_id == run_id:
+                    if i < self.rule.max_runs and makers[j](i).run_id == run_id:
                         cell.values[j][i] = value
             self._cells.append(cell)
             self._advance(cell)
@@ -338,7 +344,7 @@ class Plan:
 
     def land(self, run: Run, row: Mapping[str, Any]) -> None:
         """Record a run's row (ok or error) and queue what its cell needs next."""
-        cell = self._of[run.config.config_id]
+        cell = self._of[run.config]
         self._queued.discard(run.run_id)
         if row.get("status") != "ok":
             cell.blocked = True  # retried by the next invocation, as every failed run
@@ -361,11 +367,11 @@ class Plan:
         self._totals(cell, +1)
         if cell.count.decided or cell.blocked:
             return
-        for j, cfg in enumerate(cell.configs):
+        for j, make in enumerate(cell.makers):
             for i in range(cell.count.runs):
                 if i in cell.values[j]:
                     continue
-                run = self.design.run_of(cfg, i)
+                run = make(i)
                 if run.run_id not in self._queued:
                     self._queued.add(run.run_id)
                     self._seq += 1
@@ -435,6 +441,7 @@ class Selection:
         cells: cells in the design.
         undecided: cells whose count is not final.
         rule: the design's rule.
+        counts: each cell's count.
     """
 
     rows: pd.DataFrame
@@ -443,6 +450,7 @@ class Selection:
     cells: int
     undecided: int
     rule: Replicate
+    counts: tuple[Count, ...] = ()
 
 
 def select(design: Design, rows: pd.DataFrame) -> Selection:
@@ -505,4 +513,5 @@ def select(design: Design, rows: pd.DataFrame) -> Selection:
         cells=len(groups),
         undecided=sum(not c.decided for c in counts),
         rule=rule,
+        counts=tuple(counts),
     )

@@ -208,15 +208,19 @@ def test_the_savings_table_compares_with_the_fixed_design_on_shared_runs(
     out = tmp_path / "savings"
     shutil.copytree(out1, out)
     adaptive_runs = len(read_results(out1))
-    assert replication_savings.main([str(design_file), "--out", str(out), "--quiet", "--json"]) == 0
+    argv = [str(design_file), "--out", str(out), "--quiet", "--json"]
+    assert replication_savings.main([*argv, "--targets", "halfwidth=0.2"]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert result["adaptive"]["runs"] == adaptive_runs and result["fixed"]["runs"] == 8 * 12
-    assert result["runs_share"] == pytest.approx(adaptive_runs / 96)
-    assert 0 < result["core_hours_share"] < 1
-    agree = result["agreement"]
-    assert agree["decisions"] == 4 and 0 <= agree["same"] <= 4  # one pair in each of 4 cells
-    assert sum(agree["by_outcome"].values()) == 4
-    assert json.loads((out / "savings.json").read_text())["adaptive"]["runs"] == adaptive_runs
+    own, loose = result["rules"]
+    assert own["runs"] == adaptive_runs and result["fixed"]["runs"] == 8 * 12
+    assert own["runs_share"] == pytest.approx(adaptive_runs / 96)
+    assert loose["runs"] <= own["runs"] and "±0.2" in loose["rule"]
+    assert 0 < own["core_hours_share"] < 1 and result["fixed"]["timed_runs"] == 96
+    for entry in (own, loose):
+        agree = entry["agreement"]
+        assert agree["decisions"] == 4 and 0 <= agree["same"] <= 4  # a pair in each of 4 cells
+        assert sum(agree["by_outcome"].values()) == 4
+    assert json.loads((out / "savings.json").read_text())["rules"][0]["runs"] == adaptive_runs
 
 
 AA = """\
@@ -245,7 +249,7 @@ def test_an_aa_design_compares_an_algorithm_with_its_copies(tmp_path, capsys):
     path.write_text(AA)
     out = tmp_path / "aa"
     argv = [str(path), "--out", str(out), "--workers", "2", "--targets", "0.15"]
-    assert replication_aa.main([*argv, "--simulate", "40", "--quiet"]) == 0
+    assert replication_aa.main([*argv, "--simulate", "40", "--quiet", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     rows = read_results(out / "naive")
     assert set(rows["algorithm"]) == {"naive", "naive~2", "naive~3"}
@@ -258,6 +262,11 @@ def test_an_aa_design_compares_an_algorithm_with_its_copies(tmp_path, capsys):
     loose, tight = result["targets"]["halfwidth=0.15"], result["targets"]["halfwidth=0.08"]
     assert loose["mean_runs_per_configuration"] <= tight["mean_runs_per_configuration"]
     assert len(result["simulated"]) == 9  # three distributions at three half-widths
+    for entry in result["targets"].values():  # the contrast: each name on its own count
+        each = entry["per_configuration"]
+        assert each["comparisons"] == 6
+        assert each["mean_runs_per_configuration"] <= entry["mean_runs_per_configuration"]
+    assert "| rule |" in replication_aa.markdown(result)
     # the tighter target of a copy is refused: its counts would need runs not swept
     assert (
         replication_aa.main([str(path), "--out", str(out), "--no-sweep", "--targets", "0.01"]) == 2
