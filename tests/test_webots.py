@@ -555,8 +555,9 @@ def test_leds_show_in_frames(tmp_path):
 
 
 def test_unifr_api_epuck_runs_on_the_emulation():
-    """A real client: unifr-api-epuck's Webots e-puck, as its own source drives Webots."""
-    require("unifr_api_epuck")
+    """A real client: unifr-api-epuck's ``wrapper.get_robot()``, as a course's script starts."""
+    for module in ("unifr_api_epuck", "torch", "torchvision", "cv2"):
+        require(module)  # the wrapper imports all of them (the unifr extra)
     trial = scene(SCRIPTS / "unifr_client.py", [(5.5, 5.5, 0.0), (8.5, 5.5, math.pi)], steps=2)
     trial.run()
     for me, other in ((0, 1), (1, 0)):

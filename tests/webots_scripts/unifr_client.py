@@ -1,18 +1,10 @@
 # A teaching script written against unifr-api-epuck (its documented methods), as a course
 # would write it: obstacle avoidance on the proximity sensors, LEDs, the camera, and
 # messages between robots through Webots' emitter and receiver.
-import importlib.util
+from unifr_api_epuck import wrapper
 
-from unifr_api_epuck.epuck.epuck_webots import WebotsEpuck
-
-# wrapper.get_robot() with no IP gives the Webots e-puck; its module imports the Wi-Fi
-# robot's object detector (PyTorch, OpenCV), which the package does not install.
-if importlib.util.find_spec("torch") and importlib.util.find_spec("cv2"):
-    from unifr_api_epuck import wrapper
-
-    robot = wrapper.get_robot()
-else:
-    robot = WebotsEpuck()
+# With no IP address the wrapper gives the e-puck it drives through Webots' controller module.
+robot = wrapper.get_robot()
 
 robot.init_sensors()
 robot.init_camera()
