@@ -55,12 +55,24 @@ def names(base: str, arms: int) -> tuple[str, ...]:
     return (base, *(f"{base}{TWIN}{k}" for k in range(2, arms + 1)))
 
 
-def register_twins(all_names: tuple[str, ...]) -> None:
-    """Register every copy (``name~k``) as its algorithm's spec under the copy's name."""
+def register_twins(all_names: tuple[str, ...]) -> list[str]:
+    """Register every copy (``name~k``) as its algorithm's spec under the copy's name.
+
+    Returns the names registered now (not those known before), for :func:`forget`.
+    """
+    added = []
     for name in all_names:
         base, sep, _ = name.partition(TWIN)
         if sep and name not in registry.names():
             registry.register(dataclasses.replace(registry.get(base), name=name))
+            added.append(name)
+    return added
+
+
+def forget(added: list[str]) -> None:
+    """Unregister the copies :func:`register_twins` added, so the catalogue is as before."""
+    for name in added:
+        registry.unregister(name)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -334,11 +346,12 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.arms < 2:
         p.error("--arms: an integer >= 2")
+    added: list[str] = []
     try:
         design = load_design(args.design)
         designs = aa_designs(design, args.arms)
         every = tuple(n for d in designs.values() for n in dict(d.factors)["algorithm"])
-        register_twins(every)
+        added = register_twins(every)
         rule = design.replicate
         assert rule is not None
         own = rule.bound
@@ -358,6 +371,8 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as e:
         print(f"replication_aa: error: {e}", file=sys.stderr)
         return 2
+    finally:
+        forget(added)  # the copies leave the catalogue as it was (a notebook, a test run)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "aa.json").write_text(json.dumps(result, indent=1))
     print(json.dumps(result, indent=1) if args.json else markdown(result))

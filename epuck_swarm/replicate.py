@@ -16,8 +16,10 @@ the target for every configuration of the cell (the t interval of the mean of ``
 over its first n runs no wider than asked), or ``max_runs``; each of its configurations then
 has exactly n runs in the analysis. A configuration on its own would stop on its own
 variance, and two algorithms compared with different counts, each stopped when its own
-sample looked tight, give the rank test of a win more false wins than the fixed design
-(measured: docs/sweeps.md, "Adaptive replication").
+sample looked tight, give the rank test of a win more false wins than the fixed design. The
+cell's common count cuts that excess by more than half but does not remove it: about
+5.4 % false wins against 5 % nominal on synthetic A/A pairs (measured: docs/sweeps.md,
+"Adaptive replication").
 
 The count is a function of the cell's own results: run i of a configuration is seeded by i,
 as in every design, so 1 worker, 2 workers and Dask give the same rows. A run is started only

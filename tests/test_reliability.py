@@ -37,7 +37,7 @@ swarm_density = [0.5]
 """
 
 #: Columns that may differ between identical runs: timing and where a run was executed.
-VOLATILE = ("wall_seconds", "worker")
+VOLATILE = ("wall_seconds", "cpu_seconds", "worker")
 
 
 def _rows(out) -> pd.DataFrame:

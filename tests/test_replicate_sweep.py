@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 import epuck_swarm.sweep as sweep_mod
+from epuck_swarm import registry
 from epuck_swarm.cli import main
 from epuck_swarm.design import load_design, parse_design
 from epuck_swarm.replicate import decide, select
@@ -251,6 +252,7 @@ def test_an_aa_design_compares_an_algorithm_with_its_copies(tmp_path, capsys):
     argv = [str(path), "--out", str(out), "--workers", "2", "--targets", "0.15"]
     assert replication_aa.main([*argv, "--simulate", "40", "--quiet", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
+    assert not [n for n in registry.names() if "~" in n]  # the copies are forgotten after
     rows = read_results(out / "naive")
     assert set(rows["algorithm"]) == {"naive", "naive~2", "naive~3"}
     assert rows["seed"].is_unique  # every name runs its own seeds
