@@ -242,6 +242,18 @@ BUCKET = 2.0
 
 
 @njit(cache=True, nogil=True)
+def _first_at_least(keys, key, lo, hi):  # pragma: no cover
+    """The first position in ``keys[lo:hi]`` (sorted) whose key is at least ``key``."""
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if keys[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True, nogil=True)
 def neighbours(cx, cy, owner, n, k, reach, size):  # pragma: no cover
     """Each robot's ``k`` nearest circles within ``reach`` (centre to centre), not its own.
 
@@ -250,6 +262,11 @@ def neighbours(cx, cy, owner, n, k, reach, size):  # pragma: no cover
     next ring lies farther than its ``k``-th body, or beyond ``reach``. Each candidate is
     inserted into the list by distance; equal distances keep the order of the circles'
     indices.
+
+    The grid is held as the circles sorted by bucket (a bucket's circles in index order),
+    so building it costs the circles' count (and the grid's side), not the arena's area: a
+    column of a ring's buckets is one contiguous run of that order, found by binary search
+    within the column's circles.
 
     Args:
         cx: ``(m,)`` circle centres x,
@@ -268,19 +285,17 @@ def neighbours(cx, cy, owner, n, k, reach, size):  # pragma: no cover
     side = BUCKET
     nb = max(int(size / side) + 1, 1)
     bucket = np.empty(m, dtype=np.int64)
-    start = np.zeros(nb * nb + 1, dtype=np.int64)
     for c in range(m):
         bx = min(max(int(cx[c] / side), 0), nb - 1)
         by = min(max(int(cy[c] / side), 0), nb - 1)
         bucket[c] = bx * nb + by
-        start[bucket[c] + 1] += 1
-    for b in range(nb * nb):
-        start[b + 1] += start[b]
-    fill = start.copy()
-    order = np.empty(m, dtype=np.int64)
+    order = np.argsort(bucket, kind="mergesort")  # stable: index order within a bucket
+    keys = bucket[order]
+    column = np.zeros(nb + 1, dtype=np.int64)  # column ax's circles: column[ax]:column[ax + 1]
     for c in range(m):
-        order[fill[bucket[c]]] = c
-        fill[bucket[c]] += 1
+        column[bucket[c] // nb + 1] += 1
+    for b in range(nb):
+        column[b + 1] += column[b]
     j = np.zeros((n, k), dtype=np.int64)
     d2 = np.full((n, k), INF)
     count = np.zeros(n, dtype=np.int64)
@@ -300,14 +315,25 @@ def neighbours(cx, cy, owner, n, k, reach, size):  # pragma: no cover
             if near * near > worst:
                 break
             for ax in range(bx - ring, bx + ring + 1):
-                if ax < 0 or ax >= nb:
+                if ax < 0 or ax >= nb or column[ax] == column[ax + 1]:
                     continue
-                step = 1 if ring == 0 or ax == bx - ring or ax == bx + ring else 2 * ring
-                for ay in range(by - ring, by + ring + 1, step):
-                    if ay < 0 or ay >= nb:
+                edge = ring == 0 or ax == bx - ring or ax == bx + ring
+                # the ring's buckets in this column: all of it on the ring's edge columns,
+                # else its two ends (each run [a0, a1] of rows is contiguous in ``keys``)
+                for part in range(1 if edge else 2):
+                    if edge:
+                        a0 = max(by - ring, 0)
+                        a1 = min(by + ring, nb - 1)
+                    else:
+                        a0 = by - ring if part == 0 else by + ring
+                        a1 = a0
+                        if a0 < 0 or a0 >= nb:
+                            continue
+                    if a0 > a1:
                         continue
-                    b = ax * nb + ay
-                    for s in range(start[b], start[b + 1]):
+                    s0 = _first_at_least(keys, ax * nb + a0, column[ax], column[ax + 1])
+                    s1 = _first_at_least(keys, ax * nb + a1 + 1, s0, column[ax + 1])
+                    for s in range(s0, s1):
                         c = order[s]
                         dx = cx[c] - px
                         dy = cy[c] - py
