@@ -9,10 +9,12 @@ on each training seed of one training world, through the sweep's executors
 (:func:`epuck_swarm.sweep.executor`: this process, a local process pool, or Dask), and its
 fitness is the mean over the seeds of
 
-    w_P x delivered P + w_NP x delivered NP + pickup_credit x items still carried at the end,
+    w_P x (delivered P + pickup_credit x P carried at the end)
+    + w_NP x (delivered NP + pickup_credit x NP carried at the end),
 
-the last term a small credit for items gripped but not yet home, which gives the first
-generations, that deliver almost nothing, a slope to climb.
+the carried terms a small credit for items gripped but not yet home, which gives the first
+generations, that deliver almost nothing, a slope to climb; weighted as deliveries are, so an
+item type the fitness does not pay for (``--weight-np 0``) earns no credit either.
 
 ``DIR`` holds ``evolve.json`` (the settings), ``evaluations.jsonl`` (one line per candidate
 and seed, appended as each lands), ``history.json`` (per generation: fitness quantiles,
@@ -52,11 +54,12 @@ SETTINGS = "evolve.json"
 JOURNAL = "evaluations.jsonl"
 HISTORY = "history.json"
 CANDIDATES = "candidates"
-#: The senses the evolved forager sees by default: the distance sensors, the two nearest
-#: camera detections, the gripper, the beacon of the carried item's sink and what it
-#: carries (28 inputs). The full observation (167 inputs) would make the network eight times
-#: larger and CMA-ES, whose cost in evaluations grows with the dimension, that much slower.
-FORAGER_BLOCKS = ("proximity", "camera", "loadable", "home", "carrying")
+#: The senses the evolved forager sees by default: the distance sensors, the nearest P and
+#: the nearest NP item in view, the gripper, the beacon of the carried item's sink and what
+#: it carries (24 inputs). The full observation (175 inputs) would make the network seven
+#: times larger and CMA-ES, whose cost in evaluations grows with the dimension, that much
+#: slower.
+FORAGER_BLOCKS = ("proximity", "items", "loadable", "home", "carrying")
 
 
 @dataclass(frozen=True)
@@ -78,11 +81,16 @@ class Settings:
         blocks: the observation blocks the network sees.
         camera_slots: camera detections it sees.
         population: candidates per generation (CMA-ES lambda).
-        sigma: the initial step size (weights start at 0).
+        sigma: the initial step size.
+        init: a network file (``NAME.npz``) whose weights are the search's starting mean,
+            e.g. the best of an earlier evolution, to go on from it with a smaller step
+            size; empty: the weights start at 0. Its encoding, action form and layers
+            must be these settings'.
         seed: CMA-ES's seed.
         weight_P: fitness per delivered P item.
         weight_NP: fitness per delivered NP item.
-        pickup_credit: fitness per item carried at the end.
+        pickup_credit: fitness per item carried at the end, as a fraction of its kind's
+            delivery weight.
     """
 
     backend: str = "continuous"
@@ -94,12 +102,13 @@ class Settings:
     swarm_density: float = 0.5
     steps: int = 400
     seeds: tuple[int, ...] = (0, 1, 2)
-    action: str = "wheels"
-    hidden: tuple[int, ...] = (6,)
+    action: str = "heading"
+    hidden: tuple[int, ...] = (4,)
     blocks: tuple[str, ...] = FORAGER_BLOCKS
     camera_slots: int = 2
     population: int = 16
     sigma: float = 0.5
+    init: str = ""
     seed: int = 0
     weight_P: float = 1.0
     weight_NP: float = 1.0
@@ -122,6 +131,21 @@ class Settings:
             params=params,
         )
 
+    def start(self) -> np.ndarray:
+        """The search's starting mean: zeros, or the weights of the ``init`` network."""
+        if not self.init:
+            return np.zeros(self.dimension)
+        net = Network.load(self.init, "--init")
+        want = (self.encoding(), self.action, self.hidden)
+        if (net.encoding, net.form, net.hidden) != want:
+            raise ConfigError(
+                "--init",
+                self.init,
+                f"a network of these settings' encoding, --action {self.action} and "
+                f"--hidden {','.join(map(str, self.hidden))}",
+            )
+        return net.genome()
+
     def encoding(self) -> Encoding:
         """The network's input encoding, on the training run's scales."""
         engine = RunSpec(backend=self.backend, size=self.size).engine()
@@ -141,6 +165,8 @@ class Settings:
         out = asdict(self)
         for k in ("seeds", "hidden", "blocks"):
             out[k] = list(out[k])
+        if not self.init:  # as evolutions written before --init existed
+            del out["init"]
         return out
 
     def check(self) -> None:
@@ -151,6 +177,7 @@ class Settings:
             raise ConfigError("--seeds", "", "at least one seed")
         if not self.sigma > 0:
             raise ConfigError("--sigma", self.sigma, "a number > 0")
+        self.start()
         if any(h < 1 for h in self.hidden):
             raise ConfigError("--hidden", ",".join(map(str, self.hidden)), "sizes >= 1")
         if self.action == "wheels" and self.backend != "continuous":
@@ -176,6 +203,8 @@ class Evaluation:
     E_P: float
     E_NP: float
     seconds: float
+    carried_P: int = 0  # of ``carried``, the P items (older journals: 0; fitness as recorded)
+    carried_NP: int = 0
 
 
 def genome_hash(x: np.ndarray) -> str:
@@ -190,20 +219,22 @@ def evaluate(run: Run) -> dict[str, Any]:
     process pool or Dask. The fitness terms' weights travel in the run's configuration as
     the ``evolve.*`` values of its label, so only counts come back.
     """
-    from epuck_swarm.contract import ITEM_KINDS
+    from epuck_swarm.contract import ITEM_KINDS, Kind
     from epuck_swarm.trial import Trial
 
     t0 = time.perf_counter()
     try:
         trial = Trial.build(run.config.spec(), run.seed)
         result = trial.run()
-        carried = sum(trial.backend.ledger.carried[k] for k in ITEM_KINDS)
+        carried = trial.backend.ledger.carried
         return {
             "run_id": run.run_id,
             "status": "ok",
             "delivered_P": result.delivered_P,
             "delivered_NP": result.delivered_NP,
-            "carried": int(carried),
+            "carried": int(sum(carried[k] for k in ITEM_KINDS)),
+            "carried_P": int(carried[Kind.P]),
+            "carried_NP": int(carried[Kind.NP]),
             "E_P": result.E_P,
             "E_NP": result.E_NP,
             "seconds": time.perf_counter() - t0,
@@ -289,10 +320,9 @@ def _runs(evo: Evolution, g: int, xs: Sequence[np.ndarray], todo: set) -> Iterat
 
 def fitness(s: Settings, row: dict[str, Any]) -> float:
     """One run's fitness (see the module docstring)."""
-    return (
-        s.weight_P * row["delivered_P"]
-        + s.weight_NP * row["delivered_NP"]
-        + s.pickup_credit * row["carried"]
+    credit = s.pickup_credit
+    return s.weight_P * (row["delivered_P"] + credit * row["carried_P"]) + s.weight_NP * (
+        row["delivered_NP"] + credit * row["carried_NP"]
     )
 
 
@@ -328,7 +358,7 @@ def evolve(
     s = settings
     n = s.dimension
     es = CMA(
-        mean=np.zeros(n),
+        mean=s.start(),
         sigma=s.sigma,
         seed=int(np.random.SeedSequence([s.seed]).generate_state(1)[0] % (2**31)),
         population_size=s.population,
@@ -383,6 +413,8 @@ def evolve(
                             float(row["E_P"]),
                             float(row["E_NP"]),
                             float(row["seconds"]),
+                            int(row["carried_P"]),
+                            int(row["carried_NP"]),
                         )
                     )
                     executed += 1
@@ -543,6 +575,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--generations", type=int, default=30, help="generations in all (30)")
     p.add_argument("--population", type=int, default=d.population, help="candidates (16)")
     p.add_argument("--sigma", type=float, default=d.sigma, help="initial step size (0.5)")
+    p.add_argument(
+        "--init", default="", help="start the search at this network's weights (NAME.npz); none: 0"
+    )
     p.add_argument("--seed", type=int, default=d.seed, help="CMA-ES's seed (0)")
     p.add_argument("--seeds", default="0,1,2", help="training seeds (0,1,2)")
     p.add_argument("--backend", default=d.backend)
@@ -553,8 +588,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tau", type=float, default=d.tau)
     p.add_argument("--swarm-density", type=float, default=d.swarm_density)
     p.add_argument("--steps", type=int, default=d.steps, help="trial length (400)")
-    p.add_argument("--action", default=d.action, help="wheels (continuous only) or heading")
-    p.add_argument("--hidden", default="6", help="hidden layer sizes, comma-separated (6)")
+    p.add_argument("--action", default=d.action, help="heading (both backends) or wheels (continuous)")
+    p.add_argument("--hidden", default="4", help="hidden layer sizes, comma-separated (4)")
     p.add_argument(
         "--blocks",
         default=",".join(d.blocks),
@@ -594,6 +629,7 @@ def main(argv: list[str] | None = None) -> int:
             camera_slots=a.camera_slots,
             population=a.population,
             sigma=a.sigma,
+            init=a.init,
             seed=a.seed,
             weight_P=a.weight_p,
             weight_NP=a.weight_np,

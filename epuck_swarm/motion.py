@@ -8,8 +8,13 @@ and the actions the controllers asked for, so they mean the same on both backend
   step. On the grid that is exactly a refused move (a move is a whole cell or nothing); in
   continuous space it is a robot pushing against something, turning on the spot for a whole
   step, or wedged;
-- a **failed grip** is a grip request that took nothing (the item was out of reach or another
-  robot took it first);
+- a **grip** is one attempt to pick an item up: a run of consecutive steps on which an
+  empty-handed robot asks to grip, begun on the step the request rises. It ends on the step it
+  takes an item, or as a **failed grip** on the first step it no longer asks while still
+  empty-handed (the item was out of reach, or another robot took it first), or at the trial's
+  end. A controller that asks once, when an item is in reach, makes one-step attempts; one that
+  holds its grip flag on while it searches (the evolved forager) makes one attempt per trip, not
+  one per step;
 - a **round trip** is the time from a robot's delivery (or the start) to its next delivery,
   split into the way out (to the pick-up) and the way home.
 """
@@ -65,6 +70,7 @@ class MotionMeter:
         self.stuck_cells: Counter[int] = Counter()  # flat cell x * size + y -> stuck steps
         self.grips = 0
         self.failed_grips = 0
+        self._gripping: np.ndarray | None = None  # robots in an open grip attempt
         self.pickups = 0
         self.robot_steps = 0
         self._trip_start: np.ndarray | None = None  # step of the last delivery (or 0)
@@ -80,6 +86,7 @@ class MotionMeter:
         self._size = int(trial.world.size)
         n = self._xy.shape[0]
         self._trip_start = np.zeros(n, dtype=np.int64)
+        self._gripping = np.zeros(n, dtype=bool)
         self._picked_at = np.full(n, -1, dtype=np.int64)
 
     def after_step(self, trial: Trial, states: list[str]) -> None:
@@ -108,17 +115,26 @@ class MotionMeter:
                 self.stuck_by_state.update(compress(states, stuck.tolist()))
                 cells = np.floor(xy[stuck]).astype(np.int64)
                 self.stuck_cells.update((cells[:, 0] * self._size + cells[:, 1]).tolist())
-            grip_kinds = [a[3] for a in actions]
-            if grip_kinds.count(_NO_GRIP) != n:
-                was = self._carried.tolist()
-                gripping = [i for i, k in enumerate(grip_kinds) if k is not _NO_GRIP and not was[i]]
-                if gripping:
-                    self.grips += len(gripping)
-                    self.failed_grips += int(np.count_nonzero(carried[gripping] == EMPTY))
+            self._grips([a[3] for a in actions], carried)
         disabled = getattr(b, "disabled", None)
         self._trips(trial.t, carried, np.zeros(n, bool) if disabled is None else disabled)
         self._xy = xy.copy()
         self._carried = carried.copy()
+
+    def _grips(self, grip_kinds: list[Kind], carried: np.ndarray) -> None:
+        """Begin, continue and end grip attempts (see the module docstring)."""
+        assert self._gripping is not None and self._carried is not None  # set by start()
+        open_ = self._gripping
+        if grip_kinds.count(_NO_GRIP) == len(grip_kinds):  # nobody asks: only endings
+            if open_.any():
+                self.failed_grips += int(np.count_nonzero(open_))
+                open_[:] = False
+            return
+        asks = np.array([k is not _NO_GRIP for k in grip_kinds], dtype=bool)
+        asks &= self._carried == EMPTY  # a request while carrying is no grip
+        self.grips += int(np.count_nonzero(asks & ~open_))
+        self.failed_grips += int(np.count_nonzero(open_ & ~asks))
+        self._gripping = asks & (carried == EMPTY)  # still empty-handed: the attempt goes on
 
     def _trips(self, t: int, carried: np.ndarray, disabled: np.ndarray) -> None:
         assert self._picked_at is not None and self._trip_start is not None  # set by start()
@@ -137,6 +153,10 @@ class MotionMeter:
                 self.trips_home.append(int(t - self._picked_at[i]))
             self._trip_start[i] = t
             self._picked_at[i] = -1
+
+    def _open_grips(self) -> int:
+        """Attempts still going on: at the trial's end they took nothing, so they failed."""
+        return 0 if self._gripping is None else int(np.count_nonzero(self._gripping))
 
     def period_stuck_share(self) -> float:
         """The stuck share since the last call (NaN if no robot asked to move), then reset."""
@@ -159,7 +179,7 @@ class MotionMeter:
             "pickups": self.pickups,
             "pickups_per_robot_step": _share(self.pickups, self.robot_steps),
             "grips": self.grips,
-            "failed_grips": self.failed_grips,
+            "failed_grips": self.failed_grips + self._open_grips(),
             "round_trips": len(home),
             "round_trip_steps": _mean([a + b for a, b in zip(out_, home, strict=True)]),
             "trip_out_steps": _mean(out_),

@@ -16,6 +16,10 @@ numbers of the vector, every angle given as its sine and cosine:
 - ``camera`` (slots x 6): the nearest ``camera_slots`` detections, nearest first; each is
   one-hot over P, NP, robot, then sin and cos of its bearing and its distance over
   ``camera_range``; an empty slot is all zero.
+- ``items`` (2 x 4): the nearest P then the nearest NP item the camera sees, whatever lies
+  nearer: seen (0 or 1), sin and cos of its bearing, its distance over ``camera_range``;
+  all zero when none of that kind is in view. The ``camera`` slots hold the nearest objects
+  of any kind, so a P item behind two NP items is in this block only.
 - ``loadable`` (2): whether a P, an NP item is in the gripper's reach.
 - ``sinks`` (2 x 4): the P then the NP sink beacon: sin, cos of the bearing, the distance
   squashed as d / (d + ``distance_scale``), at the sink (0 or 1).
@@ -57,6 +61,7 @@ BLOCKS = (
     "proximity",
     "proximity_kinds",
     "camera",
+    "items",
     "loadable",
     "sinks",
     "home",
@@ -78,6 +83,7 @@ _SEEN = {Kind.P: 0, Kind.NP: 1, Kind.ROBOT: 2, Kind.WALL: 3}
 #: detection or a sender lies within range), with room for the rounding at the range's edge.
 _OVER_RANGE = 1.5
 _CAMERA_WIDTH = 6
+_ITEM_WIDTH = 4
 _MESSAGE_WIDTH = 4
 _BEACON_WIDTH = 4
 _P, _NP, _NOTHING = Kind.P, Kind.NP, Kind.NOTHING
@@ -162,6 +168,7 @@ class Encoding:
             "proximity": (8,),
             "proximity_kinds": (8, len(_SEEN)),
             "camera": (self.camera_slots, _CAMERA_WIDTH),
+            "items": (2, _ITEM_WIDTH),
             "loadable": (2,),
             "sinks": (2, _BEACON_WIDTH),
             "home": (_BEACON_WIDTH,),
@@ -196,6 +203,9 @@ class Encoding:
             elif name == "camera" and shape[0]:
                 low[:, 3:5] = -1.0
                 high[:, 5] = _OVER_RANGE
+            elif name == "items":
+                low[:, 1:3] = -1.0
+                high[:, 3] = _OVER_RANGE
             elif name == "sinks":
                 low[:, 0:2] = -1.0
             elif name == "home":
@@ -256,6 +266,14 @@ class Encoding:
                     cell[j] = 1.0
                 add(cell)
             add([0.0] * (_CAMERA_WIDTH * (self.camera_slots - len(seen))))
+        if "items" in blocks:
+            scale = self.camera_range
+            for kind in (_P, _NP):
+                d = p.nearest(kind)
+                if d is None:
+                    add((0.0, 0.0, 0.0, 0.0))
+                else:
+                    add((1.0, math.sin(d.bearing), math.cos(d.bearing), d.distance / scale))
         if "loadable" in blocks:
             load = p.loadable
             add((1.0 if _P in load else 0.0, 1.0 if _NP in load else 0.0))

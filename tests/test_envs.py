@@ -100,6 +100,7 @@ def test_rewards_are_each_robots_deliveries_weighted_and_shared_gives_the_team_t
         env = foraging_v0.parallel_env(
             flat=True,
             shared_reward=shared,
+            action=net.form,
             blocks=net.encoding.blocks,
             camera_slots=net.encoding.camera_slots,
             **config,

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from epuck_swarm.errors import ConfigError
+from epuck_swarm.policy import Network, genome_size
 from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import run_one
 from tests.helpers import require
@@ -39,7 +40,7 @@ def test_three_generations_leave_a_journal_a_curve_and_a_network(evolved):
     assert (evolved / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert set(json.loads((evolved / "baselines.json").read_text())) == {"naive"}
     best = json.loads((evolved / "best.json").read_text())
-    assert best["format"] == "epuck-swarm network" and best["action"] == "wheels"
+    assert best["format"] == "epuck-swarm network" and best["action"] == "heading"
     with np.load(evolved / "best.npz", allow_pickle=False) as data:
         assert sorted(data.files) == ["W0", "W1", "b0", "b1"]
     assert not (evolved / "candidates" / "g0002").exists()  # cleared once evaluated
@@ -58,9 +59,18 @@ def test_the_saved_controller_runs_by_name_in_python_and_on_the_command_line(evo
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["algorithm"] == "evolved"
-    # a wheel-speed network drives the continuous body only
+    # a heading network runs on the grid too; a wheel-speed one drives the continuous body only
+    on_grid = RunSpec(algorithm="evolved", backend="grid", size=10, steps=10,
+                      params={"evolved": {"weights": weights}})  # fmt: skip
+    assert run_one(on_grid, 3).algorithm == "evolved"
+    head = Network.load(weights)
+    wheels = Network.from_genome(
+        np.zeros(genome_size(head.encoding, "wheels", head.hidden)), head.encoding, "wheels",
+        head.hidden, 6.0,
+    )  # fmt: skip
+    path = str(wheels.save(evolved / "wheels.npz"))
     with pytest.raises(ConfigError, match="--backend"):
-        RunSpec(algorithm="evolved", backend="grid", params={"evolved": {"weights": weights}})
+        RunSpec(algorithm="evolved", backend="grid", params={"evolved": {"weights": path}})
 
 
 @pytest.mark.slow
@@ -100,9 +110,25 @@ def test_bad_flags_are_one_line_errors(tmp_path, capsys):
     for flags, field in (
         (["--population", "1"], "--population"),
         (["--action", "legs"], "--action"),
-        (["--backend", "grid"], "--backend"),  # wheels on the grid
+        (["--backend", "grid", "--action", "wheels"], "--backend"),  # wheels on the grid
         (["--size", "3"], "--size"),
         (["--hidden", "a"], "--hidden"),
     ):
         assert evolve.main(["--out", str(tmp_path / "x"), *flags]) == 2
         assert capsys.readouterr().err.startswith(f"error: {field}")
+
+
+@pytest.mark.slow
+def test_init_starts_the_search_at_a_networks_weights_and_refuses_another_shape(evolved, tmp_path):
+    from epuck_swarm.analysis import evolve
+
+    best = str(evolved / "best.npz")
+    settings = json.loads((evolved / "evolve.json").read_text())
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()}
+    s = evolve.Settings(**fields, init=best)
+    assert np.array_equal(s.start(), Network.load(best).genome())
+    assert s.as_json()["init"] == best and "init" not in evolve.Settings(**fields).as_json()
+    summary = evolve.evolve(tmp_path / "on", s, 1, progress=False)
+    assert summary["evaluations"] == 4 * 2
+    with pytest.raises(ConfigError, match="--init"):
+        evolve.Settings(**{**fields, "hidden": (5,)}, init=best).check()

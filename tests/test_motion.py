@@ -91,10 +91,42 @@ def test_a_grip_with_nothing_in_reach_is_a_failed_grip(backend_name):
     grip = Action(heading=None, grip=Kind.P)
     tr = trial_of(b, world, [Fixed(grip, "load"), Fixed(grip, "load")], 3)
     m = tr.run().motion
-    # Step 1: robot 0 takes the item, robot 1 reaches nothing. Steps 2-3: robot 0 carries
-    # (a grip request while carrying is no grip), robot 1 keeps failing.
-    assert (m["grips"], m["failed_grips"], m["pickups"]) == (4, 3, 1)
+    # Step 1: robot 0 takes the item (an attempt that took), robot 1 reaches nothing. Steps
+    # 2-3: robot 0 carries (a grip request while carrying is no grip); robot 1 holds its
+    # request, the same attempt, which has taken nothing when the trial ends: one failure.
+    assert (m["grips"], m["failed_grips"], m["pickups"]) == (2, 1, 1)
     assert m["pickups_per_robot_step"] == pytest.approx(1 / 6)
+
+
+class Scripted:
+    """A controller that plays a list of actions, one a step (the last one from then on)."""
+
+    role, item_type, state = "forager", Kind.P, "script"
+
+    def __init__(self, actions):
+        self.actions, self.t = list(actions), 0
+
+    def act(self, p):
+        a = self.actions[min(self.t, len(self.actions) - 1)]
+        self.t += 1
+        return a
+
+
+def test_an_attempt_begins_when_the_request_rises_and_a_held_flag_is_one_attempt():
+    world = hand_world(12, {(8, 3): Kind.P})
+    b = GridBackend(world, Engine(), 2, seed=0)
+    b.place(np.array([(3, 3), (2, 9)]), [0, 0])  # robot 0 five cells west of the item, facing it
+    reach = Action(heading=0.0, avoid=False, grip=Kind.P)  # drives east, asking all the way
+    ask, rest = Action(heading=None, grip=Kind.P), STOP
+    robot_1 = [ask, ask, rest, ask, rest, rest, ask, ask]  # three rises, nothing in reach
+    tr = trial_of(b, world, [Fixed(reach, "reach"), Scripted(robot_1)], 8)
+    m = tr.run().motion
+    # Robot 0 asks on every step of its approach and takes the item: one attempt, no failure
+    # (counting every step's request would have made its approach four failed grips).
+    # Robot 1: attempts at steps 1, 4 and 7; the first two end when it stops asking, the
+    # third is still open, empty-handed, at the end: three failures.
+    assert m["pickups"] == 1
+    assert (m["grips"], m["failed_grips"]) == (1 + 3, 3)
 
 
 @pytest.mark.parametrize("backend", ["grid", pytest.param("continuous", marks=pytest.mark.slow)])

@@ -20,7 +20,7 @@ def _perception(**kw):
 def test_the_vector_has_the_declared_blocks_and_each_reads_its_sense():
     enc = Encoding(camera_slots=2, message_slots=1)
     assert tuple(enc.shapes()) == BLOCKS
-    assert enc.size == 8 + 32 + 12 + 2 + 8 + 4 + 2 + 5 + 4
+    assert enc.size == 8 + 32 + 12 + 8 + 2 + 8 + 4 + 2 + 5 + 4
     p = _perception(
         camera=(seen(Kind.NP, bearing=math.pi / 2, distance=2.5),),
         sink_p=Beacon(bearing=0.0, distance=10.0, at_sink=True),
@@ -35,6 +35,26 @@ def test_the_vector_has_the_declared_blocks_and_each_reads_its_sense():
     # the home beacon is the P sink's (the carried item's): straight ahead, 10 cells, at it
     assert v[sl["home"]].tolist() == pytest.approx([0, 1, 0.5, 1])
     assert v[sl["sinks"]][:4].tolist() == pytest.approx([0, 1, 0.5, 1])
+
+
+def test_the_items_block_is_the_nearest_p_and_np_whatever_lies_nearer():
+    enc = Encoding(blocks=("camera", "items"), camera_slots=2, camera_range=5.0)
+    p = _perception(
+        camera=(
+            seen(Kind.NP, bearing=0.0, distance=1.0),
+            seen(Kind.ROBOT, bearing=0.3, distance=1.5),
+            seen(Kind.NP, bearing=-0.5, distance=2.0),
+            seen(Kind.P, bearing=-math.pi / 2, distance=4.0),
+        ),
+    )
+    v = enc.encode_one(p)
+    sl = enc.slices()
+    cam = v[sl["camera"]].reshape(2, 6)
+    assert cam[:, 0].tolist() == [0, 0]  # the two nearest slots hold no P item
+    items = v[sl["items"]].reshape(2, 4)
+    assert items[0].tolist() == pytest.approx([1, -1, 0, 0.8])  # P: seen, to the right, 4 cells
+    assert items[1].tolist() == pytest.approx([1, 0, 1, 0.2])  # NP: the nearer of the two
+    assert not enc.encode_one(_perception())[sl["items"]].any()  # nothing in view: all zero
 
 
 def test_a_subset_of_blocks_keeps_the_canonical_order_and_a_bad_name_is_refused():
