@@ -588,7 +588,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tau", type=float, default=d.tau)
     p.add_argument("--swarm-density", type=float, default=d.swarm_density)
     p.add_argument("--steps", type=int, default=d.steps, help="trial length (400)")
-    p.add_argument("--action", default=d.action, help="heading (both backends) or wheels (continuous)")
+    p.add_argument(
+        "--action", default=d.action, help="heading (both backends) or wheels (continuous)"
+    )
     p.add_argument("--hidden", default="4", help="hidden layer sizes, comma-separated (4)")
     p.add_argument(
         "--blocks",

@@ -269,11 +269,12 @@ class Encoding:
         if "items" in blocks:
             scale = self.camera_range
             for kind in (_P, _NP):
-                d = p.nearest(kind)
-                if d is None:
+                near = p.nearest(kind)
+                if near is None:
                     add((0.0, 0.0, 0.0, 0.0))
                 else:
-                    add((1.0, math.sin(d.bearing), math.cos(d.bearing), d.distance / scale))
+                    angle = near.bearing
+                    add((1.0, math.sin(angle), math.cos(angle), near.distance / scale))
         if "loadable" in blocks:
             load = p.loadable
             add((1.0 if _P in load else 0.0, 1.0 if _NP in load else 0.0))

@@ -101,6 +101,10 @@ class ControllerSpec:
         backends: the backends it runs on, or None for every one. A controller that drives
             its wheels itself (``Action.wheels``) runs on ``("continuous",)`` only: the grid
             moves robots by cells.
+        program: ``(params, item_types, rngs) -> SwarmProgram``, the swarm path's twin of
+            ``build_swarm`` (:mod:`epuck_swarm.swarm`): the whole swarm decided in compiled
+            code over state columns, giving the trace the per-robot controllers give. None:
+            the trial takes the per-robot path (``Controller.act``).
         senses: the senses beyond the Perception's own fields that its robots read
             (``Perception.senses``, measured on demand: :data:`~epuck_swarm.backends.
             senses.SENSES`); continuous backend only.
@@ -135,6 +139,7 @@ class ControllerSpec:
     message_type: type | None = None
     backend_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     backends: tuple[str, ...] | None = None
+    program: Callable[[Any, list[Kind], list[np.random.Generator]], Any] | None = None
     senses: tuple[str, ...] = ()
     decides: str = "step"
     engine: Callable[[Any], dict[str, dict[str, Any]]] | None = None
