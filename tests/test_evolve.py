@@ -51,7 +51,8 @@ def test_the_saved_controller_runs_by_name_in_python_and_on_the_command_line(evo
     weights = str(evolved / "best.npz")
     spec = RunSpec(algorithm="evolved", size=10, steps=15, params={"evolved": {"weights": weights}})
     a, b = run_one(spec, 3), run_one(spec, 3)
-    assert a.final() | {"wall_seconds": 0} == b.final() | {"wall_seconds": 0}
+    same = [json.dumps(r.final() | {"wall_seconds": 0}, sort_keys=True) for r in (a, b)]
+    assert same[0] == same[1]  # as JSON: a measure with no sample is NaN, which != itself
     out = subprocess.run(
         [sys.executable, "-m", "epuck_swarm", "run", "--algorithm", "evolved", "--param",
          f"evolved.weights={weights}", "--size", "10", "--steps", "10", "--quiet", "--json"],
