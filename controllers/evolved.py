@@ -23,6 +23,7 @@ import functools
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
 
@@ -30,7 +31,7 @@ from epuck_swarm.contract import Action, Controller, Kind, Perception
 from epuck_swarm.observation import decode
 from epuck_swarm.policy import Network
 from epuck_swarm.registry import ControllerSpec
-from epuck_swarm.validation import check
+from epuck_swarm.validation import FILE, check
 
 SECTION = "evolved"
 #: The forager evolved for docs/learning.md, shipped with the package.
@@ -49,7 +50,7 @@ class EvolvedParams:
             forager evolved for docs/learning.md (``controllers/evolved_forager.npz``).
     """
 
-    weights: str = "shipped"
+    weights: Annotated[str, FILE] = "shipped"
 
     def __post_init__(self):
         check(self, SECTION)

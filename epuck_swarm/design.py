@@ -56,9 +56,9 @@ from .config import SHARED_SECTIONS
 from .errors import ConfigError, read_toml
 from .plan import WORLD_FACTORS
 from .replicate import Replicate, parse_replicate
-from .runspec import RunSpec
+from .runspec import RunSpec, section_type
 from .seeding import SAMPLE, check_seed, stream
-from .validation import is_integer
+from .validation import is_file_field, is_integer
 
 #: The algorithms.md §6 factors: always part of a configuration's identity (defaults filled in), so
 #: a design that leaves one out and one that lists its default describe the same runs.
@@ -582,6 +582,8 @@ def parse_design(data: dict[str, Any], where: str = "design", root: Path | None 
                 )
                 for v in values
             ]
+        elif _is_param(key) and root is not None:
+            values = [_beside(root, key, v) for v in values]
         if len(set(map(repr, values))) != len(values):
             raise ConfigError(field, values, "a list without repeated values")
         parsed.append((key, tuple(values)))
@@ -656,6 +658,25 @@ def _from_checkpoints(
     if design.same_seeds:
         raise ConfigError(f"{where}: same_seeds", list(design.same_seeds), "none with from")
     return dataclasses.replace(design, start=tuple(resolved))
+
+
+def _beside(root: Path, key: str, value: Any) -> Any:
+    """A ``param.*`` level naming a file (a field marked ``FILE``), taken from the design's folder.
+
+    A relative path is the design's, as its ``world`` and ``controller`` keys are, when the
+    file is there; otherwise it stays as written (a name the field knows, such as a shipped
+    script's, or a path its own check will refuse).
+    """
+    _, section, name = key.split(".")
+    if not isinstance(value, str) or Path(value).is_absolute():
+        return value
+    try:
+        if not is_file_field(section_type(section), name):
+            return value
+    except ConfigError:  # an unknown section: the design's check names it
+        return value
+    there = root / value
+    return str(there.resolve()) if there.is_file() else value
 
 
 def _controllers(value: Any, where: str, root: Path | None) -> list[ControllerSource]:

@@ -49,9 +49,11 @@ __all__ = [
     "declared",
     "describe",
     "field_kind",
+    "is_file_field",
     "is_integer",
     "is_number",
     "one_of",
+    "FILE",
     "parse_field",
     "require",
 ]
@@ -238,6 +240,30 @@ class Declared:
         if self.rules:
             text = " and ".join(r.describe(self.kind) for r in self.rules)
         return f"{text}, or nothing" if self.optional else text
+
+
+class _File:
+    """The mark of a ``str`` field that names a file (``Annotated[str, FILE]``).
+
+    Not a rule: the field's ``__post_init__`` checks the file itself. A design reads the
+    mark to take such a field's relative levels as relative to the design file, as it takes
+    its ``world`` and ``controller`` keys.
+    """
+
+    def __repr__(self) -> str:
+        return "FILE"
+
+
+#: Marks a ``str`` field whose value is a path to a file (see :class:`_File`).
+FILE = _File()
+
+
+def is_file_field(cls: type, name: str) -> bool:
+    """Whether field ``name`` of the dataclass ``cls`` is marked ``Annotated[str, FILE]``."""
+    hint = typing.get_type_hints(cls, include_extras=True).get(name)
+    return typing.get_origin(hint) is Annotated and any(
+        m is FILE for m in typing.get_args(hint)[1:]
+    )
 
 
 def _unwrap(hint: Any) -> tuple[Any, tuple[Rule, ...]]:

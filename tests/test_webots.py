@@ -8,6 +8,7 @@ manual's semantics on hand-built scenes.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import sys
 import textwrap
@@ -684,3 +685,49 @@ def test_two_threads_cannot_run_webots_scripts_at_once():
         runtime._RUNNING[0] = None
     trial.step()  # alone again: it goes on
     trial.finish()
+
+
+@pytest.mark.slow
+def test_a_design_sweeps_scripts_on_two_workers_and_rows_name_each_script(tmp_path):
+    """A sweep's workers find the ``webots`` controller by name and each script by its path."""
+    from epuck_swarm.design import load_design
+    from epuck_swarm.results import read_results
+    from epuck_swarm.sweep import run_sweep
+
+    mine = tmp_path / "spin.py"
+    mine.write_text(
+        textwrap.dedent(
+            """
+            from controller import Robot
+            robot = Robot()
+            left = robot.getDevice("left wheel motor")
+            left.setPosition(float("inf"))
+            left.setVelocity(2.0)
+            while robot.step(32) != -1:
+                pass
+            """
+        )
+    )
+    design = tmp_path / "scripts.toml"
+    design.write_text(
+        textwrap.dedent(
+            """
+            runs = 2
+            steps = 2
+            record_every = 1
+            [factors]
+            algorithm = ["webots"]
+            backend = ["continuous"]
+            size = [12]
+            "param.webots.script" = ["avoid_obstacles.py", "spin.py"]
+            """
+        )
+    )
+    summary = run_sweep(load_design(design), tmp_path / "out", workers=2)
+    assert (summary.ok, summary.failed) == (4, 0)
+    rows = read_results(tmp_path / "out", columns=["cfg.*", "webots_faults"])
+    digest = hashlib.sha256(mine.read_bytes()).hexdigest()
+    scripts = dict(zip(rows["cfg.webots.script"], rows["cfg.webots.script_sha256"], strict=True))
+    assert scripts[str(mine.resolve())] == digest
+    assert set(scripts) == {str(mine.resolve()), str(Path(DEFAULT_SCRIPT).resolve())}
+    assert set(rows["webots_faults"]) == {0}

@@ -14,7 +14,7 @@ from typing import Annotated, Any
 
 from ..config import Engine
 from ..errors import ConfigError
-from ..validation import above, at_least, between, check
+from ..validation import FILE, above, at_least, between, check
 from ..world import DEFAULT_CELL_SIZE
 
 SECTION = "webots"
@@ -69,7 +69,7 @@ class WebotsParams:
             (300) through Webots' infra-red reflection rule (docs/webots.md).
     """
 
-    script: str = "avoid_obstacles.py"
+    script: Annotated[str, FILE] = "avoid_obstacles.py"
     basic_time_step: Annotated[int, between(1, 1000, unit="ms")] = BASIC_TIME_STEP
     stall_seconds: Annotated[float, above(0, unit="s")] = 10.0
     strict: bool = False
