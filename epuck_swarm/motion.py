@@ -21,11 +21,13 @@ and the actions the controllers asked for, so they mean the same on both backend
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numba import njit
 
 from .contract import Kind
 from .swarm import commands_of
@@ -43,13 +45,79 @@ EMPTY = int(Kind.NOTHING)
 STUCK_DISTANCE = 0.1
 
 
-def _count_by(counter: Counter[str], codes: np.ndarray, names: Sequence[str]) -> None:
-    """Add to ``counter`` how many of ``codes`` each name has (names by code)."""
-    if not codes.size:
-        return
-    for code, k in enumerate(np.bincount(codes, minlength=len(names)).tolist()):
+def _add_counts(counter: Counter[str], by_code: np.ndarray, names: Sequence[str]) -> None:
+    """Add to ``counter`` the robots counted per code (``by_code[code]``; names by code)."""
+    for code, k in enumerate(by_code.tolist()):
         if k:
             counter[names[code]] += k
+
+
+@njit(cache=True, nogil=True)
+def _count_step(
+    pose,
+    before,
+    heading,
+    speed,
+    wheeled,
+    wheels,
+    grip,
+    state,
+    n_states,
+    was_carried,
+    carried,
+    gripping,
+    stuck2,
+    size,
+):  # pragma: no cover
+    """One pass over the robots: who asked to move and who of them was stuck, by state.
+
+    Returns:
+        ``(asked_by, stuck_by, cells, asked, grips, failed, gripping)``: robots that asked to
+        move and stuck ones per state code, the stuck robots' flat cells in robot order, how
+        many asked, grip attempts begun and failed this step, and the robots whose attempt
+        goes on (``gripping`` is the last step's; see the module docstring).
+    """
+    n = pose.shape[0]
+    asked_by = np.zeros(n_states, dtype=np.int64)
+    stuck_by = np.zeros(n_states, dtype=np.int64)
+    cells = np.empty(n, dtype=np.int64)
+    still = np.empty(n, dtype=np.bool_)
+    n_stuck = 0
+    n_asked = 0
+    grips = 0
+    failed = 0
+    for i in range(n):
+        asked = (not math.isnan(heading[i]) and speed[i] > 0) or (
+            wheeled[i] and (wheels[i, 0] != 0.0 or wheels[i, 1] != 0.0)
+        )
+        if asked:
+            asked_by[state[i]] += 1
+            n_asked += 1
+            dx = pose[i, 0] - before[i, 0]
+            dy = pose[i, 1] - before[i, 1]
+            if dx * dx + dy * dy < stuck2:
+                stuck_by[state[i]] += 1
+                cells[n_stuck] = int(math.floor(pose[i, 0])) * size + int(math.floor(pose[i, 1]))
+                n_stuck += 1
+        asks = grip[i] != EMPTY and was_carried[i] == EMPTY  # a request while carrying is none
+        if asks and not gripping[i]:
+            grips += 1
+        if gripping[i] and not asks:
+            failed += 1
+        still[i] = asks and carried[i] == EMPTY  # still empty-handed: the attempt goes on
+    return asked_by, stuck_by, cells[:n_stuck], n_asked, grips, failed, still
+
+
+@njit(cache=True, nogil=True)
+def same(before, now):  # pragma: no cover
+    """Whether two equal-length arrays hold the same values, as ``np.array_equal``.
+
+    One compiled call: the observers ask it of the carried items every step.
+    """
+    for i in range(before.shape[0]):
+        if before[i] != now[i]:
+            return False
+    return True
 
 
 def _mean(values: Sequence[float]) -> float:
@@ -99,53 +167,60 @@ class MotionMeter:
         self._picked_at = np.full(n, -1, dtype=np.int64)
 
     def after_step(self, trial: Trial, cols: SwarmColumns) -> None:
-        """Count the step just done; ``cols`` are the swarm's state columns after it."""
+        """Count the step just done; ``cols`` are the swarm's state columns after it.
+
+        One compiled pass (:func:`_count_step`) over the robots counts the stuck ones and
+        the grip attempts; the round trips are counted only on a step an item changed hands.
+        """
         assert self._xy is not None and self._carried is not None, "start() comes first"
+        assert self._gripping is not None  # set by start()
         b = trial.backend
-        xy = np.asarray(b.poses())[:, :2]
+        pose = np.asarray(b.poses())
         carried = np.asarray(b.carried())
-        n = xy.shape[0]
+        n = pose.shape[0]
         self.robot_steps += n
         cmd = commands_of(trial)
         if len(cmd) == n:
-            asked = cmd.asked_to_move()
-            d = xy - self._xy
-            stuck = asked & (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < STUCK_DISTANCE**2)
-            n_asked, n_stuck = int(np.count_nonzero(asked)), int(np.count_nonzero(stuck))
+            names = cols.state_names
+            asked_by, stuck_by, cells, n_asked, grips, failed, gripping = _count_step(
+                pose,
+                self._xy,
+                cmd.heading,
+                cmd.speed,
+                cmd.wheeled,
+                cmd.wheels,
+                cmd.grip,
+                cols.state,
+                len(names),
+                self._carried,
+                carried,
+                self._gripping,
+                STUCK_DISTANCE**2,
+                self._size,
+            )
+            n_stuck = cells.shape[0]
             self.asked += n_asked
             self.stuck += n_stuck
             self._period[0] += n_asked
             self._period[1] += n_stuck
-            _count_by(self.asked_by_state, cols.state[asked], cols.state_names)
+            _add_counts(self.asked_by_state, asked_by, names)
             if n_stuck:
-                _count_by(self.stuck_by_state, cols.state[stuck], cols.state_names)
-                cells = np.floor(xy[stuck]).astype(np.int64)
-                self.stuck_cells.update((cells[:, 0] * self._size + cells[:, 1]).tolist())
-            self._grips(cmd.grip != EMPTY, carried)
+                _add_counts(self.stuck_by_state, stuck_by, names)
+                self.stuck_cells.update(cells.tolist())
+            self.grips += grips
+            self.failed_grips += failed
+            self._gripping = gripping
         disabled = getattr(b, "disabled", None)
         self._trips(trial.t, carried, np.zeros(n, bool) if disabled is None else disabled)
-        self._xy = xy.copy()
+        self._xy = pose[:, :2].copy()
         self._carried = carried.copy()
-
-    def _grips(self, asks: np.ndarray, carried: np.ndarray) -> None:
-        """Begin, continue and end grip attempts (see the module docstring).
-
-        Args:
-            asks: per robot, whether its command this step asked to grip.
-            carried: what each robot carries after the step.
-        """
-        assert self._gripping is not None and self._carried is not None  # set by start()
-        open_ = self._gripping
-        asks = asks & (self._carried == EMPTY)  # a request while carrying is no grip
-        self.grips += int(np.count_nonzero(asks & ~open_))
-        self.failed_grips += int(np.count_nonzero(open_ & ~asks))
-        self._gripping = asks & (carried == EMPTY)  # still empty-handed: the attempt goes on
 
     def _trips(self, t: int, carried: np.ndarray, disabled: np.ndarray) -> None:
         assert self._picked_at is not None and self._trip_start is not None  # set by start()
         before = self._carried
         assert before is not None  # set by start()
-        if np.array_equal(before, carried):  # most steps nobody picks or drops
+        # most steps nobody picks or drops
+        if before.shape == carried.shape and same(before, carried):
             return
         picked = np.flatnonzero((before == EMPTY) & (carried != EMPTY))
         if picked.size:

@@ -11,7 +11,7 @@ from epuck_swarm.worlds.accessible import accessible
 
 from . import registry
 from .contract import ITEM_KINDS, Kind
-from .motion import EMPTY, MotionMeter
+from .motion import EMPTY, MotionMeter, same
 from .swarm import columns_of
 
 if TYPE_CHECKING:
@@ -137,7 +137,7 @@ class Recorder:
     def _pickups(self, trial: Trial) -> None:
         now = np.asarray(trial.backend.carried())
         before = self._carried
-        if before is not None and before.shape == now.shape and not np.array_equal(before, now):
+        if before is not None and before.shape == now.shape and not same(before, now):
             picked = np.flatnonzero((before == EMPTY) & (now != EMPTY))
             if picked.size:
                 xy = np.asarray(trial.backend.poses())[picked, :2]

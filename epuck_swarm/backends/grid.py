@@ -512,11 +512,8 @@ class GridBackend:
 
     def poses(self) -> np.ndarray:
         """``(n, 3)``: cell centres (x + 0.5, y + 0.5) and heading (rad)."""
-        out = np.empty((self._loc.size, 3))
-        out[:, :2] = self.cells()
-        out[:, :2] += 0.5
-        out[:, 2] = _HEADING_ANGLES[self._h]
-        return out
+        t = self.tables
+        return grid_kernels.poses(self._loc, t.width, t.pad, self._h, _HEADING_ANGLES)
 
     def carried(self) -> np.ndarray:
         """``(n,)`` Kind value carried by each robot (0 for none)."""

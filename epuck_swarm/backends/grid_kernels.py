@@ -377,3 +377,26 @@ def swarm_rows(
             beacons[i, s, 1] = hypot(dx, dy)
             inside = zones[s, 0] <= x <= zones[s, 1] and zones[s, 2] <= y <= zones[s, 3]
             beacons[i, s, 2] = 1.0 if inside else 0.0
+
+
+@njit(cache=True, nogil=True)
+def cells(loc, width, pad):  # pragma: no cover
+    """``(n, 2)`` arena cells (x, y) of flat padded-grid indices ``loc`` (``GridTables.cells``)."""
+    n = loc.shape[0]
+    out = np.empty((n, 2), dtype=np.int64)
+    for i in range(n):
+        out[i, 0] = loc[i] // width - pad
+        out[i, 1] = loc[i] % width - pad
+    return out
+
+
+@njit(cache=True, nogil=True)
+def poses(loc, width, pad, h, angles):  # pragma: no cover
+    """``(n, 3)`` cell centres and headings (rad) of the robots at ``loc`` facing ``h``."""
+    n = loc.shape[0]
+    out = np.empty((n, 3))
+    for i in range(n):
+        out[i, 0] = float(loc[i] // width - pad) + 0.5
+        out[i, 1] = float(loc[i] % width - pad) + 0.5
+        out[i, 2] = angles[h[i]]
+    return out

@@ -19,6 +19,7 @@ import numpy as np
 from ..angles import wrap_array
 from ..config import Sensors
 from ..contract import PROXIMITY_BEARINGS, Detection, Kind
+from . import grid_kernels
 
 #: The 8 neighbour offsets (dx, dy), counter-clockwise from east.
 DIRECTIONS = np.array(
@@ -137,9 +138,7 @@ class GridTables:
 
     def cells(self, loc: np.ndarray) -> np.ndarray:
         """``(n, 2)`` arena cells (x, y) of flat padded-grid indices ``loc``."""
-        out = np.stack(np.divmod(loc, self.width), axis=1)
-        out -= self.pad
-        return out
+        return grid_kernels.cells(np.asarray(loc, dtype=np.int64), self.width, self.pad)
 
     @classmethod
     def build(cls, size: int, sensors: Sensors, depth: float) -> GridTables:
