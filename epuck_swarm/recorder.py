@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from epuck_swarm.worlds.accessible import accessible
 
@@ -25,10 +26,45 @@ DESTROYED = "destroyed"
 PICKUP_KEYS = ("pickup_t", "pickup_robot", "pickup_kind", "pickup_x", "pickup_y")
 
 
-def _in_states(cols: SwarmColumns, names: Iterable[str]) -> int:
-    """How many robots are in one of the states ``names``."""
-    codes = [c for c in (cols.code_of("state", x) for x in names) if c >= 0]
-    return int(np.count_nonzero(np.isin(cols.state, codes))) if codes else 0
+@lru_cache(maxsize=64)
+def _state_mask(names: tuple[str, ...], chosen: frozenset[str]) -> np.ndarray:
+    """``(len(names),)`` which state codes are among ``chosen`` (read-only)."""
+    mask = np.array([name in chosen for name in names], dtype=np.bool_)
+    mask.setflags(write=False)
+    return mask
+
+
+@njit(cache=True, nogil=True)
+def _budget_step(
+    state, role, waiting, recruiting, walk, recruited_to, recruited_from, recruits, were
+):  # pragma: no cover
+    """One step of the time budgets in one pass over the robots.
+
+    A recruit walks (state ``walk``) to a site since its role turned from ``recruited_from``
+    to ``recruited_to``: it stays one while it walks (``recruits``: last step's recruits,
+    ``were``: whose role was ``recruited_from`` after the last step).
+
+    Returns:
+        ``(waiting, recruiting, recruits, were)``: robots in a waiting state, robots
+        recruiting (a recruiting state, or a recruit), this step's recruits and ``were``.
+    """
+    n = state.shape[0]
+    n_waiting = 0
+    n_recruiting = 0
+    now = np.empty(n, dtype=np.bool_)
+    now_were = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        s = state[i]
+        if waiting[s]:
+            n_waiting += 1
+        if recruiting[s]:
+            n_recruiting += 1
+        walking = s == walk
+        now[i] = walking and (recruits[i] or (role[i] == recruited_to and were[i]))
+        if now[i]:
+            n_recruiting += 1
+        now_were[i] = role[i] == recruited_from
+    return n_waiting, n_recruiting, now, now_were
 
 
 def _share(part: int, whole: int) -> float:
@@ -152,16 +188,19 @@ class Recorder:
     def _count_budgets(self, cols: SwarmColumns) -> None:
         r = self._budgets
         assert r is not None  # called only for an algorithm that recruits
-        state = cols.state
-        self._waited += _in_states(cols, self._waiting)
-        self._recruiting += _in_states(cols, r.recruiting)
-        # a recruit: walking to a site since it turned from recruited_from to recruited_to
-        walking = state == cols.code_of("state", r.walk)
-        now_recruited = cols.role == cols.code_of("role", r.recruited_to)
-        recruits = (self._recruits & walking) | (walking & now_recruited & self._were_recruitable)
-        self._recruits = recruits
-        self._recruiting += int(np.count_nonzero(recruits))
-        self._were_recruitable = cols.role == cols.code_of("role", r.recruited_from)
+        waited, recruiting, self._recruits, self._were_recruitable = _budget_step(
+            cols.state,
+            cols.role,
+            _state_mask(cols.state_names, frozenset(self._waiting)),
+            _state_mask(cols.state_names, frozenset(r.recruiting)),
+            cols.code_of("state", r.walk),
+            cols.code_of("role", r.recruited_to),
+            cols.code_of("role", r.recruited_from),
+            self._recruits,
+            self._were_recruitable,
+        )
+        self._waited += waited
+        self._recruiting += recruiting
 
     def _sample(self, trial: Trial) -> None:
         led = trial.backend.ledger
