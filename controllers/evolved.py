@@ -77,6 +77,8 @@ class Evolved:
 
     state = "sense-act"
     role = "forager"
+    #: Its action is the network's of this step's senses: nothing to save in a checkpoint.
+    CHECKPOINT_STATE = ()
 
     def __init__(self, net: Network, item_type: Kind):
         self.net = net

@@ -184,17 +184,13 @@ def suffixes(f: Field) -> tuple[str, ...]:
 def encode(f: Field, value: Any) -> dict[str, np.ndarray]:
     """The arrays of one field's value: ``{"": values}``, and ``{"#lengths": ...}`` if ragged."""
     if f.shape and f.shape[-1] == RAGGED:
-        rows = _rows(value, len(f.shape) - 1)
+        rows = list(value) if len(f.shape) == 2 else [value]
         lengths = np.array([len(r) for r in rows], dtype=np.int64)
         flat = [x for r in rows for x in r]
         inner = Field(f.name, f.dtype, (), f.enum)
         values = _encode_plain(inner, flat, many=True)
         return {"": values, "#lengths": lengths.reshape([len(rows)] if rows else [0])}
     return {"": _encode_plain(f, value)}
-
-
-def _rows(value: Any, depth: int) -> list[Any]:
-    return list(value) if depth else [value]
 
 
 def _encode_plain(f: Field, value: Any, many: bool = False) -> np.ndarray:
@@ -238,15 +234,17 @@ def decode(f: Field, arrays: Mapping[str, np.ndarray], like: Any = None) -> Any:
     return a.copy()
 
 
-def row(f: Field, arrays: Mapping[str, np.ndarray], i: int) -> dict[str, np.ndarray]:
-    """Robot ``i``'s arrays of a swarm's field (``Field.stacked``), as one robot's field's."""
+def rows(f: Field, arrays: Mapping[str, np.ndarray]) -> list[dict[str, np.ndarray]]:
+    """Each robot's arrays of a swarm's field (``Field.stacked``), as one robot's field's."""
     a = arrays[""]
-    if f.shape[-1] == RAGGED:
-        lengths = arrays["#lengths"]
-        start = int(lengths[:i].sum())
-        n = int(lengths[i])
-        return {"": a[start : start + n], "#lengths": lengths[i : i + 1]}
-    return {"": a[i]}
+    if f.shape[-1] != RAGGED:
+        return [{"": x} for x in a]
+    lengths = arrays["#lengths"]
+    ends = np.cumsum(lengths).tolist()
+    return [
+        {"": a[end - n : end], "#lengths": lengths[i : i + 1]}
+        for i, (n, end) in enumerate(zip(lengths.tolist(), ends, strict=True))
+    ]
 
 
 def _decode_many(f: Field, a: np.ndarray) -> list[Any]:
@@ -425,10 +423,13 @@ class Swarm:
 
     def restore_arrays(self, arrays: Mapping[str, Mapping[str, np.ndarray]]) -> None:
         """Lay each robot's rows over its fresh part."""
-        pairs = list(zip(self.robot_fields, self.CHECKPOINT_STATE, strict=True))
+        split = {
+            f.name: rows(s, arrays[f.name])
+            for f, s in zip(self.robot_fields, self.CHECKPOINT_STATE, strict=True)
+        }
         for i, r in enumerate(self.robots):
             like = likes(r, self.robot_fields)
-            values = {f.name: decode(f, row(s, arrays[f.name], i), like[f.name]) for f, s in pairs}
+            values = {f.name: decode(f, split[f.name][i], like[f.name]) for f in self.robot_fields}
             restore_part(r, self.robot_fields, values)
 
 
