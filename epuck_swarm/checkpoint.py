@@ -28,6 +28,8 @@ import functools
 import hashlib
 import io
 import json
+import re
+import struct
 import zipfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -253,6 +255,43 @@ def _member(part: str, field: str, suffix: str) -> str:
     return f"{part}/{field}{suffix}.npy"
 
 
+#: An .npy record's header as numpy writes it (format 1.0) and as :func:`_array` reads it.
+_NPY_MAGIC = b"\x93NUMPY\x01\x00"
+_NPY_HEADER = re.compile(
+    r"\{'descr': '([<>|](?:b1|i1|i2|i4|i8|u1|u8|f8|U\d{1,6}))', 'fortran_order': False, "
+    r"'shape': \(((?:\d+, )*\d*,?)\), \} *\n"
+)
+
+
+def _npy(a: np.ndarray) -> bytes:
+    """``a`` as an ``.npy`` record (numpy's format 1.0, what ``np.load`` reads)."""
+    shape = f"({a.shape[0]},)" if a.ndim == 1 else f"({', '.join(map(str, a.shape))})"
+    text = f"{{'descr': '{a.dtype.str}', 'fortran_order': False, 'shape': {shape}, }}"
+    pad = -(len(_NPY_MAGIC) + 2 + len(text) + 1) % 64
+    head = (text + " " * pad + "\n").encode("latin1")
+    return _NPY_MAGIC + struct.pack("<H", len(head)) + head + np.ascontiguousarray(a).tobytes()
+
+
+def _array(blob: bytes) -> np.ndarray:
+    """An ``.npy`` record of :func:`_npy` (a ValueError for anything else: no pickled objects).
+
+    The header is matched, not evaluated (numpy's reader runs ``ast.literal_eval`` on it, a
+    tenth of a millisecond an array), and only the dtypes a field may have are accepted.
+    """
+    if not blob.startswith(_NPY_MAGIC) or len(blob) < 10:
+        raise ValueError("holds an array that is not an .npy record")
+    (length,) = struct.unpack("<H", blob[8:10])
+    match = _NPY_HEADER.fullmatch(blob[10 : 10 + length].decode("latin1"))
+    if match is None:
+        raise ValueError("holds an array of a dtype or layout no field has")
+    dtype = np.dtype(match.group(1))
+    shape = tuple(int(n) for n in match.group(2).split(",") if n.strip())
+    count = int(np.prod(shape)) if shape else 1
+    if len(blob) - 10 - length != count * dtype.itemsize:
+        raise ValueError("holds an array whose size is not its shape's")
+    return np.frombuffer(blob, dtype, count, 10 + length).reshape(shape)
+
+
 def capture(trial: Any, every: int = 0) -> bytes:
     """The zipped bytes of ``trial``'s checkpoint now.
 
@@ -277,9 +316,7 @@ def capture(trial: Any, every: int = 0) -> bytes:
         described[name] = {"class": state.class_of(part), "fields": [f.describe() for f in fields]}
         for f in fields:
             for suffix in state.suffixes(f):
-                out = io.BytesIO()
-                np.lib.format.write_array(out, arrays[f.name][suffix], allow_pickle=False)
-                members.append((_member(name, f.name, suffix), out.getvalue()))
+                members.append((_member(name, f.name, suffix), _npy(arrays[f.name][suffix])))
     header = {
         "kind": KIND,
         "format": FORMAT,
@@ -297,7 +334,7 @@ def capture(trial: Any, every: int = 0) -> bytes:
     out = io.BytesIO()
     with zipfile.ZipFile(out, "w") as z:  # stored: deflate cost a third of a write
         # A fixed date: the same state always gives the same bytes.
-        z.writestr(zipfile.ZipInfo(_HEADER, _EPOCH), json.dumps(header, indent=1))
+        z.writestr(zipfile.ZipInfo(_HEADER, _EPOCH), json.dumps(header))
         for name, data in members:
             z.writestr(zipfile.ZipInfo(name, _EPOCH), data, zipfile.ZIP_STORED)
     return out.getvalue()
@@ -442,7 +479,7 @@ def parse(data: bytes, path: Path, field: str = "--resume", whole: bool = True) 
     parts: dict[str, dict[str, dict[str, np.ndarray]]] = {n: {} for n in declared}
     try:
         for (part, name, suffix), blob in zip(wanted, raw, strict=True):
-            a = np.lib.format.read_array(io.BytesIO(blob), allow_pickle=False)
+            a = _array(blob)
             parts[part].setdefault(name, {})[suffix] = a
         lengths = {N_ROBOTS: int(header["robots"]), SIZE: int(header["size"])}
         for part, fields in declared.items():

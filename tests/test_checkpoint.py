@@ -276,7 +276,9 @@ def test_a_forged_checkpoint_is_refused_even_with_a_good_checksum(ckpt):
         checkpoint.restore(ck)
 
     objects = {"backend/heading.npy": _object_array()}
-    with pytest.raises(ConfigError, match="forged.ckpt' is not allowed.*allow_pickle"):
+    with pytest.raises(
+        ConfigError, match="forged.ckpt' is not allowed.*a dtype or layout no field"
+    ):
         checkpoint.parse(_forged(ckpt, member_edits=objects), Path("forged.ckpt"))
 
 
