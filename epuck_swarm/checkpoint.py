@@ -43,8 +43,8 @@ import numpy as np
 from . import __version__, files
 from .errors import ConfigError
 
-#: Bumped whenever what a checkpoint holds or how it is laid out changes.
-FORMAT = 2
+#: Bumped whenever what a checkpoint holds or how it is laid out changes (3: the cadence).
+FORMAT = 3
 KIND = "epuck-swarm checkpoint"
 #: The modules whose types a checkpoint may name.
 TRUSTED = ("epuck_swarm.",)
@@ -281,7 +281,8 @@ class Checkpoint:
     """A loaded checkpoint, not yet rebuilt into a trial.
 
     Attributes:
-        header: format, package version, ``spec`` (the RunSpec's fields), ``seed``, ``t``.
+        header: format, package version, ``spec`` (the RunSpec's fields), ``seed``,
+            ``robots``, ``t`` and ``every`` (the cadence).
         state: the trial's state tree.
         arrays: the arrays the tree refers to.
         path: where it was read from.
@@ -296,6 +297,15 @@ class Checkpoint:
     def t(self) -> int:
         """The steps done when it was taken."""
         return int(self.header["t"])
+
+    @property
+    def every(self) -> int:
+        """The cadence its run wrote checkpoints at (steps; 0: it was written alone).
+
+        A run resumed from it writes on at this cadence, rebuilding at the same steps as the
+        run it came from, so that it is that run.
+        """
+        return int(self.header.get("every", 0))
 
     def spec(self) -> Any:
         """The RunSpec of the run it was taken from (a ConfigError if it holds none)."""
@@ -319,8 +329,13 @@ def saved(observer: Any) -> bool:
     return getattr(type(observer), "CHECKPOINT", False)
 
 
-def capture(trial: Any) -> bytes:
-    """The zipped bytes of ``trial``'s checkpoint now."""
+def capture(trial: Any, every: int = 0) -> bytes:
+    """The zipped bytes of ``trial``'s checkpoint now.
+
+    ``every`` is the cadence its run writes checkpoints at (0: none): a continuous run
+    rebuilds its space at each checkpoint, so a resumed run must rebuild at the same steps
+    to be the same run (:attr:`Checkpoint.every`).
+    """
     w = _Writer()
     observers = [o for o in trial.observers if saved(o)]
     state = {
@@ -338,6 +353,7 @@ def capture(trial: Any) -> bytes:
         "seed": trial.seed,
         "robots": trial.backend.n_robots,
         "t": trial.t,
+        "every": int(every),
     }
     body = json.dumps(state, separators=(",", ":")).encode()
     arrays = io.BytesIO()
@@ -357,14 +373,17 @@ def capture(trial: Any) -> bytes:
     return out.getvalue()
 
 
-def save(trial: Any, directory: str | Path, keep: int = 2) -> tuple[Path, bytes]:
+def save(
+    trial: Any, directory: str | Path, keep: int = 2, every: int = 0
+) -> tuple[Path, bytes]:
     """Write ``directory/step_<t>.ckpt`` atomically and keep the newest ``keep`` of them.
 
-    Returns the path and the bytes written (:func:`parse` reads them back).
+    ``every``: the run's cadence, recorded in the header (:func:`capture`). Returns the path
+    and the bytes written (:func:`parse` reads them back).
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    data = capture(trial)
+    data = capture(trial, every)
     path = files.write_bytes(directory / f"step_{trial.t}.ckpt", data)
     for old in _by_step(directory)[:-keep]:
         old.unlink(missing_ok=True)
@@ -443,6 +462,9 @@ def parse(data: bytes, path: Path, field: str = "--resume", whole: bool = True) 
         )
     if _digest(header, body, arrays_bytes) != header.get("sha256"):
         raise bad("does not match its checksum (corrupt)")
+    every = header.get("every")
+    if isinstance(every, bool) or not isinstance(every, int) or every < 0:
+        raise bad(f"records the cadence {every!r}, not a whole number of steps")
     if not whole:
         return Checkpoint(header, {}, [], path)
     try:

@@ -100,28 +100,36 @@ def execute(run: Run, checkpoint_every: int = 0, checkpoints: Path | None = None
             return to_row(run_one(spec, run.seed), **identity(run), status="ok", worker=worker)
         origin = checkpoint.load(start, FROM) if start else None
         seed = int(origin.header["seed"]) if origin else run.seed
-        trial, resumed = _start(spec, seed, checkpoints) if checkpoints else (None, 0)
+        trial, resumed, every = (
+            _start(spec, seed, checkpoints) if checkpoints else (None, 0, checkpoint_every)
+        )
         if trial is None:
+            every = checkpoint_every
             trial = checkpoint.restore(origin, spec=spec) if origin else Trial.build(spec, seed)
-        result = trial.run(checkpoint_every=checkpoint_every, checkpoints=checkpoints)
+        result = trial.run(checkpoint_every=every, checkpoints=checkpoints)
         row = to_row(result, **identity(run), status="ok", worker=worker)
         return {**row, "resumed_from": resumed} if checkpoints else row
     except Exception as e:  # noqa: BLE001  (any failure of one run is recorded, not fatal)
         return error_row(run, e, traceback.format_exc(), worker)
 
 
-def _start(spec: Any, seed: int, directory: Path) -> tuple[Any, int]:
-    """The trial rebuilt from the newest readable checkpoint of this run, and its step."""
+def _start(spec: Any, seed: int, directory: Path) -> tuple[Any, int, int]:
+    """The trial rebuilt from the newest readable checkpoint of this run, its step, its cadence.
+
+    The run goes on at the cadence its checkpoint was written at, so that it rebuilds at the
+    same steps as the run it resumes (a sweep restarted with another ``--checkpoint-every``
+    changes only the runs it starts afresh).
+    """
     path = checkpoint.latest(directory)
     if path is None:
-        return None, 0
+        return None, 0, 0
     try:
         ck = checkpoint.load(path)
     except ConfigError:  # a checkpoint the sweep cannot use: the run starts again
-        return None, 0
+        return None, 0, 0
     if ck.header["spec"] != checkpoint.spec_fields(spec) or ck.header["seed"] != seed:
-        return None, 0
-    return checkpoint.restore(ck), ck.t
+        return None, 0, 0
+    return checkpoint.restore(ck), ck.t, ck.every
 
 
 @dataclass(frozen=True)

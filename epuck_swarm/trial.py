@@ -197,7 +197,7 @@ class Trial:
                     self.check_items()
                 if checkpoint_every and self.t % checkpoint_every == 0 and self.t < self.plan.steps:
                     assert checkpoints is not None
-                    self.checkpoint(checkpoints)
+                    self.checkpoint(checkpoints, every=checkpoint_every)
                 if progress is not None:
                     progress(1)
         self.finish()
@@ -205,8 +205,11 @@ class Trial:
         recorder = next(o for o in self.observers if isinstance(o, Recorder))
         return TrialResult.of(self, recorder, time.perf_counter() - t0)
 
-    def checkpoint(self, directory: Path) -> Path:
+    def checkpoint(self, directory: Path, every: int = 0) -> Path:
         """Write ``directory/step_<t>.ckpt`` and go on as the trial rebuilt from it.
+
+        ``every`` is the cadence the run writes checkpoints at (0: this one alone), recorded
+        in the file so that a run resumed from it rebuilds at the same steps.
 
         The trial continues on exactly what a resumed trial continues on (the state read
         back from the bytes just written, laid over a trial built afresh), so that a run
@@ -217,7 +220,7 @@ class Trial:
         """
         from . import checkpoint
 
-        path, data = checkpoint.save(self, directory)
+        path, data = checkpoint.save(self, directory, every=every)
         if getattr(type(self.backend), "CHECKPOINT_EXACT", False):
             return path  # nothing but caches would be rebuilt: going on is the same run
         new = checkpoint.continued(self, checkpoint.parse(data, path))

@@ -8,6 +8,7 @@ import json
 import os
 import pickle
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -20,8 +21,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from epuck_swarm import checkpoint
+from epuck_swarm import checkpoint, sweep
 from epuck_swarm.cli import main
+from epuck_swarm.cli.common import clean_json
 from epuck_swarm.errors import ConfigError
 from epuck_swarm.results import read_results
 from epuck_swarm.runspec import RunSpec
@@ -81,6 +83,73 @@ def test_a_resumed_run_is_the_uninterrupted_run(backend, algorithm, tmp_path):
         plain = PoseHashes()
         never = Trial.build(s, 7, observers=[plain]).run()
         assert plain.by_step == whole.by_step and outcome(never) == outcome(uninterrupted)
+
+
+class KeepCheckpoints:
+    """Copies every checkpoint its trial writes into ``keep`` (a run keeps only two)."""
+
+    def __init__(self, directory: Path, keep: Path) -> None:
+        self.directory, self.keep = directory, keep
+        keep.mkdir(parents=True, exist_ok=True)
+
+    def start(self, trial) -> None:
+        pass
+
+    def after_step(self, trial) -> None:
+        for path in self.directory.glob("step_*.ckpt"):
+            if not (self.keep / path.name).exists():
+                shutil.copy(path, self.keep / path.name)
+
+    def finish(self, trial) -> None:
+        self.after_step(trial)
+
+
+@pytest.mark.parametrize("backend", ["grid", "continuous"])
+def test_a_run_resumed_from_any_of_its_checkpoints_is_the_uninterrupted_run(
+    backend, tmp_path, capsys
+):
+    s = spec(backend, "honey_bee", steps=4 * K, params={})
+    whole = PoseHashes()
+    kept = tmp_path / "kept"
+    uninterrupted = Trial.build(
+        s, 7, observers=[whole, KeepCheckpoints(tmp_path / "run", kept)]
+    ).run(checkpoint_every=K, checkpoints=tmp_path / "run")
+    steps = sorted(int(p.stem.removeprefix("step_")) for p in kept.glob("*.ckpt"))
+    assert steps == [K, 2 * K, 3 * K]
+    for t in steps:
+        ck = checkpoint.load(kept / f"step_{t}.ckpt")
+        assert ck.every == K  # the cadence it was written at
+        after = PoseHashes()
+        resumed = checkpoint.restore(ck, observers=[after]).run(
+            checkpoint_every=ck.every, checkpoints=tmp_path / f"on{t}"
+        )
+        assert all(after.by_step[u] == whole.by_step[u] for u in range(t + 1, 4 * K + 1))
+        assert outcome(resumed) == outcome(uninterrupted)
+    # The command line writes on at the recorded cadence with no checkpoint flag: from the
+    # oldest checkpoint, it rebuilds at 2K and 3K as the run did.
+    code, err, _ = run_cli(
+        ["run", "--resume", str(kept / f"step_{K}.ckpt"), "--checkpoint-every", str(K + 1)],
+        capsys,
+    )
+    assert code == 2 and len(err) == 1 and "--checkpoint-every: " in err[0], err
+    assert str(K) in err[0]
+    written = (kept / f"step_{3 * K}.ckpt").read_bytes()
+    (kept / f"step_{3 * K}.ckpt").unlink()
+    code, _, out = run_cli(["run", "--resume", str(kept / f"step_{K}.ckpt"), "--json"], capsys)
+    assert code == 0
+    (got,) = json.loads(out)["runs"]
+    want = clean_json(uninterrupted.final())
+    for r in (got, want):  # every final total (pick-ups, stuck shares), not just E_P
+        r.pop("wall_seconds")
+    assert got == want
+    assert (kept / f"step_{3 * K}.ckpt").read_bytes() == written  # written on, the same
+
+
+def test_a_sweep_resumes_a_run_at_its_checkpoints_cadence(tmp_path):
+    s = spec("grid", "naive", steps=4 * K, params={})
+    Trial.build(s, 2).run(checkpoint_every=K, checkpoints=tmp_path)
+    trial, t, every = sweep._start(s, 2, tmp_path)
+    assert (t, every) == (3 * K, K) and trial.t == 3 * K
 
 
 def test_only_the_last_two_checkpoints_are_kept(tmp_path):

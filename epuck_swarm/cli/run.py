@@ -208,8 +208,31 @@ _SPEC_FLAGS = ("source", *FLAG_KEYS, "world_file", "seed", "runs")
 
 
 def _checkpoint_args(args):
-    """The checkpoint a run starts from (None for a fresh run) and its spec; flag checks."""
+    """Where a run starts and how it checkpoints: ``(checkpoint, branch spec, every, DIR)``.
+
+    A fresh run has no checkpoint (None) and checkpoints as its flags say. A resumed run
+    writes on at the cadence its checkpoint records (a continuous run rebuilds at each
+    checkpoint, so only the same steps give the same run), into the checkpoint's own
+    directory unless ``--checkpoint DIR`` says otherwise.
+    """
     every, directory = args.checkpoint_every, args.checkpoint
+    if every is not None and every < 1:
+        raise ConfigError("--checkpoint-every", every, "an integer >= 1 (steps)")
+    if args.resume is not None and args.branch is not None:
+        raise ConfigError("--from", str(args.branch), "given without --resume")
+    start = args.resume if args.resume is not None else args.branch
+    ck = branch = None
+    if start is not None:
+        ck, branch = _start_of(args, start)
+    if ck is not None and branch is None and ck.every:  # --resume: the run's own cadence
+        if every is not None and every != ck.every:
+            raise ConfigError(
+                "--checkpoint-every",
+                every,
+                f"{ck.every}, the cadence {ck.path.name} was written at (a resumed run "
+                "rebuilds at the same steps as its run), or nothing",
+            )
+        return ck, None, ck.every, directory if directory is not None else ck.path.parent
     if (every is None) != (directory is None):
         given = "--checkpoint-every" if every is not None else "--checkpoint"
         raise ConfigError(
@@ -217,13 +240,11 @@ def _checkpoint_args(args):
             every if every is not None else str(directory),
             "given with --checkpoint-every K and --checkpoint DIR together",
         )
-    if every is not None and every < 1:
-        raise ConfigError("--checkpoint-every", every, "an integer >= 1 (steps)")
-    if args.resume is not None and args.branch is not None:
-        raise ConfigError("--from", str(args.branch), "given without --resume")
-    start = args.resume if args.resume is not None else args.branch
-    if start is None:
-        return None, None
+    return ck, branch, every or 0, directory
+
+
+def _start_of(args, start: Path):
+    """The checkpoint of ``--resume`` or ``--from`` and, for ``--from``, the branch's spec."""
     from .. import checkpoint
     from ..runspec import params_from_text
 
@@ -249,7 +270,7 @@ def cmd_run(args) -> int:
     """Run the trials, print and write the results."""
     from ..plan import resolve
 
-    ck, branch = _checkpoint_args(args)
+    ck, branch, every, checkpoints = _checkpoint_args(args)
     if ck is not None:
         base: dict = {}
         description = ""
@@ -261,8 +282,8 @@ def cmd_run(args) -> int:
         seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
         runs = args.runs if args.runs is not None else (file_runs if file_runs is not None else 1)
         seeds = seeds_for(seed, runs)
-    if args.checkpoint is not None and len(seeds) > 1:
-        raise ConfigError("--checkpoint", str(args.checkpoint), "one run (--runs 1)")
+    if checkpoints is not None and len(seeds) > 1:
+        raise ConfigError("--checkpoint", str(checkpoints), "one run (--runs 1)")
     # The first run's plan, before any output: a bad world file, a flag against it or a
     # swarm too large for it fails here.
     plans = {seeds[0]: resolve(spec, seeds[0])} if ck is None else {}
@@ -288,7 +309,7 @@ def cmd_run(args) -> int:
                 painters.append(FrameObserver(pictures, len(seeds)))
                 observers.append(painters[-1])
             plan = plans.pop(s, None) or (resolve(spec, s) if ck is None else None)
-            r = _run_reported(spec, s, observers, bar, args, ck, plan)
+            r = _run_reported(spec, s, observers, bar, (every, checkpoints), ck, plan)
             results.append(r)
             if args.out:
                 from ..results import to_row, write_parquet  # pandas: only for --out
@@ -324,7 +345,9 @@ def cmd_run(args) -> int:
     return 0
 
 
-def _run_reported(spec, seed: int, observers: list[Observer], bar, args, ck, plan) -> TrialResult:
+def _run_reported(
+    spec, seed: int, observers: list[Observer], bar, checkpointing, ck, plan
+) -> TrialResult:
     """One trial (fresh, resumed or branched); an unexpected error becomes a crash report."""
     from ..trial import Trial
 
@@ -335,10 +358,11 @@ def _run_reported(spec, seed: int, observers: list[Observer], bar, args, ck, pla
             from .. import checkpoint
 
             trial = checkpoint.restore(ck, observers, spec)
+        every, checkpoints = checkpointing
         return trial.run(
             progress=bar.update if bar else None,
-            checkpoint_every=args.checkpoint_every or 0,
-            checkpoints=args.checkpoint,
+            checkpoint_every=every,
+            checkpoints=checkpoints,
         )
     except (ConfigError, KeyboardInterrupt):
         raise
