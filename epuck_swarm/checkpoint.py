@@ -54,6 +54,8 @@ _BUILTIN_FACTORIES = {"float": float, "int": int, "list": list}
 _BIT_GENERATORS = ("PCG64", "PCG64DXSM", "Philox", "SFC64", "MT19937")
 _MEMBERS = ("header.json", "state.json", "arrays.npy")
 _EPOCH = (1980, 1, 1, 0, 0, 0)
+#: How every zip archive (a checkpoint is one) begins: a local file header.
+_ZIP_MAGIC = b"PK\x03\x04"
 
 
 def _digest(header: dict[str, Any], body: bytes, arrays: bytes) -> str:
@@ -373,9 +375,7 @@ def capture(trial: Any, every: int = 0) -> bytes:
     return out.getvalue()
 
 
-def save(
-    trial: Any, directory: str | Path, keep: int = 2, every: int = 0
-) -> tuple[Path, bytes]:
+def save(trial: Any, directory: str | Path, keep: int = 2, every: int = 0) -> tuple[Path, bytes]:
     """Write ``directory/step_<t>.ckpt`` atomically and keep the newest ``keep`` of them.
 
     ``every``: the run's cadence, recorded in the header (:func:`capture`). Returns the path
@@ -442,6 +442,11 @@ def parse(data: bytes, path: Path, field: str = "--resume", whole: bool = True) 
     def bad(why: str) -> ConfigError:
         return ConfigError(field, str(path), f"an epuck-swarm checkpoint; this one {why}")
 
+    if not data.startswith(_ZIP_MAGIC):
+        raise bad(
+            "is not a checkpoint at all (not a zip archive; checkpoints are the "
+            "step_<t>.ckpt files that --checkpoint-every writes)"
+        )
     try:
         with zipfile.ZipFile(io.BytesIO(data)) as z:
             if not set(_MEMBERS) <= set(z.namelist()):

@@ -428,6 +428,24 @@ class Design:
                 except ConfigError as e:
                     raise ConfigError(f"factors.{key}", value, e.allowed) from None
 
+    def warnings(self) -> list[str]:
+        """Controller-parameter factors that no algorithm of the design reads, one line each.
+
+        Such a factor's levels change no run (a run ignores another algorithm's parameters),
+        so whoever listed them most likely meant that algorithm to run too.
+        """
+        from .runspec import unused_sections
+
+        algorithms = dict(self.factors).get("algorithm", (RunSpec.algorithm,))
+        out = []
+        for key, _ in self.factors:
+            if _is_param(key) and unused_sections(algorithms, [key.split(".")[1]]):
+                out.append(
+                    f'factors."{key}" not used: the design\'s algorithms are '
+                    f"{', '.join(map(str, algorithms))}, not {key.split('.')[1]}"
+                )
+        return out
+
     def to_toml(self) -> str:
         """The design as canonical TOML (what a sweep directory keeps as ``design.toml``)."""
         data: dict[str, Any] = {

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import secrets
+import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -43,18 +44,48 @@ def write_with(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -> 
         ``path`` as a Path.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = _create_temporary(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = _create_temporary(path)
+    except OSError as e:  # named by the file asked for, not by its temporary's name
+        raise type(e)(e.errno, e.strerror or str(e), str(path)) from None
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        if e.filename is not None and str(e.filename) == str(tmp):
+            raise type(e)(e.errno, e.strerror or str(e), str(path)) from None
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
     return path
+
+
+def unwritable(directory: str | os.PathLike) -> str | None:
+    """Why no file could be written in ``directory``, or None if one can.
+
+    A directory not yet there counts as the nearest one above it that exists (the missing
+    ones are created when the file is written). The test is a real one: a temporary file is
+    created and removed there (permission bits do not tell root, a read-only mount or
+    ``/proc`` apart).
+    """
+    d = Path(directory).absolute()
+    while not d.exists() and d != d.parent:
+        d = d.parent
+    if not d.is_dir():
+        return f"{d} is not a directory"
+    try:
+        fd, tmp = tempfile.mkstemp(dir=d, prefix=".probe.", suffix=TMP_SUFFIX)
+    except OSError as e:
+        return f"{d}: {e.strerror or e}"
+    os.close(fd)
+    os.unlink(tmp)
+    return None
 
 
 def write_bytes(path: str | os.PathLike, data: bytes) -> Path:

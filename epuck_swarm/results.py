@@ -88,6 +88,10 @@ def write_parquet(rows: Iterable[dict[str, Any]], path: str | os.PathLike) -> Pa
 KINDS = ("summary", "parts", "configs", "detail", "errors")
 #: Columns that hold one value per configuration, read as categoricals.
 DICTIONARY_COLUMNS = ("design_config",)
+#: What :func:`read_results` reads, in its errors.
+RESULTS_DIRECTORY = (
+    "a sweep directory (epuck-swarm sweep --out) or a folder of Parquet result files"
+)
 #: The command that converts a sweep directory of one Parquet part per run.
 CONVERT = "epuck-swarm convert-results"
 
@@ -116,8 +120,9 @@ def read_results(
     directory: str | os.PathLike,
     kind: str = "summary",
     columns: Sequence[str] | None = None,
+    field: str = "results directory",
 ) -> pd.DataFrame:
-    """A sweep's result rows as one DataFrame (empty if there is none).
+    """A sweep's result rows as one DataFrame (empty for a sweep with no finished run yet).
 
     Args:
         directory: a sweep directory (``epuck-swarm sweep --out``), or any folder of
@@ -130,22 +135,32 @@ def read_results(
             prefix (``series.*``). Summary rows get the configuration's columns
             (``cfg.*``, ``config_json``) joined back when they are asked for, and all of
             them when ``columns`` is None. Columns no row has are left out.
+        field: how errors name ``directory`` (a command's argument, ``RESULTS``).
 
     Raises:
-        ConfigError: ``kind`` is not one of :data:`KINDS`, or ``directory`` has the older
+        ConfigError: ``kind`` is not one of :data:`KINDS`; ``directory`` does not exist, is a
+            file, or is a folder without a Parquet file; or it has the older
             one-part-per-run layout (the message names the command that converts it).
     """
     if kind not in KINDS:
         raise ConfigError("kind", kind, ", ".join(KINDS))
     root = Path(directory)
+    if not root.is_dir():
+        why = (
+            "this is a file: read a run --out file with pandas.read_parquet"
+            if (root.exists())
+            else "this path does not exist"
+        )
+        raise ConfigError(field, str(root), f"{RESULTS_DIRECTORY} ({why})")
     if (root / store.RESULTS).is_dir():
         return _read_store(root, "summary" if kind == "parts" else kind, columns)
     refuse_legacy(root)
     if (root / "design.toml").is_file() or kind != "summary" and kind != "parts":
-        return pd.DataFrame()
+        return pd.DataFrame()  # a sweep directory before its first row; a folder has no errors
     paths = sorted(p for p in root.rglob("*.parquet") if not p.name.startswith("."))
-    frame = _scan(paths, columns)
-    return frame
+    if not paths:
+        raise ConfigError(field, str(root), f"{RESULTS_DIRECTORY} (this one holds none)")
+    return _scan(paths, columns)
 
 
 def _order(name: str) -> tuple[int, str]:
@@ -179,7 +194,7 @@ def _scan(paths: Sequence[Path], columns: Sequence[str] | None) -> pd.DataFrame:
     """One dataset scan of Parquet files whose schemas may differ (unified, nulls filled)."""
     if not paths:
         return pd.DataFrame()
-    schema = pa.unify_schemas([pq.read_schema(p) for p in paths], promote_options="permissive")
+    schema = pa.unify_schemas([_schema(p) for p in paths], promote_options="permissive")
     schema = pa.schema([f for f in schema if f.name != "__index_level_0__"])
     names = _wanted(schema.names, columns)
     # Columns with one value per configuration are read dictionary-encoded (categoricals):
@@ -193,6 +208,15 @@ def _scan(paths: Sequence[Path], columns: Sequence[str] | None) -> pd.DataFrame:
     )
     dataset = pads.dataset([str(p) for p in paths], schema=schema, format=fmt)
     return dataset.to_table(columns=names).to_pandas(types_mapper=_arrow_lists)
+
+
+def _schema(path: Path) -> pa.Schema:
+    """A Parquet file's schema; a file that is none is a one-line error naming it."""
+    try:
+        return pq.read_schema(path)
+    except (pa.ArrowException, OSError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ConfigError("results file", str(path), f"a readable Parquet file ({first})") from None
 
 
 def _arrow_lists(typ: pa.DataType) -> pd.ArrowDtype | None:

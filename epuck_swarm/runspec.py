@@ -53,6 +53,46 @@ def section_type(section: str) -> type:
     raise ConfigError("--param", section, "a section among " + ", ".join(known_sections()))
 
 
+def check_table(section: str, values: dict[str, Any], where: str) -> None:
+    """Check a file's ``[params.<section>]`` table, naming it as the TOML table it is.
+
+    Args:
+        section: the table's section.
+        values: its keys and typed values.
+        where: the file, as errors name it (``demo.toml``).
+
+    Raises:
+        ConfigError: naming ``<where>: [params.<section>]`` (and the key, for a bad key or
+            value), for a section or a field that does not exist or a value out of range.
+    """
+    table = f"{where}: [params.{section}]"
+    known = known_sections()
+    if section not in known:
+        raise ConfigError(
+            table, section, "a table among " + ", ".join(f"[params.{k}]" for k in known)
+        )
+    try:
+        if section in ENGINE_SECTIONS:
+            engine_with({section: values})
+        else:
+            replace_fields(section_type(section)(), section, values)
+    except ConfigError as e:
+        name = e.field.removeprefix(f"{section}.")
+        raise ConfigError(
+            f"{table} {name}" if name != e.field else table, e.value, e.allowed
+        ) from None
+
+
+def unused_sections(algorithms: Any, sections: Any) -> list[str]:
+    """The controller sections among ``sections`` that no algorithm of ``algorithms`` reads.
+
+    A run ignores another algorithm's parameters (they are checked, not used); a user who
+    set them most likely meant that algorithm to run, so the front ends warn.
+    """
+    running = set(algorithms)
+    return [s for s in sections if s not in SHARED_SECTIONS and s not in running]
+
+
 def params_from_text(pairs: list[str], field: str = "--param") -> dict[str, dict[str, Any]]:
     """``section.name=value`` flags as typed ``params``, each value read as its field's kind.
 

@@ -258,8 +258,9 @@ def _bad_files(ckpt: Path, tmp: Path) -> dict[str, tuple[Path, str]]:
     cases = {
         "missing": (tmp / "none.ckpt", "an existing checkpoint"),
         "truncated": (good[: len(good) // 2], "truncated or corrupt"),
-        "empty": (b"", "truncated or corrupt"),
-        "pickle": (pickle.dumps(Exploit()), "truncated or corrupt"),
+        "empty": (b"", "not a checkpoint at all"),
+        "pickle": (pickle.dumps(Exploit()), "not a checkpoint at all"),
+        "a scenario": (b'algorithm = "naive"\n', "not a checkpoint at all"),
         "foreign zip": (_zip({"a.txt": b"hello"}), "without a checkpoint's members"),
         "no header kind": (
             _zip({**members, "header.json": json.dumps({"x": 1}).encode()}),

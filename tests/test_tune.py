@@ -300,7 +300,10 @@ BAD = [
     ({"trials = 6": 'trials = 6\nsampler = "grid"'}, "sampler"),
     ({"trials = 6": "trials = 6\nbogus = 1"}, "bogus"),
     ({"density = 0.3": "density = 1.3"}, "density"),
-    ({"walk_max_length = 1\n": "walk_max_length = -1\n"}, "params.naive.walk_max_length"),
+    (
+        {"walk_max_length = 1\n": "walk_max_length = -1\n"},
+        "study.toml: [params.naive] walk_max_length",
+    ),
 ]
 
 

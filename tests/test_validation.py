@@ -154,14 +154,16 @@ def test_a_wrong_type_in_a_scenario_file_is_one_line_and_exit_2(
             value = f"no such {value}"  # a string, but no choice (none has a space)
         scenario_path.write_text(_scenario(section, name, value))
         line = cli_error(["run", str(scenario_path), *_short(section)], capsys)
-        assert f"{section}.{name}:" in line and "allowed" in line, (value, line)
+        assert f"[params.{section}] {name}:" in line and "allowed" in line, (value, line)
 
 
 def test_a_bool_ticks_per_step_in_a_scenario_file_is_refused(tmp_path, capsys):
     path = tmp_path / "bool.toml"
     path.write_text(_scenario("physics", "ticks_per_step", True))
     line = cli_error(["run", str(path), *SHORT], capsys)
-    assert line.startswith("epuck-swarm: error: physics.ticks_per_step: True is not allowed")
+    assert line.startswith(
+        "epuck-swarm: error: bool.toml: [params.physics] ticks_per_step: True is not allowed"
+    )
     assert "an integer in [1, 1000]" in line
 
 
@@ -190,7 +192,7 @@ def test_a_dataclass_built_in_code_refuses_a_wrong_type(build, field):
 def test_a_string_is_read_as_a_number_only_from_param_text(tmp_path, capsys):
     path = tmp_path / "text.toml"
     path.write_text(_scenario("physics", "ticks_per_step", "7"))
-    assert "physics.ticks_per_step: '7'" in cli_error(["run", str(path), *SHORT], capsys)
+    assert "[params.physics] ticks_per_step: '7'" in cli_error(["run", str(path), *SHORT], capsys)
     params = params_from_text(["physics.ticks_per_step=7", "grid.swap=no", "naive.t_load=3"])
     assert params == {
         "physics": {"ticks_per_step": 7},
@@ -216,7 +218,7 @@ def test_designs_and_tuning_spaces_refuse_the_same_values():
     base = {"algorithm": "naive", "backend": "grid", "size": 10, "steps": 20, "record_every": 10}
     base |= {"seeds": [1]}
     search = {"tau": {"type": "float", "low": 0.0, "high": 1.0}}
-    with pytest.raises(ConfigError, match="params.physics.ticks_per_step"):
+    with pytest.raises(ConfigError, match=re.escape("[params.physics] ticks_per_step")):
         parse_study({**base, "params": {"physics": {"ticks_per_step": True}}, "search": search})
     ranged = {"param.naive.t_load": {"type": "categorical", "choices": [True, 3]}}
     with pytest.raises(ConfigError, match=r"search.param.naive.t_load.choices\[0\]"):

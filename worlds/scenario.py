@@ -43,12 +43,14 @@ class Scenario:
         seed: the first seed, if the file sets one.
         runs: how many runs, if the file sets it.
         description: free text for people.
+        name: the file's name, as errors and warnings name it.
     """
 
     spec: dict[str, Any]
     seed: int | None
     runs: int | None
     description: str
+    name: str = ""
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -70,7 +72,17 @@ def load_scenario(path: str | Path) -> Scenario:
     params = data.get("params", {})
     if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
         raise ConfigError(f"{path.name}: params", params, "tables [params.<section>]")
+    from epuck_swarm.runspec import check_table
+
+    for section, values in params.items():  # errors name the TOML table, not --param
+        check_table(section, values, path.name)
     spec["params"] = {k: dict(v) for k, v in params.items()}
     seed = data.get("seed")
     runs = data.get("runs")
-    return Scenario(spec=spec, seed=seed, runs=runs, description=str(data.get("description", "")))
+    return Scenario(
+        spec=spec,
+        seed=seed,
+        runs=runs,
+        description=str(data.get("description", "")),
+        name=path.name,
+    )

@@ -13,7 +13,7 @@ from typing import Any
 from .. import catalogue
 from ..errors import ConfigError
 from ..plan import world_keywords
-from ..runspec import RunSpec, params_from_text
+from ..runspec import RunSpec, params_from_text, unused_sections
 from ..seeding import check_seed
 
 
@@ -101,15 +101,30 @@ FLAG_KEYS = (
 )
 
 
-def spec_from_args(args: argparse.Namespace, base: dict[str, Any] | None = None) -> RunSpec:
-    """A RunSpec from defaults < ``base`` (a scenario file) < flags (``--param`` text parsed)."""
+def spec_from_args(
+    args: argparse.Namespace,
+    base: dict[str, Any] | None = None,
+    where: str = "",
+    warn: bool = True,
+) -> RunSpec:
+    """A RunSpec from defaults < ``base`` (a scenario file) < flags (``--param`` text parsed).
+
+    Args:
+        args: the parsed flags.
+        base: the scenario file's keys.
+        where: the scenario file's name, as warnings name its tables.
+        warn: say on stderr which parameter tables the run does not use (another
+            algorithm's): a run ignores them, and whoever wrote them meant something else.
+    """
     kw: dict[str, Any] = dict(base or {})
     params = {k: dict(v) for k, v in kw.pop("params", {}).items()}
+    from_file = set(params)
     for key in FLAG_KEYS:
         value = getattr(args, key, None)
         if value is not None:
             kw[key] = value
-    for section, values in params_from_text(getattr(args, "param", []) or []).items():
+    flags = params_from_text(getattr(args, "param", []) or [])
+    for section, values in flags.items():
         params.setdefault(section, {}).update(values)
     if getattr(args, "world_file", None):
         kw["world"] = str(args.world_file)
@@ -120,7 +135,19 @@ def spec_from_args(args: argparse.Namespace, base: dict[str, Any] | None = None)
             kw["backend"] = "continuous"
             if not getattr(args, "quiet", False):
                 print(f"note: {why}: running on the continuous backend", file=sys.stderr)
-    return RunSpec(**kw, params=params)
+    spec = RunSpec(**kw, params=params)
+    for section in unused_sections([spec.algorithm], params) if warn else ():
+        given = []
+        if section in from_file:
+            given.append(f"{where}: [params.{section}]" if where else f"[params.{section}]")
+        if section in flags:
+            given.append(", ".join(f"--param {section}.{k}" for k in flags[section]))
+        print(
+            f"warning: {' and '.join(given)} not used: the algorithm is {spec.algorithm}, "
+            f"not {section}",
+            file=sys.stderr,
+        )
+    return spec
 
 
 def _continuous_only(algorithm: str, params: dict[str, dict[str, Any]]) -> str:
@@ -183,23 +210,39 @@ def clean_json(value: Any) -> Any:
 def check_output_file(path: Path, field: str = "--out") -> Path:
     """Refuse, before any run, an output file that could not be written at the end.
 
-    ``path`` must not be a directory, and its nearest existing ancestor must be a directory
-    this process may write to (the missing ones are created when the file is written).
-    Anything else would cost the whole trial and then fail.
+    ``path`` must not be a directory, and a file must be creatable in its folder (or the
+    nearest existing folder above it: the missing ones are created when the file is
+    written). Anything else would cost the whole trial and then fail.
 
     Raises:
         ConfigError: naming ``field``.
     """
+    from ..files import unwritable
+
     allowed = "a file path in a writable directory"
     if path.is_dir():
         raise ConfigError(field, str(path), f"{allowed} (this is a directory)")
     if path.exists() and not os.access(path, os.W_OK):
         raise ConfigError(field, str(path), f"{allowed} (this file is read-only)")
-    parent = path.absolute().parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise ConfigError(field, str(path), f"{allowed} ({parent} is not one)")
+    why = unwritable(path.parent)
+    if why:
+        raise ConfigError(field, str(path), f"{allowed} ({why})")
+    return path
+
+
+def check_output_dir(path: Path, field: str = "--out") -> Path:
+    """Refuse, before any run, an output directory nothing could be written in.
+
+    Raises:
+        ConfigError: naming ``field``, for a file or a place where no file can be created.
+    """
+    from ..files import unwritable
+
+    if path.exists() and not path.is_dir():
+        raise ConfigError(field, str(path), "a directory (this is a file)")
+    why = unwritable(path)
+    if why:
+        raise ConfigError(field, str(path), f"a writable directory ({why})")
     return path
 
 
@@ -243,5 +286,4 @@ def check_executor_args(args: argparse.Namespace) -> None:
             args.workers,
             "nothing with a remote --scheduler (the cluster's workers decide)",
         )
-    if args.out.exists() and not args.out.is_dir():
-        raise ConfigError("--out", str(args.out), "a directory")
+    check_output_dir(args.out)

@@ -15,7 +15,14 @@ from typing import TYPE_CHECKING
 
 from ..backends import BACKENDS
 from ..errors import ConfigError
-from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_from_args
+from .common import (
+    add_spec_flags,
+    check_output_file,
+    print_json,
+    progress_bar,
+    seeds_for,
+    spec_from_args,
+)
 from .crossval import cmd_compare_design, is_design
 from .run import _mapping, _mean, _source, mean_series, motion_means
 
@@ -108,7 +115,7 @@ def cmd_compare(args) -> int:
                 "nothing without a DESIGN (a scenario or world compares one configuration)",
             )
     args.demo = False  # _source (shared with run) reads it
-    base, file_seed, file_runs, description = _source(args)
+    base, file_seed, file_runs, description, where = _source(args)
     base.pop("backend", None)
     args.backend = None
     seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
@@ -117,10 +124,15 @@ def cmd_compare(args) -> int:
     chatty = not (args.quiet or args.json)
     if chatty and description:
         print(description, file=sys.stderr)
+    name = Path(args.source).stem if args.source else "flags"
+    plot = check_output_file(args.plot or Path(f"compare_{name}.png"), "--plot")
+    stuck_map = check_output_file(
+        args.stuck_map or plot.with_name(f"{plot.stem}_stuck.png"), "--stuck-map"
+    )
     out: dict[str, dict] = {}
     runs: dict[str, list[TrialResult]] = {}
     for backend in ("grid", "continuous"):
-        spec = spec_from_args(args, base | {"backend": backend})
+        spec = spec_from_args(args, base | {"backend": backend}, where, warn=backend == "grid")
         plans = [resolve(spec, s) for s in seeds]  # every error before the first step
         bar = progress_bar(spec.steps * len(seeds), f"{spec.algorithm}/{backend}", chatty)
         try:
@@ -129,10 +141,7 @@ def cmd_compare(args) -> int:
             if bar:
                 bar.close()
         out[backend] = _summary(runs[backend])
-    name = Path(args.source).stem if args.source else "flags"
-    plot = args.plot or Path(f"compare_{name}.png")
     write_plot(out, plot, title=_title(out))
-    stuck_map = args.stuck_map or plot.with_name(f"{plot.stem}_stuck.png")
     write_stuck_map(
         runs["continuous"],
         plans[0].world,

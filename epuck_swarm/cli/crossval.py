@@ -81,6 +81,8 @@ def cmd_compare_design(args) -> int:
     args.design = Path(args.source)
     design = load_design(args.design)
     design.check()
+    for warning in design.warnings():
+        print(f"warning: {args.design.name}: {warning}", file=sys.stderr)
     design = paired_design(design)
     summary, failures = sweep_with_progress(design, args, "compare")
     rows, _ = design_rows(design, args.out)

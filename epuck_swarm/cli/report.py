@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..design import load_design
 from ..errors import ConfigError
-from .common import print_json
+from .common import check_output_dir, print_json
 
 #: What the report reads of each summary row (``*`` is a prefix): identity, outcome, the
 #: measures it tabulates, the factors and the time series, and of the configuration what
@@ -88,6 +88,7 @@ def cmd_report(args) -> int:
 
     if not args.directory.is_dir():
         raise ConfigError("DIR", str(args.directory), "an existing sweep directory")
+    check_output_dir(args.out)
     design_file = args.directory / "design.toml"
     planned = runs = None
     header = [f"Results: `{args.directory}`."]
@@ -115,7 +116,7 @@ def cmd_report(args) -> int:
                 f"{extra} result rows from an earlier design are not in this one and are left out."
             )
     else:
-        rows = read_results(args.directory, columns=REPORT_COLUMNS)
+        rows = read_results(args.directory, columns=REPORT_COLUMNS, field="DIR")
         errors = read_results(args.directory, kind="errors")
         header.append(
             "No design.toml: the planned configurations are unknown, so missing "

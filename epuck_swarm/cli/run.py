@@ -14,6 +14,7 @@ from ..errors import ConfigError
 from .common import (
     FLAG_KEYS,
     add_spec_flags,
+    check_output_dir,
     check_output_file,
     print_json,
     progress_bar,
@@ -149,22 +150,22 @@ def add_parser(sub) -> None:
     p.set_defaults(func=cmd_run)
 
 
-def _source(args) -> tuple[dict, int | None, int | None, str]:
-    """Scenario keys, seed, runs and a description from SOURCE (or the demo)."""
+def _source(args) -> tuple[dict, int | None, int | None, str, str]:
+    """Scenario keys, seed, runs, a description and the file's name from SOURCE (or the demo)."""
     from epuck_swarm.worlds.scenario import SCENARIO_DIR, load_scenario
 
     src = args.source
     if args.demo and src is None:
         src = str(SCENARIO_DIR / "demo.toml")
     if src is None:
-        return {}, None, None, ""
+        return {}, None, None, "", ""
     path = Path(src)
     if path.suffix.lower() == ".toml":
         sc = load_scenario(path)
-        return sc.spec, sc.seed, sc.runs, sc.description
+        return sc.spec, sc.seed, sc.runs, sc.description, sc.name
     if not path.is_file():
         raise ConfigError("SOURCE", src, "an existing scenario (.toml) or world file")
-    return {"world": str(path)}, None, None, f"world file {path}"
+    return {"world": str(path)}, None, None, f"world file {path}", path.name
 
 
 def _mean(values: list[float]) -> float:
@@ -277,8 +278,8 @@ def cmd_run(args) -> int:
         spec = branch if branch is not None else ck.spec()
         seeds = [int(ck.header["seed"])]
     else:
-        base, file_seed, file_runs, description = _source(args)
-        spec = spec_from_args(args, base)
+        base, file_seed, file_runs, description, name = _source(args)
+        spec = spec_from_args(args, base, where=name)
         seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
         runs = args.runs if args.runs is not None else (file_runs if file_runs is not None else 1)
         seeds = seeds_for(seed, runs)
@@ -287,8 +288,21 @@ def cmd_run(args) -> int:
     # The first run's plan, before any output: a bad world file, a flag against it or a
     # swarm too large for it fails here.
     plans = {seeds[0]: resolve(spec, seeds[0])} if ck is None else {}
+    # Every output path before any step: a run must not end in a file it cannot write.
     if args.out:
-        check_output_file(args.out)  # a directory or an unwritable place: before any run
+        check_output_file(args.out)
+    if checkpoints is not None and args.checkpoint is not None:
+        check_output_dir(checkpoints, "--checkpoint")
+    elif checkpoints is not None:  # a resumed run writes on beside its checkpoint
+        try:
+            check_output_dir(checkpoints, "--resume")
+        except ConfigError as e:
+            raise ConfigError(
+                "--resume", str(args.resume), f"{e.allowed}; or give --checkpoint DIR"
+            ) from None
+    rerun = args.rerun or ""
+    if rerun.startswith("save=") and rerun.lower().endswith(".rrd"):
+        check_output_file(Path(rerun[len("save=") :]), "--rerun")
     chatty = not (args.quiet or args.json)
     pictures = _pictures(args, spec)
     viewer = _viewer(args, len(seeds))

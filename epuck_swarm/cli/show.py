@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
-from .common import print_json
+from .common import check_output_file, print_json
 
 RESULTS_ALLOWED = "a run --out Parquet file, a sweep directory or a folder of Parquet files"
 #: Image formats matplotlib writes without extra packages.
@@ -78,7 +78,7 @@ def load_rows(paths: list[Path]):
     frames = []
     for path in paths:
         if path.is_dir():
-            rows = read_results(path)
+            rows = read_results(path, field="RESULTS")
         elif path.is_file():
             try:
                 rows = pd.read_parquet(path)
@@ -151,7 +151,7 @@ def _out_path(args) -> Path:
     out = args.out or Path(f"show_{args.results[0].stem or 'results'}.png")
     if out.suffix.lower() not in SUFFIXES:
         raise ConfigError("--out", str(out), "FILE.png, FILE.pdf or FILE.svg")
-    return out
+    return check_output_file(out)
 
 
 def _foot(df) -> str:

@@ -57,6 +57,8 @@ def cmd_sweep(args) -> int:
         raise ConfigError("--checkpoint-every", args.checkpoint_every, "an integer >= 0 (steps)")
     design = load_design(args.design)
     design.check()
+    for warning in design.warnings():
+        print(f"warning: {args.design.name}: {warning}", file=sys.stderr)
     summary, failures = sweep_with_progress(design, args, "sweep")
     if args.json:
         print_json(

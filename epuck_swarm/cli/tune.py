@@ -58,6 +58,8 @@ def cmd_tune(args) -> int:
 
     study = load_study(args.study)
     n_trials = _check_args(args, study)
+    for warning in study.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     from ..sweep import default_workers
     from ..tuning.runner import Tuner  # imports optuna (about a second)
 

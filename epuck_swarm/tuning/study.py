@@ -31,7 +31,7 @@ from ..config import SHARED_SECTIONS
 from ..design import Configuration, Run, configuration_of
 from ..errors import ConfigError, read_toml
 from ..plan import world_keywords
-from ..runspec import RunSpec
+from ..runspec import RunSpec, check_table, unused_sections
 from ..seeding import check_seed
 from ..validation import is_integer
 from .objective import Objective, parse_objective
@@ -82,6 +82,7 @@ class Study:
         seed: the sampler's seed (trial k's sampler is seeded from it and k).
         startup_trials: random trials before TPE (or CMA-ES) takes over.
         description: free text.
+        warnings: what the study sets that no run reads (another algorithm's parameters).
     """
 
     base: dict[str, Any]
@@ -93,6 +94,7 @@ class Study:
     seed: int = 0
     startup_trials: int = 10
     description: str = ""
+    warnings: tuple[str, ...] = ()
 
     def spec(self, values: dict[str, Any] | None = None) -> RunSpec:
         """The RunSpec of a trial: the defaults with the tuned keys set to ``values``."""
@@ -202,6 +204,8 @@ def _base(data: dict, where: str, root: Path) -> dict[str, Any]:
     params = data.get("params", {})
     if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
         raise ConfigError(f"{where}: params", params, "tables [params.<section>]")
+    for section, values in params.items():  # errors name the TOML table
+        check_table(section, values, where)
     merged = {k: dict(v) for k, v in base.get("params", {}).items()}
     for section, values in params.items():
         merged.setdefault(section, {}).update(values)
@@ -273,7 +277,13 @@ def parse_study(data: dict[str, Any], where: str = "study", root: Path | None = 
             "a [search] table with at least one range, e.g. "
             'tau = { type = "float", low = 0.0, high = 1.0 }',
         )
+    unused = unused_sections([spec.algorithm], base["params"])
     study = Study(
+        warnings=tuple(
+            f"{where}: [params.{section}] not used: the algorithm is {spec.algorithm}, "
+            f"not {section}"
+            for section in unused
+        ),
         base=base,
         seeds=_seeds(data.get("seeds"), where),
         objective=objective,
