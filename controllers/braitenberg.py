@@ -25,7 +25,7 @@ import numpy as np
 
 from epuck_swarm.contract import Action, Controller, Kind, Perception, wheels
 from epuck_swarm.errors import ConfigError
-from epuck_swarm.registry import ControllerSpec
+from epuck_swarm.registry import ControllerSpec, Need
 from epuck_swarm.validation import above, at_least, between, check
 
 SECTION = "braitenberg"
@@ -44,7 +44,8 @@ class BraitenbergParams:
             (``config.EPUCK_IR_TABLE``); it first reads 80 at about 6.6 cm.
         full_scale: the count of a touching obstacle (ADC counts): the 12-bit ADC's 4095.
             With the source's linear sensors the raw readings are k in [0, 1]: set
-            ``ambient = 0`` and ``full_scale = 1``.
+            ``ambient = 0`` and ``full_scale = 1`` (then the run keeps those sensors; their
+            range of 5 body lengths makes the avoider brake at most of what it sees).
         turn_gain: wheel-speed difference per unit of side load (rad/s). 6: a single front
             sensor at its full activation turns the robot at about its cruise speed.
         brake: how much the front load slows both wheels (per unit of load). 1: a touching
@@ -108,6 +109,11 @@ def build_swarm(
     return [Braitenberg(params, kind) for kind in item_types]
 
 
+def reads_linear_readings(params: BraitenbergParams) -> bool:
+    """Whether the gains are scaled to the source's readings k in [0, 1], not ADC counts."""
+    return params.full_scale <= 1.0
+
+
 SPEC = ControllerSpec(
     SECTION,
     BraitenbergParams,
@@ -115,4 +121,11 @@ SPEC = ControllerSpec(
     states=(Braitenberg.state,),
     roles=(Braitenberg.role,),
     backends=("continuous",),
+    needs=(
+        # Its gains are in ADC counts: on the source's linear sensors (k in [0, 1], under
+        # the 80-count ambient level) every sensor reads "nothing" and the robots drive
+        # into what they see. Lambda = 30, 300 steps, seed 0: stuck share 0.967 on the
+        # source's sensors, 0.166 on the e-puck's (tests/test_needs.py).
+        Need("sensors.model", "epuck", "raw infrared counts", met_by=reads_linear_readings),
+    ),
 )

@@ -428,6 +428,30 @@ class Design:
                 except ConfigError as e:
                     raise ConfigError(f"factors.{key}", value, e.allowed) from None
 
+    def notes(self) -> list[str]:
+        """What the design's runs switch to give a controller what it needs, once each.
+
+        Raises:
+            ConfigError: naming ``factors.<setting>`` for a configuration whose controller
+                cannot run with its level of a setting (``ControllerSpec.needs``).
+        """
+        from . import registry
+        from .plan import meet_needs
+
+        algorithms = dict(self.factors).get("algorithm", (RunSpec.algorithm,))
+        needy = {a for a in algorithms if isinstance(a, str) and registry.get(a).needs}
+        if not needy or self.start:
+            return []
+        out: dict[str, None] = {}
+        for config in self.configurations():
+            if config.as_dict().get("algorithm") not in needy:
+                continue
+            try:
+                out.update(dict.fromkeys(meet_needs(config.spec())[1]))
+            except ConfigError as e:
+                raise ConfigError(f"factors.param.{e.field}", e.value, e.allowed) from None
+        return list(out)
+
     def warnings(self) -> list[str]:
         """Controller-parameter factors that no algorithm of the design reads, one line each.
 

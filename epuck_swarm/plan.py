@@ -270,20 +270,63 @@ def resolve(
         world = _world(spec, seed)
     factors = factors_of(world)
     controller = registry.get(spec.algorithm)
-    params = spec.params
-    engine = engine_with(params)
-    values = {**spec.backend_defaults(), **params.get(spec.algorithm, {})}
+    controller_params = _controller_params(spec, controller)
+    params, notes = meet_needs(spec, controller, controller_params)
     return Plan(
         spec=spec,
         seed=seed,
         world=world,
         factors=factors,
-        engine=engine,
+        engine=engine_with(params),
         controller=controller,
-        controller_params=replace_fields(controller.params_type(), spec.algorithm, values),
+        controller_params=controller_params,
         faults=replace_fields(Faults(), FAULTS_SECTION, params.get(FAULTS_SECTION, {})),
         n_robots=swarm_size(spec, world) if n_robots is None else n_robots,
+        notes=notes,
     )
+
+
+def _controller_params(spec: RunSpec, controller: registry.ControllerSpec) -> Any:
+    """The controller's parameters: its defaults, its backend's, then the run's."""
+    values = {**spec.backend_defaults(), **spec.params.get(spec.algorithm, {})}
+    return replace_fields(controller.params_type(), spec.algorithm, values)
+
+
+def meet_needs(
+    spec: RunSpec,
+    controller: registry.ControllerSpec | None = None,
+    controller_params: Any = None,
+) -> tuple[dict[str, dict[str, Any]], tuple[str, ...]]:
+    """The run's parameters with what its controller needs (``ControllerSpec.needs``).
+
+    Returns:
+        The parameters to run with and a note for each setting switched on the way.
+
+    Raises:
+        ConfigError: naming the setting, for a run that sets another value than the one
+            its controller needs (and whose parameters do not make it do without).
+    """
+    controller = controller or registry.get(spec.algorithm)
+    if controller_params is None:
+        controller_params = _controller_params(spec, controller)
+    params = {k: dict(v) for k, v in spec.params.items()}
+    notes = []
+    for need in controller.needs:
+        section, _, name = need.setting.partition(".")
+        given = params.get(section, {}).get(name)
+        if given == need.value or (need.met_by is not None and need.met_by(controller_params)):
+            continue
+        if given is not None or not need.switch:
+            raise ConfigError(
+                need.setting,
+                given if given is not None else getattr(getattr(Engine(), section), name),
+                f"{need.value!r}: {controller.name} reads {need.what} (add {need.flag})",
+            )
+        params.setdefault(section, {})[name] = need.value
+        notes.append(
+            f"{controller.name} reads {need.what}: running with {need.setting} = {need.value}"
+        )
+    return params, tuple(notes)
 
 
 def _world(spec: RunSpec, seed: int) -> World:

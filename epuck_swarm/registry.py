@@ -66,6 +66,38 @@ class FaultHooks:
 
 
 @dataclass(frozen=True)
+class Need:
+    """An engine setting a controller needs, to sense what it reads.
+
+    Checked when a run is resolved into its plan (:func:`epuck_swarm.plan.resolve`): a run
+    that sets another value is refused in one line naming the setting to add; a run that
+    leaves it unset gets it, with a note on stderr, when ``switch`` says the value is a safe
+    default for this controller (as the e-puck sensors switch a scenario's grid to the
+    continuous backend).
+
+    Attributes:
+        setting: the parameter, ``section.name`` of an engine section (``sensors.model``).
+        value: the value the controller needs (``epuck``).
+        what: what that value gives it, in words for the messages (``raw infrared counts``).
+        met_by: ``(controller params) -> bool``: parameters under which the controller does
+            without (the Braitenberg avoider scaled to the source's readings in [0, 1]);
+            None: none do.
+        switch: set the value when the run leaves the setting unset, instead of refusing.
+    """
+
+    setting: str
+    value: Any
+    what: str
+    met_by: Callable[[Any], bool] | None = None
+    switch: bool = True
+
+    @property
+    def flag(self) -> str:
+        """The flag that gives the controller what it needs."""
+        return f"--param {self.setting}={self.value}"
+
+
+@dataclass(frozen=True)
 class ControllerSpec:
     """A registered controller and what it declares to the engine.
 
@@ -95,6 +127,9 @@ class ControllerSpec:
         backends: the backends it runs on, or None for every one. A controller that drives
             its wheels itself (``Action.wheels``) runs on ``("continuous",)`` only: the grid
             moves robots by cells.
+        needs: the engine settings it needs to sense what it reads (:class:`Need`): the
+            Braitenberg avoider reads raw infrared counts, which ``sensors.model = epuck``
+            gives.
     """
 
     name: str
@@ -109,9 +144,19 @@ class ControllerSpec:
     message_type: type | None = None
     backend_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     backends: tuple[str, ...] | None = None
+    needs: tuple[Need, ...] = ()
 
     def __post_init__(self):
         from .backends import BACKENDS
+        from .config import ENGINE_SECTIONS
+
+        for need in self.needs:
+            section, _, name = need.setting.partition(".")
+            if section not in ENGINE_SECTIONS or not name:
+                raise TypeError(
+                    f"{self.name}: needs names {need.setting!r}, not <section>.<name> of "
+                    f"an engine section ({', '.join(ENGINE_SECTIONS)})"
+                )
 
         for backend in self.backends or ():
             if backend not in BACKENDS:

@@ -134,6 +134,8 @@ def cmd_compare(args) -> int:
     for backend in ("grid", "continuous"):
         spec = spec_from_args(args, base | {"backend": backend}, where, warn=backend == "grid")
         plans = [resolve(spec, s) for s in seeds]  # every error before the first step
+        for note in plans[0].notes if backend == "grid" and not args.quiet else ():
+            print(f"note: {note}", file=sys.stderr)
         bar = progress_bar(spec.steps * len(seeds), f"{spec.algorithm}/{backend}", chatty)
         try:
             runs[backend] = [run_one(p, progress=bar.update if bar else None) for p in plans]

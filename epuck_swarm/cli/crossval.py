@@ -83,6 +83,9 @@ def cmd_compare_design(args) -> int:
     design.check()
     for warning in design.warnings():
         print(f"warning: {args.design.name}: {warning}", file=sys.stderr)
+    notes = design.notes()  # a configuration its controller cannot run is refused here
+    for note in notes if not args.quiet else ():
+        print(f"note: {note}", file=sys.stderr)
     design = paired_design(design)
     summary, failures = sweep_with_progress(design, args, "compare")
     rows, _ = design_rows(design, args.out)

@@ -288,6 +288,8 @@ def cmd_run(args) -> int:
     # The first run's plan, before any output: a bad world file, a flag against it or a
     # swarm too large for it fails here.
     plans = {seeds[0]: resolve(spec, seeds[0])} if ck is None else {}
+    for note in plans[seeds[0]].notes if plans and not args.quiet else ():
+        print(f"note: {note}", file=sys.stderr)
     # Every output path before any step: a run must not end in a file it cannot write.
     if args.out:
         check_output_file(args.out)

@@ -59,6 +59,9 @@ def cmd_sweep(args) -> int:
     design.check()
     for warning in design.warnings():
         print(f"warning: {args.design.name}: {warning}", file=sys.stderr)
+    notes = design.notes()  # a configuration its controller cannot run is refused here
+    for note in notes if not args.quiet else ():
+        print(f"note: {note}", file=sys.stderr)
     summary, failures = sweep_with_progress(design, args, "sweep")
     if args.json:
         print_json(
