@@ -24,7 +24,7 @@ from .common import (
     spec_from_args,
 )
 from .crossval import cmd_compare_design, is_design
-from .run import _mapping, _mean, _source, mean_series, motion_means
+from .run import _mapping, _mean, _source, mean_series, motion_means, watching_compiles
 
 if TYPE_CHECKING:  # the engine is imported when the runs start
     from ..trial import TrialResult
@@ -138,7 +138,8 @@ def cmd_compare(args) -> int:
             print(f"note: {note}", file=sys.stderr)
         bar = progress_bar(spec.steps * len(seeds), f"{spec.algorithm}/{backend}", chatty)
         try:
-            runs[backend] = [run_one(p, progress=bar.update if bar else None) for p in plans]
+            with watching_compiles(bar, args.quiet):
+                runs[backend] = [run_one(p, progress=bar.update if bar else None) for p in plans]
         finally:
             if bar:
                 bar.close()

@@ -317,21 +317,22 @@ def cmd_run(args) -> int:
     rows = []
     painters: list[FrameObserver] = []
     try:
-        for s in seeds:
-            observers: list[Observer] = [viewer.observer()] if viewer else []
-            if pictures:
-                from ..frames import FrameObserver
+        with watching_compiles(bar, args.quiet):
+            for s in seeds:
+                observers: list[Observer] = [viewer.observer()] if viewer else []
+                if pictures:
+                    from ..frames import FrameObserver
 
-                painters.append(FrameObserver(pictures, len(seeds)))
-                observers.append(painters[-1])
-            plan = plans.pop(s, None) or (resolve(spec, s) if ck is None else None)
-            r = _run_reported(spec, s, observers, bar, (every, checkpoints), ck, plan)
-            results.append(r)
-            if args.out:
-                from ..results import to_row, write_parquet  # pandas: only for --out
+                    painters.append(FrameObserver(pictures, len(seeds)))
+                    observers.append(painters[-1])
+                plan = plans.pop(s, None) or (resolve(spec, s) if ck is None else None)
+                r = _run_reported(spec, s, observers, bar, (every, checkpoints), ck, plan)
+                results.append(r)
+                if args.out:
+                    from ..results import to_row, write_parquet  # pandas: only for --out
 
-                rows.append(to_row(r))
-                write_parquet(rows, args.out)
+                    rows.append(to_row(r))
+                    write_parquet(rows, args.out)
     finally:
         if bar:
             bar.close()
@@ -359,6 +360,16 @@ def cmd_run(args) -> int:
     if viewer:
         viewer.wait()
     return 0
+
+
+def watching_compiles(bar, quiet: bool):
+    """:func:`epuck_swarm.compiled.watch` for a command's runs: a note, and a bar paused."""
+    from ..compiled import watch
+
+    def say(line: str) -> None:
+        (bar.write if bar else print)(f"note: {line}", file=sys.stderr)
+
+    return watch(None if quiet else say, bar.unpause if bar else None)
 
 
 def _run_reported(

@@ -143,6 +143,13 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
         if bar:
             bar.update(1)
 
+    # Compiled here, once, before any run: the workers find the kernels in the cache (rather
+    # than each compiling them on its first run), and the bar's rate is the runs' own.
+    from ..compiled import warm_up, watch
+
+    say = None if args.quiet else (lambda line: print(f"note: {line}", file=sys.stderr))
+    with watch(say):
+        warm_up(_sample_specs(design))
     try:
         summary = run_sweep(
             design,
@@ -159,3 +166,19 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
         if bar:
             bar.close()
     return summary, failures
+
+
+def _sample_specs(design: Design) -> list:
+    """One RunSpec per algorithm and backend of ``design`` (what compiling needs)."""
+    out, seen = [], set()
+    for config in design.configurations():
+        v = config.as_dict()
+        key = (v.get("algorithm"), v.get("backend"))
+        if key in seen or "from" in v:
+            continue
+        seen.add(key)
+        try:
+            out.append(config.spec())
+        except ConfigError:
+            continue  # the run records its error
+    return out
