@@ -32,7 +32,7 @@ from typing import Any
 
 import pandas as pd
 
-from . import checkpoint, files
+from . import checkpoint, files, lock
 from . import store as results_store
 from .design import FROM, Design, Run, load_design
 from .errors import ConfigError
@@ -514,8 +514,12 @@ def run_sweep(
     detail: bool | None = None,
     batch_rows: int = results_store.BATCH_ROWS,
     batch_seconds: float = results_store.BATCH_SECONDS,
+    command: str = "sweep",
 ) -> SweepSummary:
     """Run every unfinished run of ``design``, recording each row as soon as it lands.
+
+    The sweep holds ``out``'s lock (:mod:`epuck_swarm.lock`) while it runs: a second sweep,
+    ``compare`` or ``tune`` on the same directory is refused at once, naming this one.
 
     Args:
         design: the design (already checked).
@@ -534,8 +538,43 @@ def run_sweep(
             None: as the design's ``detail`` key says.
         batch_rows: rows per batch file of the store.
         batch_seconds: a batch is written when its first row is this old.
+        command: what holds the directory's lock, for a second writer's refusal.
     """
     out = Path(out)
+    refuse_legacy(out)
+    with lock.hold(out, command):
+        return _run_sweep(
+            design,
+            out,
+            workers=workers,
+            scheduler=scheduler,
+            source=source,
+            on_result=on_result,
+            on_start=on_start,
+            fn=fn,
+            checkpoint_every=checkpoint_every,
+            detail=detail,
+            batch_rows=batch_rows,
+            batch_seconds=batch_seconds,
+        )
+
+
+def _run_sweep(
+    design: Design,
+    out: Path,
+    *,
+    workers: int | None,
+    scheduler: str | None,
+    source: Path | None,
+    on_result: Callable[[Run, dict], None] | None,
+    on_start: Callable[[int, int], None] | None,
+    fn: Callable[[Run], dict],
+    checkpoint_every: int,
+    detail: bool | None,
+    batch_rows: int,
+    batch_seconds: float,
+) -> SweepSummary:
+    """:func:`run_sweep`, its lock held."""
     if checkpoint_every:
         fn = Checkpointed(checkpoint_every, str(out / CHECKPOINTS))
     notes = prepare(design, out, source)

@@ -5,6 +5,7 @@ and bad studies fail on one line before any run."""
 import contextlib
 import io
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -16,10 +17,11 @@ import pandas as pd
 import pytest
 
 from epuck_swarm.cli import main
+from epuck_swarm.lock import hold
 from epuck_swarm.results import read_results
 from epuck_swarm.sweep import finished_ids
 from epuck_swarm.tuning.objective import parse_objective
-from epuck_swarm.tuning.runner import DB, STUDY_NAME, locked
+from epuck_swarm.tuning.runner import DB, STUDY_NAME
 from epuck_swarm.tuning.study import load_study
 from tests.helpers import require
 
@@ -147,10 +149,11 @@ def test_a_rerun_continues_and_a_different_study_is_refused(tiny, tmp_path, caps
 @pytest.mark.slow
 def test_a_second_tuner_on_the_same_directory_is_refused(tiny, capsys):
     study, out, _ = tiny
-    with locked(out):
+    with hold(out, "tune"):
         assert main(["tune", str(study), "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "no other epuck-swarm tune" in err
+    assert len(err.splitlines()) == 1 and "no other epuck-swarm process writes to" in err
+    assert f"tune (pid {os.getpid()} on " in err
 
 
 def _complete(out: Path) -> list:

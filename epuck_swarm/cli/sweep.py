@@ -117,6 +117,14 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
 
     def on_start(planned: int, skipped: int) -> None:
         nonlocal bar
+        # The directory is ours now. Compiled here, once, before any run: the workers find
+        # the kernels in the cache (rather than each compiling them on its first run), and
+        # the bar's rate is the runs' own.
+        from ..compiled import warm_up, watch
+
+        say = None if args.quiet else (lambda line: print(f"note: {line}", file=sys.stderr))
+        with watch(say):
+            warm_up(_sample_specs(design))
         if chatty:
             from tqdm import tqdm
 
@@ -143,13 +151,6 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
         if bar:
             bar.update(1)
 
-    # Compiled here, once, before any run: the workers find the kernels in the cache (rather
-    # than each compiling them on its first run), and the bar's rate is the runs' own.
-    from ..compiled import warm_up, watch
-
-    say = None if args.quiet else (lambda line: print(f"note: {line}", file=sys.stderr))
-    with watch(say):
-        warm_up(_sample_specs(design))
     try:
         summary = run_sweep(
             design,
@@ -161,6 +162,7 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
             on_start=on_start,
             checkpoint_every=getattr(args, "checkpoint_every", 0),
             detail=True if getattr(args, "detail", False) else None,
+            command=desc,
         )
     finally:
         if bar:

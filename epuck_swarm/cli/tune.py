@@ -69,6 +69,11 @@ def cmd_tune(args) -> int:
 
     def on_start(total: int, done: int) -> None:
         nonlocal bar
+        from ..compiled import warm_up, watch
+
+        say = None if args.quiet else (lambda m: print(f"note: {m}", file=sys.stderr))
+        with watch(say):  # the directory is ours: the kernels compiled once, before any trial
+            warm_up([study.spec()])
         if chatty:
             from tqdm import tqdm
 
@@ -101,11 +106,6 @@ def cmd_tune(args) -> int:
             text = f"best={_fmt(best['value'])} (trial {best['number']})" if best else "best=-"
             bar.set_postfix_str(f"{text} defaults={_fmt(state['default'])}")
 
-    from ..compiled import warm_up, watch
-
-    say = None if args.quiet or args.json else (lambda m: print(f"note: {m}", file=sys.stderr))
-    with watch(say):  # the kernels compiled once, here, before any trial's clock
-        warm_up([study.spec()])
     tuner = Tuner(
         study,
         args.out,

@@ -1,18 +1,12 @@
-"""The Optuna side of a study: the import, one tuner per study directory, the samplers."""
+"""The Optuna side of a study: the import and the samplers."""
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
-import os
 import warnings
-from pathlib import Path
 
 from ..errors import ConfigError
 from .study import Study
-
-#: The lock file that keeps a second tuner out of a study directory.
-LOCK = ".tune.lock"
 
 
 def import_optuna():
@@ -28,30 +22,6 @@ def import_optuna():
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     return optuna
-
-
-@contextlib.contextmanager
-def locked(out: Path):
-    """Hold ``out``'s lock: one tuner per study directory (the kernel frees it on kill)."""
-    import fcntl
-
-    path = out / LOCK
-    with open(path, "a+") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            fh.seek(0)
-            raise ConfigError(
-                "--out",
-                str(out),
-                "a study directory no other epuck-swarm tune "
-                f"is using (held by pid {fh.read().strip() or '?'})",
-            ) from None
-        fh.seek(0)
-        fh.truncate()
-        fh.write(str(os.getpid()))
-        fh.flush()
-        yield
 
 
 def sampler_seed(study_seed: int, k: int) -> int:

@@ -33,11 +33,12 @@ from typing import Any, cast
 from ..design import Run
 from ..errors import ConfigError
 from ..files import write_text
+from ..lock import hold
 from ..results import read_results, refuse_legacy
 from ..store import ResultStore
 from ..sweep import LOCAL_DASK, default_workers, executor
 from . import outputs
-from .optuna_io import import_optuna, locked, make_sampler
+from .optuna_io import import_optuna, make_sampler
 from .study import Study
 
 STUDY_NAME = "tune"
@@ -411,7 +412,7 @@ class Tuner:
         """Resume the study, run it to ``n_trials`` done trials, write every output."""
         self.out.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        with locked(self.out):
+        with hold(self.out, "tune"):
             if self.source is not None:
                 write_text(self.out / SOURCE, Path(self.source).read_text(encoding="utf-8"))
             refuse_legacy(self.out)
