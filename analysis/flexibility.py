@@ -12,6 +12,9 @@ Decisions (documented, tested):
 - Ties for the maximum: the first (smallest) τ(0) is taken, as numpy's argmax does.
 - A column whose best mean is 0 (no τ(0) delivers a P item there) has an undefined F_u:
   it is NaN, left out of the mean F, and named in the notes.
+- Over a single level F is undefined, not 0: the sum over v has only v = u, so F would read
+  "perfectly flexible" for runs that were never asked to be flexible. It is NaN, and a
+  report writes :data:`ONE_LEVEL`.
 """
 
 from __future__ import annotations
@@ -21,6 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+
+#: What a report writes for a flexibility over a single level (undefined, not 0).
+ONE_LEVEL = "n/a (one level)"
 
 
 @dataclass(frozen=True)
@@ -42,6 +48,11 @@ class Flexibility:
     best_tau: pd.Series
     matrix: pd.DataFrame
     notes: tuple[str, ...]
+
+    @property
+    def one_level(self) -> bool:
+        """Whether Z has a single column: F over one level is undefined."""
+        return self.matrix.shape[1] == 1
 
 
 def mean_matrix(
@@ -94,6 +105,10 @@ def flexibility_from_matrix(z: pd.DataFrame, over: str = "ratio") -> Flexibility
         notes.append(f"{len(missing)} missing cells of Z skipped: {shown}{more}")
     per_s = pd.Series(per, name=f"F_{over}_u", dtype=float)
     value = float(per_s.mean()) if per_s.notna().any() else float("nan")
+    if z.shape[1] == 1:
+        per_s[:] = float("nan")
+        value = float("nan")
+        notes.append(f"one level of {over} ({z.columns[0]}): F is undefined over a single level")
     return Flexibility(
         over=over,
         value=value,

@@ -19,7 +19,7 @@ from . import plots
 from .behaviour import CORE_SERIES, budget_table, mean_series
 from .crossval import BACKENDS, cross_validation
 from .efficiency import efficiency_table
-from .flexibility import flexibility
+from .flexibility import ONE_LEVEL, flexibility
 from .frame import FACTORS, cell_keys, describe_levels, missing_cells, planned_cells, tidy
 from .robustness import FAULT_LEVELS, fault_factors, plot_robustness, robustness_table
 from .scalability import REFERENCE, choose_size, scalability
@@ -357,7 +357,7 @@ def _flexibility(w, df) -> None:
             res = flexibility(
                 sub, over, taus=sorted(df["tau"].unique()), levels=sorted(df[over].unique())
             )
-            row[name] = res.value
+            row[name] = ONE_LEVEL if res.one_level else res.value
             notes += [f"{v}, {name}: {n}" for n in res.notes]
             for lv, f in res.per_level.items():
                 levels.append(
@@ -365,7 +365,7 @@ def _flexibility(w, df) -> None:
                         "variant": v,
                         "measure": name,
                         "level": lv,
-                        "F_u": f,
+                        "F_u": ONE_LEVEL if res.one_level else f,
                         "best_tau": res.best_tau.get(lv),
                     }
                 )

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 from epuck_swarm.analysis.behaviour import budget_table, mean_series, series_columns
 from epuck_swarm.analysis.efficiency import efficiency_table
-from epuck_swarm.analysis.flexibility import flexibility, flexibility_from_matrix
+from epuck_swarm.analysis.flexibility import ONE_LEVEL, flexibility, flexibility_from_matrix
 from epuck_swarm.analysis.frame import missing_cells, planned_cells, tidy
 from epuck_swarm.analysis.report import build_report
 from epuck_swarm.analysis.scalability import choose_size, scalability
@@ -161,6 +161,20 @@ def test_flexibility_missing_cells_are_skipped_and_listed():
         rows(tau=[0.2], ratio=[0.25], E_P=[0.5]), "ratio", taus=[0.2, 0.8], levels=[0.25, 0.75]
     )
     assert planned.matrix.shape == (2, 2) and math.isnan(planned.per_level[0.75])
+
+
+def test_flexibility_over_one_level_is_undefined_not_perfect(tmp_path):
+    z = pd.DataFrame([[0.8], [0.4]], index=[0.2, 0.8], columns=[0.5])
+    res = flexibility_from_matrix(z)
+    assert res.one_level and math.isnan(res.value) and math.isnan(res.per_level[0.5])
+    assert any("one level of ratio" in n for n in res.notes)
+    df = rows(variant=["a"] * 4, tau=[0.2, 0.2, 0.8, 0.8], E_P=[0.7, 0.9, 0.3, 0.5])
+    text = build_report(df, tmp_path).read_text()
+    section = text[text.index("## Flexibility") :]
+    flex = pd.read_csv(tmp_path / "flexibility.csv")
+    assert flex.loc[0, "F_r"] == flex.loc[0, "F_ε"] == ONE_LEVEL == "n/a (one level)"
+    assert ONE_LEVEL in section.split("CSV:")[0]
+    assert (pd.read_csv(tmp_path / "flexibility_levels.csv")["F_u"] == ONE_LEVEL).all()
 
 
 # --- scalability ----------------------------------------------------------------------------

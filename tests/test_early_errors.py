@@ -169,3 +169,15 @@ def test_a_design_or_study_warns_of_a_parameter_no_algorithm_reads():
     assert study.warnings == (
         "st.toml: [params.desert_ant] not used: the algorithm is naive, not desert_ant",
     )
+
+
+def test_compare_accepts_only_the_flags_it_uses(capsys):
+    with pytest.raises(SystemExit):
+        main(["compare", "--help"])
+    help_text = capsys.readouterr().out
+    assert "--steps" in help_text and "--backend" not in help_text  # it runs both
+    with pytest.raises(SystemExit) as e:
+        main(["compare", "--backend", "grid", "--steps", "2"])
+    assert e.value.code == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "unrecognized arguments: --backend" in line

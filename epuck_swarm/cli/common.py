@@ -17,15 +17,21 @@ from ..runspec import RunSpec, params_from_text, unused_sections
 from ..seeding import check_seed
 
 
-def add_spec_flags(p: argparse.ArgumentParser) -> None:
-    """The flags that make a RunSpec (each defaults to None so files can fill it in)."""
+def add_spec_flags(p: argparse.ArgumentParser, backend: bool = True) -> None:
+    """The flags that make a RunSpec (each defaults to None so files can fill it in).
+
+    Args:
+        p: the subcommand's parser.
+        backend: add ``--backend`` (``compare`` runs both backends and has none).
+    """
     d = RunSpec.__dataclass_fields__
     g = p.add_argument_group("trial configuration (flags override a scenario file)")
     g.add_argument(
         "--algorithm",
         help=f"controller: {', '.join(catalogue.CONTROLLERS)} (default {d['algorithm'].default})",
     )
-    g.add_argument("--backend", help=f"continuous or grid (default {d['backend'].default})")
+    if backend:
+        g.add_argument("--backend", help=f"continuous or grid (default {d['backend'].default})")
     g.add_argument(
         "--distribution",
         help=f"item distribution epsilon: {', '.join(catalogue.GENERATORS)} "

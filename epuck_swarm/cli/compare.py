@@ -40,7 +40,7 @@ def add_parser(sub) -> None:
         help="run one configuration, or a whole design, on the grid and the continuous backend",
         description="Run the same world, algorithm and seeds on both backends and show "
         "E_P(t), E_NP(t) and tau(t) side by side (a table and a PNG plot). SOURCE is a "
-        "scenario (.toml) or a world file; its 'backend' key (and --backend) are ignored. "
+        "scenario (.toml) or a world file; its 'backend' key is ignored. "
         "Given a design file (.toml with [factors]) and --out DIR, every configuration runs "
         "on both backends with the same seeds, resumably, and the backends' agreement is "
         "printed (docs/cross-validation.md).",
@@ -53,7 +53,7 @@ def add_parser(sub) -> None:
         "design (.toml with [factors]); default: generate the world from the "
         "flags, as run does",
     )
-    add_spec_flags(p)
+    add_spec_flags(p, backend=False)  # both backends run: no --backend
     g = p.add_argument_group("runs and output")
     g.add_argument(
         "--seed",

@@ -22,7 +22,6 @@ from .sweep import sweep_with_progress
 #: compare's flags of the one-configuration form, which a design sets itself.
 _SCENARIO_ONLY = (
     "algorithm",
-    "backend",
     "distribution",
     "size",
     "density",
