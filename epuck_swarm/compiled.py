@@ -158,6 +158,7 @@ def warm_up(specs: Iterable[Any]) -> None:
     """
     from epuck_swarm.worlds import GENERATORS, load_generators
 
+    from .errors import ConfigError
     from .plan import resolve
     from .trial import Trial
 
@@ -169,13 +170,16 @@ def warm_up(specs: Iterable[Any]) -> None:
             continue
         seen.add(key)
         distribution = spec.distribution if spec.distribution in GENERATORS else "uniform"
-        small = spec.replace(
-            world=None,
-            distribution=distribution,
-            size=WARM_SIZE,
-            density=min(spec.density, WARM_DENSITY),
-        )
-        trial = Trial.build(resolve(small, 0, n_robots=WARM_ROBOTS))
+        try:
+            small = spec.replace(
+                world=None,
+                distribution=distribution,
+                size=WARM_SIZE,
+                density=min(spec.density, WARM_DENSITY),
+            )
+            trial = Trial.build(resolve(small, 0, n_robots=WARM_ROBOTS))
+        except ConfigError:
+            continue  # the runs themselves say what is wrong
         trial.start()
         for _ in range(min(WARM_STEPS, spec.steps)):
             trial.step()
