@@ -28,7 +28,15 @@ def add_spec_flags(p: argparse.ArgumentParser, backend: bool = True) -> None:
     g = p.add_argument_group("trial configuration (flags override a scenario file)")
     g.add_argument(
         "--algorithm",
-        help=f"controller: {', '.join(catalogue.CONTROLLERS)} (default {d['algorithm'].default})",
+        help=f"controller: a built-in ({', '.join(catalogue.CONTROLLERS)}) or an installed "
+        f"plugin's name; 'epuck-swarm controllers' lists them (default "
+        f"{d['algorithm'].default})",
+    )
+    g.add_argument(
+        "--controller",
+        metavar="FILE.py|MODULE:ATTR",
+        help="run the controller a Python file or an importable module defines (its "
+        "SPEC = ControllerSpec(...); docs/controllers.md), instead of --algorithm",
     )
     if backend:
         g.add_argument("--backend", help=f"continuous or grid (default {d['backend'].default})")
@@ -82,6 +90,18 @@ def add_spec_flags(p: argparse.ArgumentParser, backend: bool = True) -> None:
         help=f"time-series period in steps (default {d['record_every'].default})",
     )
     g.add_argument(
+        "--webots",
+        type=Path,
+        metavar="SCRIPT.py",
+        help="run a Webots e-puck controller script on every robot (continuous backend; "
+        "docs/webots.md): --algorithm webots --param webots.script=SCRIPT.py",
+    )
+    g.add_argument(
+        "--webots-strict",
+        action="store_true",
+        help="a fault in a Webots script ends the run (default: only its robot stops)",
+    )
+    g.add_argument(
         "--param",
         action="append",
         default=[],
@@ -129,9 +149,24 @@ def spec_from_args(
         value = getattr(args, key, None)
         if value is not None:
             kw[key] = value
+    controller = getattr(args, "controller", None)
+    if controller is not None:
+        if getattr(args, "algorithm", None) is not None:
+            raise ConfigError(
+                "--algorithm",
+                args.algorithm,
+                "nothing with --controller (the controller it loads names itself)",
+            )
+        kw.pop("algorithm", None)  # the flag overrides a scenario file's controller
+        kw["controller"] = controller
+    if kw.get("controller") is not None:  # loaded first: its --param section is known then
+        from .. import registry
+
+        kw.setdefault("algorithm", registry.resolve(kw["controller"]).name)
     flags = params_from_text(getattr(args, "param", []) or [])
     for section, values in flags.items():
         params.setdefault(section, {}).update(values)
+    _webots_flags(args, kw, params)
     if getattr(args, "world_file", None):
         kw["world"] = str(args.world_file)
     kw = world_keywords(kw)  # a world file's factors; a flag against one is an error
@@ -154,6 +189,24 @@ def spec_from_args(
             file=sys.stderr,
         )
     return spec
+
+
+def _webots_flags(args: argparse.Namespace, kw: dict[str, Any], params: dict) -> None:
+    """``--webots SCRIPT.py`` and ``--webots-strict`` as the webots controller's settings."""
+    script = getattr(args, "webots", None)
+    strict = getattr(args, "webots_strict", False)
+    if script is None and not strict:
+        return
+    if script is not None:
+        given = getattr(args, "algorithm", None)
+        if given not in (None, "webots"):
+            raise ConfigError("--algorithm", given, "webots, or nothing, with --webots")
+        kw["algorithm"] = "webots"
+        params.setdefault("webots", {})["script"] = str(script)
+    if strict:
+        if kw.get("algorithm") != "webots":
+            raise ConfigError("--webots-strict", True, "given with --webots SCRIPT.py")
+        params.setdefault("webots", {})["strict"] = True
 
 
 def _continuous_only(algorithm: str, params: dict[str, dict[str, Any]]) -> str:

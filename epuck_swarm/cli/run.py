@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 from ..crash import TrialCrashed, describe, write_report
 from ..errors import ConfigError
+from ..webots.errors import WebotsFault
 from .common import (
     FLAG_KEYS,
     add_spec_flags,
@@ -285,6 +286,12 @@ def cmd_run(args) -> int:
         seeds = seeds_for(seed, runs)
     if checkpoints is not None and len(seeds) > 1:
         raise ConfigError("--checkpoint", str(checkpoints), "one run (--runs 1)")
+    if every and not _checkpointable(spec.algorithm):
+        raise ConfigError(
+            "--checkpoint-every",
+            every,
+            f"nothing with --algorithm {spec.algorithm} (a running script cannot be saved)",
+        )
     # The first run's plan, before any output: a bad world file, a flag against it or a
     # swarm too large for it fails here.
     plans = {seeds[0]: resolve(spec, seeds[0])} if ck is None else {}
@@ -326,7 +333,9 @@ def cmd_run(args) -> int:
                     painters.append(FrameObserver(pictures, len(seeds)))
                     observers.append(painters[-1])
                 plan = plans.pop(s, None) or (resolve(spec, s) if ck is None else None)
-                r = _run_reported(spec, s, observers, bar, (every, checkpoints), ck, plan)
+                r = _run_reported(
+                    spec, s, observers, bar, args, ck, plan, (every, checkpoints)
+                )
                 results.append(r)
                 if args.out:
                     from ..results import to_row, write_parquet  # pandas: only for --out
@@ -372,30 +381,43 @@ def watching_compiles(bar, quiet: bool):
     return watch(None if quiet else say, bar.unpause if bar else None)
 
 
+def _checkpointable(algorithm: str) -> bool:
+    from .. import registry
+
+    return registry.get(algorithm).checkpoints
+
+
 def _run_reported(
-    spec, seed: int, observers: list[Observer], bar, checkpointing, ck, plan
+    spec, seed: int, observers: list[Observer], bar, args, ck, plan, checkpointing
 ) -> TrialResult:
     """One trial (fresh, resumed or branched); an unexpected error becomes a crash report."""
-    from ..trial import Trial
+    from ..webots.runtime import quiet
 
     try:
-        if ck is None:
-            trial = Trial.build(plan, observers=observers)
-        else:
-            from .. import checkpoint
-
-            trial = checkpoint.restore(ck, observers, spec)
-        every, checkpoints = checkpointing
-        return trial.run(
-            progress=bar.update if bar else None,
-            checkpoint_every=every,
-            checkpoints=checkpoints,
-        )
-    except (ConfigError, KeyboardInterrupt):
+        with quiet(args.quiet):
+            return _run_trial(spec, observers, bar, ck, plan, checkpointing)
+    except (ConfigError, KeyboardInterrupt, WebotsFault):
         raise
     except Exception as e:  # noqa: BLE001  (a bug in a trial: report it, do not dump it)
         context = {"command": "run", "seed": seed, "config": spec.resolved()}
         raise TrialCrashed(seed, describe(spec), write_report(e, context), e) from e
+
+
+def _run_trial(spec, observers: list[Observer], bar, ck, plan, checkpointing) -> TrialResult:
+    from ..trial import Trial
+
+    if ck is None:
+        trial = Trial.build(plan, observers=observers)
+    else:
+        from .. import checkpoint
+
+        trial = checkpoint.restore(ck, observers, spec)
+    every, checkpoints = checkpointing
+    return trial.run(
+        progress=bar.update if bar else None,
+        checkpoint_every=every,
+        checkpoints=checkpoints,
+    )
 
 
 def _pictures(args, spec):
