@@ -81,6 +81,12 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(f"{path.name}: params", params, "tables [params.<section>]")
     from epuck_swarm.runspec import check_table
 
+    if isinstance(spec.get("controller"), str):  # loaded first: its table is known then
+        from epuck_swarm import registry
+
+        registry.resolve(
+            spec["controller"], spec.get("controller_sha256"), f"{path.name}: controller"
+        )
     for section, values in params.items():  # errors name the TOML table, not --param
         check_table(section, values, path.name)
     spec["params"] = {k: dict(v) for k, v in params.items()}
