@@ -47,5 +47,5 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(API))
 
 
-# Where numba caches the engine's kernels, decided before numba is imported (compiled.py).
-from . import compiled as _compiled  # noqa: E402,F401
+# Where numba caches the engine's kernels, decided before numba is imported (compiling.py).
+from . import compiling as _compiling  # noqa: E402,F401

@@ -1,185 +1,91 @@
-"""The engine's compiled kernels: where numba caches them, and whether a run must compile.
+"""Scalar math for compiled decisions, bit for bit equal to the Python the controllers run.
 
-numba compiles a kernel the first time it is called and, with ``cache=True``, keeps the
-machine code for later processes. Compiling all of the engine's kernels takes about half a
-minute on a 2-core VM (README), so a run says so when it has to, and its progress bar
-does not count that time (:func:`watch`).
-
-Where the cache goes is decided once, when the package is imported and before numba is (so
-that the decision reaches every kernel module and every worker process, through the
-environment): ``NUMBA_CACHE_DIR`` if the user set it; else beside the modules, in their
-``__pycache__``, when the package's folder is writable (numba's default); else a user cache
-directory, ``$XDG_CACHE_HOME/epuck-swarm/numba`` (``~/.cache/epuck-swarm/numba``), as for a
-package installed where its user cannot write; else a folder in the temporary directory,
-where the kernels are compiled again after a reboot but a run does not fail (numba, left to
-itself, raises at import when it finds no writable place).
+A swarm program's decision (``epuck_swarm.swarm``) must compute exactly what its per-robot
+twin computes, because the continuous backend acts on every bit of a heading. numba's
+``math.atan2``, ``cos``, ``sin`` and ``sqrt`` and its float ``%`` give CPython's results
+(``tests/test_swarm_path.py`` checks them on random values); its ``math.hypot`` does not, so
+:func:`hypot` is CPython's algorithm.
 """
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
-import tempfile
-import time
-from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
+import math
 
-#: The variable numba reads its cache folder from (numba.core.config.CACHE_DIR).
-CACHE_ENV = "NUMBA_CACHE_DIR"
-#: The package folder whose ``__pycache__`` numba uses by default.
-PACKAGE = Path(__file__).resolve().parent
+from numba import njit
+
+_TAU = 2.0 * math.pi
+_T27 = 134217729.0  # 2 ** 27 + 1, Veltkamp's splitting constant
 
 
-@dataclass(frozen=True)
-class CacheChoice:
-    """Where the compiled kernels are cached, and why there.
+@njit(cache=True, nogil=True)
+def wrap(angle):  # pragma: no cover
+    """``angles.wrap`` compiled: the same bits (Python's and numba's float ``%`` agree)."""
+    return (angle + math.pi) % _TAU - math.pi
 
-    Attributes:
-        where: ``NUMBA_CACHE_DIR`` (the user's), ``package`` (beside the modules),
-            ``user`` (the user cache directory) or ``temporary``.
-        path: the folder (for ``package``, the package's; numba writes each module's
-            kernels into the ``__pycache__`` beside it).
+
+@njit(cache=True, nogil=True)
+def hypot(a, b):  # pragma: no cover
+    """CPython 3.11's ``math.hypot`` of two floats, bit for bit.
+
+    numba's ``math.hypot`` calls the C library's, which differs from CPython's own
+    (``vector_norm`` in Modules/mathmodule.c) in the last bit about once in 200 calls; a
+    compiled decision must see the lengths its Python twin sees, so this is that algorithm.
     """
-
-    where: str
-    path: Path
-
-
-def user_cache_dir() -> Path:
-    """``$XDG_CACHE_HOME/epuck-swarm/numba``, or ``~/.cache/epuck-swarm/numba``."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "epuck-swarm" / "numba"
-
-
-def _writable(folder: Path) -> bool:
-    """Whether a file can be created in ``folder`` (made if missing): a real test, as numba's."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=folder):
-            pass
-    except OSError:
-        return False
-    return True
-
-
-def choose_cache(package: Path = PACKAGE, user: Path | None = None) -> CacheChoice:
-    """Where the kernels should be cached (see the module's docstring for the order)."""
-    given = os.environ.get(CACHE_ENV)
-    if given:
-        return CacheChoice(CACHE_ENV, Path(given))
-    if _writable(package / "__pycache__"):
-        return CacheChoice("package", package)
-    user = user_cache_dir() if user is None else user
-    if _writable(user):
-        return CacheChoice("user", user)
-    uid = os.getuid() if hasattr(os, "getuid") else "user"
-    return CacheChoice("temporary", Path(tempfile.gettempdir()) / f"epuck-swarm-numba-{uid}")
-
-
-def configure_cache(package: Path = PACKAGE) -> CacheChoice:
-    """Decide the cache folder and tell numba (the environment, or its config if loaded)."""
-    choice = choose_cache(package)
-    if choice.where in ("user", "temporary"):
-        os.environ[CACHE_ENV] = str(choice.path)
-        config = sys.modules.get("numba.core.config")
-        if config is not None:  # numba was imported before us: set what it already read
-            config.CACHE_DIR = str(choice.path)  # type: ignore[attr-defined]
-    return choice
-
-
-#: The decision of this process (made on import of the package).
-CACHE = configure_cache()
-
-
-def notice() -> str:
-    """The line a run prints when numba starts compiling the engine's kernels."""
-    where = CACHE.path if CACHE.where != "package" else CACHE.path / "**" / "__pycache__"
-    return f"compiling the engine's kernels (once: about 30 s on a 2-core VM; cached in {where})"
-
-
-@contextlib.contextmanager
-def watch(
-    say: Callable[[str], None] | None = None, paused: Callable[[], None] | None = None
-) -> Iterator[list[float]]:
-    """Say so when numba compiles, and tell a progress bar to leave that time out.
-
-    numba announces every compilation it does (a cache miss; loading from the cache is not
-    one) as a ``numba:compile`` event. While inside, the first one calls ``say`` with
-    :func:`notice`'s line, and the end of each outermost one calls ``paused`` (a tqdm bar's
-    ``unpause``, which restarts its clock from its last update, so its rate and ETA are
-    the steps' alone).
-
-    Yields:
-        The seconds each outermost compilation took, as they end.
-    """
-    from numba.core import event
-
-    spent: list[float] = []
-
-    class Listener(event.Listener):
-        def __init__(self) -> None:
-            self.depth, self.said, self.began = 0, False, 0.0
-
-        def on_start(self, ev: Any) -> None:
-            if self.depth == 0:
-                self.began = time.perf_counter()
-                if not self.said and say is not None:
-                    say(notice())
-                self.said = True
-            self.depth += 1
-
-        def on_end(self, ev: Any) -> None:
-            self.depth -= 1
-            if self.depth == 0:
-                spent.append(time.perf_counter() - self.began)
-                if paused is not None:
-                    paused()
-
-    with event.install_listener("numba:compile", Listener()):
-        yield spent
-
-
-#: The warm-up trial: an arena this many cells a side, this many robots, this many steps,
-#: at most this item density (a Lambda = 12 arena holds at most 0.89 of its cells in items).
-WARM_SIZE, WARM_ROBOTS, WARM_STEPS, WARM_DENSITY = 12, 4, 20, 0.5
-
-
-def warm_up(specs: Iterable[Any]) -> None:
-    """Run small copies of ``specs`` a few steps, so that numba compiles what they call.
-
-    What a sweep's parent does before its workers start: the kernels are compiled once,
-    here, into the cache the workers then load (instead of each worker compiling them at
-    once on its first run). Each spec's trial is built small (a Lambda = 12 arena of its
-    distribution, four robots) and its results are thrown away. Call it inside
-    :func:`watch` to say so when it compiles.
-    """
-    from epuck_swarm.worlds import GENERATORS, load_generators
-
-    from .errors import ConfigError
-    from .plan import resolve
-    from .trial import Trial
-
-    load_generators()
-    seen = set()
-    for spec in specs:
-        key = (spec.algorithm, spec.backend)
-        if key in seen:
-            continue
-        seen.add(key)
-        distribution = spec.distribution if spec.distribution in GENERATORS else "uniform"
-        try:
-            small = spec.replace(
-                world=None,
-                distribution=distribution,
-                size=WARM_SIZE,
-                density=min(spec.density, WARM_DENSITY),
-            )
-            trial = Trial.build(resolve(small, 0, n_robots=WARM_ROBOTS))
-        except ConfigError:
-            continue  # the runs themselves say what is wrong
-        trial.start()
-        for _ in range(min(WARM_STEPS, spec.steps)):
-            trial.step()
+    x0 = abs(a)
+    x1 = abs(b)
+    if math.isinf(x0) or math.isinf(x1):
+        return math.inf
+    if math.isnan(x0) or math.isnan(x1):
+        return math.nan
+    mx = x0 if x0 >= x1 else x1
+    if mx == 0.0:
+        return mx
+    _, max_e = math.frexp(mx)
+    if max_e < -1023:
+        csum = 1.0
+        frac1 = 0.0
+        for k in range(2):
+            x = (x0 if k == 0 else x1) / mx
+            x = x * x
+            old = csum
+            csum += x
+            frac1 += (old - csum) + x
+        return mx * math.sqrt(csum - 1.0 + frac1)
+    scale = math.ldexp(1.0, -max_e)
+    csum = 1.0
+    frac1 = 0.0
+    frac2 = 0.0
+    frac3 = 0.0
+    for k in range(2):
+        x = (x0 if k == 0 else x1) * scale
+        t = x * _T27
+        hi = t - (t - x)
+        lo = x - hi
+        x = hi * hi
+        old = csum
+        csum += x
+        frac1 += (old - csum) + x
+        x = 2.0 * hi * lo
+        old = csum
+        csum += x
+        frac2 += (old - csum) + x
+        frac3 += lo * lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
+    x = h
+    t = x * _T27
+    hi = t - (t - x)
+    lo = x - hi
+    x = -hi * hi
+    old = csum
+    csum += x
+    frac1 += (old - csum) + x
+    x = -2.0 * hi * lo
+    old = csum
+    csum += x
+    frac2 += (old - csum) + x
+    x = -lo * lo
+    old = csum
+    csum += x
+    frac3 += (old - csum) + x
+    x = csum - 1.0 + (frac1 + frac2 + frac3)
+    return (h + x / (2.0 * h)) / scale

@@ -133,6 +133,10 @@ class ControllerSpec:
         backends: the backends it runs on, or None for every one. A controller that drives
             its wheels itself (``Action.wheels``) runs on ``("continuous",)`` only: the grid
             moves robots by cells.
+        program: ``(params, item_types, rngs) -> SwarmProgram``, the swarm path's twin of
+            ``build_swarm`` (:mod:`epuck_swarm.swarm`): the whole swarm decided in compiled
+            code over state columns, giving the trace the per-robot controllers give. None:
+            the trial takes the per-robot path (``Controller.act``).
         senses: the senses beyond the Perception's own fields that its robots read
             (``Perception.senses``, measured on demand: :data:`~epuck_swarm.backends.
             senses.SENSES`); continuous backend only.
@@ -151,6 +155,9 @@ class ControllerSpec:
         provenance: ``(params) -> {name: value}``, what a result records, beside its
             parameters, of code the controller runs that is not its own (a Webots script's
             SHA-256); None: nothing.
+        backends_for: ``(params) -> backends or None``, for a controller whose backends
+            depend on its parameters (the evolved forager: on what its weights file's
+            network outputs); None: ``backends`` alone decides.
         needs: the engine settings it needs to sense what it reads (:class:`Need`): a
             run that leaves one unset gets it, with a note; one that sets another value is
             refused naming the flag to add. The Braitenberg avoider reads raw infrared
@@ -169,12 +176,14 @@ class ControllerSpec:
     message_type: type | None = None
     backend_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     backends: tuple[str, ...] | None = None
+    program: Callable[[Any, list[Kind], list[np.random.Generator]], Any] | None = None
     senses: tuple[str, ...] = ()
     decides: str = "step"
     engine: Callable[[Any], dict[str, dict[str, Any]]] | None = None
     observers: Callable[[Sequence[Any]], Sequence[Any]] | None = None
     checkpoints: bool = True
     provenance: Callable[[Any], dict[str, Any]] | None = None
+    backends_for: Callable[[Any], tuple[str, ...] | None] | None = None
     needs: tuple[Need, ...] = ()
 
     def __post_init__(self):
@@ -223,9 +232,16 @@ class ControllerSpec:
                     f"{self.params_type.__name__}"
                 )
 
-    def runs_on(self, backend: str) -> bool:
-        """Whether this controller runs on ``backend``."""
-        return self.backends is None or backend in self.backends
+    def runs_on(self, backend: str, params: Any = None) -> bool:
+        """Whether this controller runs on ``backend`` (with ``params``, if given)."""
+        backends = self.backends_of(params)
+        return backends is None or backend in backends
+
+    def backends_of(self, params: Any = None) -> tuple[str, ...] | None:
+        """The backends it runs on with ``params`` (its defaults when None); None: every one."""
+        if self.backends_for is None:
+            return self.backends
+        return self.backends_for(self.params_type() if params is None else params)
 
 
 #: Where a controller's code comes from (:attr:`Origin.kind`).

@@ -524,7 +524,7 @@ def test_the_gripper_connector_grips_and_delivers_by_the_task_rules(tmp_path):
 
 
 def test_leds_show_in_frames(tmp_path):
-    from epuck_swarm.frames.observer import _scene
+    from epuck_swarm.frames.observer import scene_of
     from epuck_swarm.frames.painter import ArenaPainter
     from epuck_swarm.frames.snapshot import Snapshot
     from epuck_swarm.viz.scene import LED_COLORS
@@ -546,7 +546,7 @@ def test_leds_show_in_frames(tmp_path):
     assert trial.controllers[0].leds == (0, 0, 1, 0, 0, 0, 0, 0, 1, 0)
     snap = Snapshot.of(trial)
     assert len(snap.leds) == 2
-    painter = ArenaPainter(_scene(trial), width=640)
+    painter = ArenaPainter(scene_of(trial), width=640)
     frame = painter.paint(snap)
     x, y, _ = trial.backend.poses()[0]
     assert _color_at(frame, painter, x, y) == LED_COLORS[8]  # the body LED, green
@@ -667,3 +667,19 @@ def test_leds_show_in_the_rerun_viewer(tmp_path):
     pose = trial.backend.poses()
     front = pose[:, :2] + 0.42 * np.column_stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])])
     assert np.allclose(lit, front, atol=1e-4)
+
+
+def test_two_threads_cannot_run_webots_scripts_at_once():
+    from epuck_swarm.errors import ConfigError
+    from epuck_swarm.webots import runtime
+
+    trial = scene(Path(DEFAULT_SCRIPT), [(5.5, 5.5, 0.0)])
+    trial.step()
+    runtime._RUNNING[0] = -1  # as if another thread's script were running now
+    try:
+        with pytest.raises(ConfigError, match="--nthreads 1"):
+            trial.step()
+    finally:
+        runtime._RUNNING[0] = None
+    trial.step()  # alone again: it goes on
+    trial.finish()

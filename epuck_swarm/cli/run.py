@@ -333,9 +333,7 @@ def cmd_run(args) -> int:
                     painters.append(FrameObserver(pictures, len(seeds)))
                     observers.append(painters[-1])
                 plan = plans.pop(s, None) or (resolve(spec, s) if ck is None else None)
-                r = _run_reported(
-                    spec, s, observers, bar, args, ck, plan, (every, checkpoints)
-                )
+                r = _run_reported(spec, s, observers, bar, args, ck, plan, (every, checkpoints))
                 results.append(r)
                 if args.out:
                     from ..results import to_row, write_parquet  # pandas: only for --out
@@ -372,8 +370,8 @@ def cmd_run(args) -> int:
 
 
 def watching_compiles(bar, quiet: bool):
-    """:func:`epuck_swarm.compiled.watch` for a command's runs: a note, and a bar paused."""
-    from ..compiled import watch
+    """:func:`epuck_swarm.compiling.watch` for a command's runs: a note, and a bar paused."""
+    from ..compiling import watch
 
     def say(line: str) -> None:
         (bar.write if bar else print)(f"note: {line}", file=sys.stderr)

@@ -120,7 +120,7 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
         # The directory is ours now. Compiled here, once, before any run: the workers find
         # the kernels in the cache (rather than each compiling them on its first run), and
         # the bar's rate is the runs' own.
-        from ..compiled import warm_up, watch
+        from ..compiling import warm_up, watch
 
         say = None if args.quiet else (lambda line: print(f"note: {line}", file=sys.stderr))
         with watch(say):

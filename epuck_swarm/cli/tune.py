@@ -69,7 +69,7 @@ def cmd_tune(args) -> int:
 
     def on_start(total: int, done: int) -> None:
         nonlocal bar
-        from ..compiled import warm_up, watch
+        from ..compiling import warm_up, watch
 
         say = None if args.quiet else (lambda m: print(f"note: {m}", file=sys.stderr))
         with watch(say):  # the directory is ours: the kernels compiled once, before any trial

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from epuck_swarm import compiled
+from epuck_swarm import compiling
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -40,13 +40,13 @@ def test_a_compile_is_said_once_and_paused_out():
 
     said, paused = [], []
     f = fresh_function()
-    with compiled.watch(said.append, lambda: paused.append(1)) as spent:
+    with compiling.watch(said.append, lambda: paused.append(1)) as spent:
         f(np.ones(3))
         f(np.ones(3))  # compiled: no event
         fresh_function()(np.ones(3))  # a second compilation: paused again, said once
-    assert said == [compiled.notice()] and "compiling the engine's kernels" in said[0]
+    assert said == [compiling.notice()] and "compiling the engine's kernels" in said[0]
     assert len(paused) == len(spent) == 2 and all(s > 0 for s in spent)
-    with compiled.watch(said.append) as spent:
+    with compiling.watch(said.append) as spent:
         f(np.ones(3))
     assert len(said) == 1 and spent == []
 
@@ -58,7 +58,7 @@ def test_a_progress_bar_leaves_the_compile_time_out():
     bar = tqdm(total=10, file=io.StringIO(), mininterval=0)
     bar.update(1)
     t0 = time.perf_counter()
-    with compiled.watch(None, bar.unpause):
+    with compiling.watch(None, bar.unpause):
         fresh_function()(np.ones(3))
     compile_seconds = time.perf_counter() - t0
     bar.update(1)
@@ -69,36 +69,36 @@ def test_a_progress_bar_leaves_the_compile_time_out():
 
 
 def test_the_cache_goes_where_the_user_can_write(tmp_path, monkeypatch):
-    monkeypatch.delenv(compiled.CACHE_ENV, raising=False)
+    monkeypatch.delenv(compiling.CACHE_ENV, raising=False)
     blocker = tmp_path / "a-file"
     blocker.write_text("")
     read_only_package = blocker / "epuck_swarm"  # nothing can be created under a file
     user = tmp_path / "cache" / "epuck-swarm" / "numba"
-    choice = compiled.choose_cache(read_only_package, user)
-    assert choice == compiled.CacheChoice("user", user) and user.is_dir()
+    choice = compiling.choose_cache(read_only_package, user)
+    assert choice == compiling.CacheChoice("user", user) and user.is_dir()
     nowhere = blocker / "cache"
-    last = compiled.choose_cache(read_only_package, nowhere)
+    last = compiling.choose_cache(read_only_package, nowhere)
     assert last.where == "temporary" and os.access(last.path.parent, os.W_OK)
     writable = tmp_path / "pkg"
-    assert compiled.choose_cache(writable, user) == compiled.CacheChoice("package", writable)
-    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "mine"))
-    assert compiled.choose_cache(read_only_package, user).where == compiled.CACHE_ENV
+    assert compiling.choose_cache(writable, user) == compiling.CacheChoice("package", writable)
+    monkeypatch.setenv(compiling.CACHE_ENV, str(tmp_path / "mine"))
+    assert compiling.choose_cache(read_only_package, user).where == compiling.CACHE_ENV
 
 
 def test_the_user_cache_dir_follows_xdg(monkeypatch, tmp_path):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    assert compiled.user_cache_dir() == tmp_path / "epuck-swarm" / "numba"
+    assert compiling.user_cache_dir() == tmp_path / "epuck-swarm" / "numba"
 
 
 PROBE = """
 import json, numpy as np
-from epuck_swarm import compiled
+from epuck_swarm import compiling
 from epuck_swarm.runspec import RunSpec
 from epuck_swarm.trial import Trial
 import numba
 r = Trial.build(RunSpec(backend="grid", size=12, steps=3, record_every=3), 0).run()
-print(json.dumps({"where": compiled.CACHE.where, "path": str(compiled.CACHE.path),
-                  "numba": numba.config.CACHE_DIR, "package": str(compiled.PACKAGE)}))
+print(json.dumps({"where": compiling.CACHE.where, "path": str(compiling.CACHE.path),
+                  "numba": numba.config.CACHE_DIR, "package": str(compiling.PACKAGE)}))
 """
 
 
@@ -118,7 +118,7 @@ def _no_caches(_, names):
 def _read_only_run(site: Path, home: Path) -> subprocess.CompletedProcess:
     """Run PROBE with ``site`` read-only: by its mode, or for root by a read-only bind mount."""
     env = {**os.environ, "PYTHONPATH": str(site), "HOME": str(home), "XDG_CACHE_HOME": ""}
-    env.pop(compiled.CACHE_ENV, None)
+    env.pop(compiling.CACHE_ENV, None)
     probe = [sys.executable, "-c", PROBE]
     if os.geteuid() != 0:
         for p in sorted(site.rglob("*"), reverse=True) + [site]:
@@ -160,7 +160,7 @@ def test_a_read_only_install_caches_its_kernels_in_the_user_cache(tmp_path):
 
 @pytest.mark.slow
 def test_the_first_run_says_it_compiles_and_a_later_one_does_not(tmp_path):
-    env = {**os.environ, compiled.CACHE_ENV: str(tmp_path / "numba")}
+    env = {**os.environ, compiling.CACHE_ENV: str(tmp_path / "numba")}
     argv = [sys.executable, "-m", "epuck_swarm", "run", "--backend", "grid", "--size", "12"]
     argv += ["--steps", "3", "--json"]
     first = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=600)
