@@ -25,6 +25,13 @@ SUBSETS = {
     ("docs/algorithms.md", ("gaussian", "vein", "clustered")): (
         "the three generators with a rejection loop (uniform has none)"
     ),
+    (
+        "docs/controllers.md",
+        ("naive", "desert_ant", "honey_bee", "threshold", "threshold_learning", "braitenberg"),
+    ): "the built-ins with a swarm program (evolved and webots have none)",
+    ("docs/learning.md", ("naive", "desert_ant", "honey_bee")): (
+        "the evolution's baselines: the source's three algorithms"
+    ),
 }
 
 
