@@ -471,6 +471,48 @@ class Design:
                 except ConfigError as e:
                     raise ConfigError(f"factors.{key}", value, e.allowed) from None
 
+    def notes(self) -> list[str]:
+        """What the design's runs switch to give a controller what it needs, once each.
+
+        Raises:
+            ConfigError: naming ``factors.<setting>`` for a configuration whose controller
+                cannot run with its level of a setting (``ControllerSpec.needs``).
+        """
+        from . import registry
+        from .plan import meet_needs
+
+        algorithms = dict(self.factors).get("algorithm", (RunSpec.algorithm,))
+        needy = {a for a in algorithms if isinstance(a, str) and registry.get(a).needs}
+        if not needy or self.start:
+            return []
+        out: dict[str, None] = {}
+        for config in self.configurations():
+            if config.as_dict().get("algorithm") not in needy:
+                continue
+            try:
+                out.update(dict.fromkeys(meet_needs(config.spec())[1]))
+            except ConfigError as e:
+                raise ConfigError(f"factors.param.{e.field}", e.value, e.allowed) from None
+        return list(out)
+
+    def warnings(self) -> list[str]:
+        """Controller-parameter factors that no algorithm of the design reads, one line each.
+
+        Such a factor's levels change no run (a run ignores another algorithm's parameters),
+        so whoever listed them most likely meant that algorithm to run too.
+        """
+        from .runspec import unused_sections
+
+        algorithms = dict(self.factors).get("algorithm", (RunSpec.algorithm,))
+        out = []
+        for key, _ in self.factors:
+            if _is_param(key) and unused_sections(algorithms, [key.split(".")[1]]):
+                out.append(
+                    f'factors."{key}" not used: the design\'s algorithms are '
+                    f"{', '.join(map(str, algorithms))}, not {key.split('.')[1]}"
+                )
+        return out
+
     def to_toml(self) -> str:
         """The design as canonical TOML (what a sweep directory keeps as ``design.toml``)."""
         data: dict[str, Any] = {

@@ -15,6 +15,7 @@ from ..webots.errors import WebotsFault
 from .common import (
     FLAG_KEYS,
     add_spec_flags,
+    check_output_dir,
     check_output_file,
     print_json,
     progress_bar,
@@ -150,22 +151,22 @@ def add_parser(sub) -> None:
     p.set_defaults(func=cmd_run)
 
 
-def _source(args) -> tuple[dict, int | None, int | None, str]:
-    """Scenario keys, seed, runs and a description from SOURCE (or the demo)."""
+def _source(args) -> tuple[dict, int | None, int | None, str, str]:
+    """Scenario keys, seed, runs, a description and the file's name from SOURCE (or the demo)."""
     from epuck_swarm.worlds.scenario import SCENARIO_DIR, load_scenario
 
     src = args.source
     if args.demo and src is None:
         src = str(SCENARIO_DIR / "demo.toml")
     if src is None:
-        return {}, None, None, ""
+        return {}, None, None, "", ""
     path = Path(src)
     if path.suffix.lower() == ".toml":
         sc = load_scenario(path)
-        return sc.spec, sc.seed, sc.runs, sc.description
+        return sc.spec, sc.seed, sc.runs, sc.description, sc.name
     if not path.is_file():
         raise ConfigError("SOURCE", src, "an existing scenario (.toml) or world file")
-    return {"world": str(path)}, None, None, f"world file {path}"
+    return {"world": str(path)}, None, None, f"world file {path}", path.name
 
 
 def _mean(values: list[float]) -> float:
@@ -209,8 +210,31 @@ _SPEC_FLAGS = ("source", *FLAG_KEYS, "world_file", "seed", "runs")
 
 
 def _checkpoint_args(args):
-    """The checkpoint a run starts from (None for a fresh run) and its spec; flag checks."""
+    """Where a run starts and how it checkpoints: ``(checkpoint, branch spec, every, DIR)``.
+
+    A fresh run has no checkpoint (None) and checkpoints as its flags say. A resumed run
+    writes on at the cadence its checkpoint records (a continuous run rebuilds at each
+    checkpoint, so only the same steps give the same run), into the checkpoint's own
+    directory unless ``--checkpoint DIR`` says otherwise.
+    """
     every, directory = args.checkpoint_every, args.checkpoint
+    if every is not None and every < 1:
+        raise ConfigError("--checkpoint-every", every, "an integer >= 1 (steps)")
+    if args.resume is not None and args.branch is not None:
+        raise ConfigError("--from", str(args.branch), "given without --resume")
+    start = args.resume if args.resume is not None else args.branch
+    ck = branch = None
+    if start is not None:
+        ck, branch = _start_of(args, start)
+    if ck is not None and branch is None and ck.every:  # --resume: the run's own cadence
+        if every is not None and every != ck.every:
+            raise ConfigError(
+                "--checkpoint-every",
+                every,
+                f"{ck.every}, the cadence {ck.path.name} was written at (a resumed run "
+                "rebuilds at the same steps as its run), or nothing",
+            )
+        return ck, None, ck.every, directory if directory is not None else ck.path.parent
     if (every is None) != (directory is None):
         given = "--checkpoint-every" if every is not None else "--checkpoint"
         raise ConfigError(
@@ -218,14 +242,13 @@ def _checkpoint_args(args):
             every if every is not None else str(directory),
             "given with --checkpoint-every K and --checkpoint DIR together",
         )
-    if every is not None and every < 1:
-        raise ConfigError("--checkpoint-every", every, "an integer >= 1 (steps)")
-    if args.resume is not None and args.branch is not None:
-        raise ConfigError("--from", str(args.branch), "given without --resume")
-    start = args.resume if args.resume is not None else args.branch
-    if start is None:
-        return None, None
-    from .. import branch, checkpoint
+    return ck, branch, every or 0, directory
+
+
+def _start_of(args, start: Path):
+    """The checkpoint of ``--resume`` or ``--from`` and, for ``--from``, the branch's spec."""
+    from .. import branch as branching
+    from .. import checkpoint
     from ..runspec import params_from_text
 
     flag = "--resume" if args.resume is not None else "--from"
@@ -243,38 +266,53 @@ def _checkpoint_args(args):
         if args.param:
             raise ConfigError("--param", args.param[0], "not given with --resume; use --from")
         return ck, None
-    return ck, branch.branch_spec(ck, params_from_text(args.param or []), args.steps)
+    return ck, branching.branch_spec(ck, params_from_text(args.param or []), args.steps)
 
 
 def cmd_run(args) -> int:
     """Run the trials, print and write the results."""
     from ..plan import resolve
 
-    ck, branch = _checkpoint_args(args)
+    ck, branch, every, checkpoints = _checkpoint_args(args)
     if ck is not None:
         base: dict = {}
         description = ""
         spec = branch if branch is not None else ck.spec()
         seeds = [int(ck.header["seed"])]
     else:
-        base, file_seed, file_runs, description = _source(args)
-        spec = spec_from_args(args, base)
+        base, file_seed, file_runs, description, name = _source(args)
+        spec = spec_from_args(args, base, where=name)
         seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
         runs = args.runs if args.runs is not None else (file_runs if file_runs is not None else 1)
         seeds = seeds_for(seed, runs)
-    if args.checkpoint is not None and len(seeds) > 1:
-        raise ConfigError("--checkpoint", str(args.checkpoint), "one run (--runs 1)")
-    if args.checkpoint_every is not None and not _checkpointable(spec.algorithm):
+    if checkpoints is not None and len(seeds) > 1:
+        raise ConfigError("--checkpoint", str(checkpoints), "one run (--runs 1)")
+    if every and not _checkpointable(spec.algorithm):
         raise ConfigError(
             "--checkpoint-every",
-            args.checkpoint_every,
+            every,
             f"nothing with --algorithm {spec.algorithm} (a running script cannot be saved)",
         )
     # The first run's plan, before any output: a bad world file, a flag against it or a
     # swarm too large for it fails here.
     plans = {seeds[0]: resolve(spec, seeds[0])} if ck is None else {}
+    for note in plans[seeds[0]].notes if plans and not args.quiet else ():
+        print(f"note: {note}", file=sys.stderr)
+    # Every output path before any step: a run must not end in a file it cannot write.
     if args.out:
-        check_output_file(args.out)  # a directory or an unwritable place: before any run
+        check_output_file(args.out)
+    if checkpoints is not None and args.checkpoint is not None:
+        check_output_dir(checkpoints, "--checkpoint")
+    elif checkpoints is not None:  # a resumed run writes on beside its checkpoint
+        try:
+            check_output_dir(checkpoints, "--resume")
+        except ConfigError as e:
+            raise ConfigError(
+                "--resume", str(args.resume), f"{e.allowed}; or give --checkpoint DIR"
+            ) from None
+    rerun = args.rerun or ""
+    if rerun.startswith("save=") and rerun.lower().endswith(".rrd"):
+        check_output_file(Path(rerun[len("save=") :]), "--rerun")
     chatty = not (args.quiet or args.json)
     pictures = _pictures(args, spec)
     viewer = _viewer(args, len(seeds))
@@ -287,21 +325,22 @@ def cmd_run(args) -> int:
     rows = []
     painters: list[FrameObserver] = []
     try:
-        for s in seeds:
-            observers: list[Observer] = [viewer.observer()] if viewer else []
-            if pictures:
-                from ..frames import FrameObserver
+        with watching_compiles(bar, args.quiet):
+            for s in seeds:
+                observers: list[Observer] = [viewer.observer()] if viewer else []
+                if pictures:
+                    from ..frames import FrameObserver
 
-                painters.append(FrameObserver(pictures, len(seeds)))
-                observers.append(painters[-1])
-            plan = plans.pop(s, None) or (resolve(spec, s) if ck is None else None)
-            r = _run_reported(spec, s, observers, bar, args, ck, plan)
-            results.append(r)
-            if args.out:
-                from ..results import to_row, write_parquet  # pandas: only for --out
+                    painters.append(FrameObserver(pictures, len(seeds)))
+                    observers.append(painters[-1])
+                plan = plans.pop(s, None) or (resolve(spec, s) if ck is None else None)
+                r = _run_reported(spec, s, observers, bar, args, ck, plan, (every, checkpoints))
+                results.append(r)
+                if args.out:
+                    from ..results import to_row, write_parquet  # pandas: only for --out
 
-                rows.append(to_row(r))
-                write_parquet(rows, args.out)
+                    rows.append(to_row(r))
+                    write_parquet(rows, args.out)
     finally:
         if bar:
             bar.close()
@@ -331,19 +370,31 @@ def cmd_run(args) -> int:
     return 0
 
 
+def watching_compiles(bar, quiet: bool):
+    """:func:`epuck_swarm.compiling.watch` for a command's runs: a note, and a bar paused."""
+    from ..compiling import watch
+
+    def say(line: str) -> None:
+        (bar.write if bar else print)(f"note: {line}", file=sys.stderr)
+
+    return watch(None if quiet else say, bar.unpause if bar else None)
+
+
 def _checkpointable(algorithm: str) -> bool:
     from .. import registry
 
     return registry.get(algorithm).checkpoints
 
 
-def _run_reported(spec, seed: int, observers: list[Observer], bar, args, ck, plan) -> TrialResult:
+def _run_reported(
+    spec, seed: int, observers: list[Observer], bar, args, ck, plan, checkpointing
+) -> TrialResult:
     """One trial (fresh, resumed or branched); an unexpected error becomes a crash report."""
     from ..webots.runtime import quiet
 
     try:
         with quiet(args.quiet):
-            return _run_trial(spec, observers, bar, args, ck, plan)
+            return _run_trial(spec, observers, bar, ck, plan, checkpointing)
     except (ConfigError, KeyboardInterrupt, WebotsFault):
         raise
     except Exception as e:  # noqa: BLE001  (a bug in a trial: report it, do not dump it)
@@ -351,7 +402,7 @@ def _run_reported(spec, seed: int, observers: list[Observer], bar, args, ck, pla
         raise TrialCrashed(seed, describe(spec), write_report(e, context), e) from e
 
 
-def _run_trial(spec, observers: list[Observer], bar, args, ck, plan) -> TrialResult:
+def _run_trial(spec, observers: list[Observer], bar, ck, plan, checkpointing) -> TrialResult:
     from ..trial import Trial
 
     if ck is None:
@@ -360,10 +411,11 @@ def _run_trial(spec, observers: list[Observer], bar, args, ck, plan) -> TrialRes
         from .. import checkpoint
 
         trial = checkpoint.restore(ck, observers, spec)
+    every, checkpoints = checkpointing
     return trial.run(
         progress=bar.update if bar else None,
-        checkpoint_every=args.checkpoint_every or 0,
-        checkpoints=args.checkpoint,
+        checkpoint_every=every,
+        checkpoints=checkpoints,
     )
 
 

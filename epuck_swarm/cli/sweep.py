@@ -57,6 +57,11 @@ def cmd_sweep(args) -> int:
         raise ConfigError("--checkpoint-every", args.checkpoint_every, "an integer >= 0 (steps)")
     design = load_design(args.design)
     design.check()
+    for warning in design.warnings():
+        print(f"warning: {args.design.name}: {warning}", file=sys.stderr)
+    notes = design.notes()  # a configuration its controller cannot run is refused here
+    for note in notes if not args.quiet else ():
+        print(f"note: {note}", file=sys.stderr)
     summary, failures = sweep_with_progress(design, args, "sweep")
     if args.json:
         print_json(
@@ -112,6 +117,14 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
 
     def on_start(planned: int, skipped: int) -> None:
         nonlocal bar
+        # The directory is ours now. Compiled here, once, before any run: the workers find
+        # the kernels in the cache (rather than each compiling them on its first run), and
+        # the bar's rate is the runs' own.
+        from ..compiling import warm_up, watch
+
+        say = None if args.quiet else (lambda line: print(f"note: {line}", file=sys.stderr))
+        with watch(say):
+            warm_up(_sample_specs(design))
         if chatty:
             from tqdm import tqdm
 
@@ -149,8 +162,25 @@ def sweep_with_progress(design: Design, args, desc: str) -> tuple[SweepSummary, 
             on_start=on_start,
             checkpoint_every=getattr(args, "checkpoint_every", 0),
             detail=True if getattr(args, "detail", False) else None,
+            command=desc,
         )
     finally:
         if bar:
             bar.close()
     return summary, failures
+
+
+def _sample_specs(design: Design) -> list:
+    """One RunSpec per algorithm and backend of ``design`` (what compiling needs)."""
+    out, seen = [], set()
+    for config in design.configurations():
+        v = config.as_dict()
+        key = (v.get("algorithm"), v.get("backend"))
+        if key in seen or "from" in v:
+            continue
+        seen.add(key)
+        try:
+            out.append(config.spec())
+        except ConfigError:
+            continue  # the run records its error
+    return out
