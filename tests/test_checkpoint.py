@@ -313,6 +313,27 @@ def test_bad_checkpoints_are_one_line_errors_and_run_no_code(ckpt, tmp_path, cap
     assert not marker.exists()
 
 
+#: A real checkpoint of format 3 (header.json, state.json, arrays.npy), written by the
+#: version before checkpoints by declaration: `run --algorithm naive --backend grid --size 12
+#: --density 0.3 --steps 10 --seed 3 --checkpoint-every 5 --checkpoint DIR`.
+FORMAT_3 = Path(__file__).resolve().parent / "data" / "checkpoint_format3.ckpt"
+
+
+@pytest.mark.parametrize("flag", ["--resume", "--from"])
+def test_an_older_format_is_a_one_line_error_naming_its_format(flag, tmp_path, capsys):
+    with zipfile.ZipFile(FORMAT_3) as z:
+        assert json.loads(z.read("header.json"))["format"] == 3
+    code, err, out = run_cli(["run", flag, str(FORMAT_3)], capsys)
+    assert code == 2 and len(err) == 1 and not out, err
+    assert err[0].startswith(f"epuck-swarm: error: {flag}: ")
+    assert "was written in checkpoint format 3 (by epuck-swarm 0.1.0)" in err[0]
+    assert f"reads format {checkpoint.FORMAT} only" in err[0]
+    design = tmp_path / "from_old.toml"
+    design.write_text(f'from = "{FORMAT_3}"\nruns = 1\nsteps = 20\n')
+    code, err, _ = run_cli(["sweep", str(design), "--out", str(tmp_path / "out")], capsys)
+    assert code == 2 and len(err) == 1 and "checkpoint format 3" in err[0], err
+
+
 def _forged(ckpt: Path, header_edit=None, member_edits=None) -> bytes:
     """``ckpt`` changed, with its checksum made good again."""
     members = _members(ckpt)
