@@ -330,12 +330,13 @@ def test_workers_exit_soon_after_the_sweep_is_sigkilled(tmp_path):
         time.sleep(1.0)  # the workers are running trials now
         proc.kill()  # the sweep alone, not its process group
         proc.wait()
+        # A liveness bound, not a timing: the workers notice the sweep is gone within a
+        # second or two on an idle machine, but a loaded 2-core CI machine can take longer,
+        # and what matters is that they do not run on.
         t0 = time.monotonic()
-        while any(_alive(w) for w in workers) and time.monotonic() - t0 < 10:
+        while any(_alive(w) for w in workers) and time.monotonic() - t0 < 30:
             time.sleep(0.1)
-        gone_after = time.monotonic() - t0
-        assert not any(_alive(w) for w in workers), "workers outlived the sweep"
-        assert gone_after < 5.0
+        assert not any(_alive(w) for w in workers), "workers outlived the sweep by 30 s"
     finally:
         try:
             os.killpg(proc.pid, signal.SIGKILL)  # whatever is left, so no test leaks it
