@@ -80,6 +80,7 @@ class MotionMeter:
         Field("period", "int64", (2,), attr="_period"),
         Field("trip_start", "int64", (N_ROBOTS,), attr="_trip_start"),
         Field("picked_at", "int64", (N_ROBOTS,), attr="_picked_at"),
+        Field("gripping", "bool", (N_ROBOTS,), attr="_gripping"),
         Field("trips_out", "int64", ("trips",)),
         Field("trips_home", "int64", ("trips",)),
         Field("asked_states", "str", ("asked_states",)),
