@@ -37,7 +37,10 @@ swarm_density = [0.5]
 """
 
 #: Columns that may differ between identical runs: timing and where a run was executed.
-VOLATILE = ("wall_seconds", "worker")
+VOLATILE = ("wall_seconds", "cpu_seconds", "worker")
+
+#: How long killed-sweep workers may take to notice and exit (a bound for a loaded machine).
+LIVENESS_SECONDS = 30.0
 
 
 def _rows(out) -> pd.DataFrame:
@@ -330,12 +333,12 @@ def test_workers_exit_soon_after_the_sweep_is_sigkilled(tmp_path):
         time.sleep(1.0)  # the workers are running trials now
         proc.kill()  # the sweep alone, not its process group
         proc.wait()
+        # A liveness bound, not a speed bound: the workers must notice their parent is gone
+        # and exit (they poll it), however loaded the machine (5 s failed at load 10-14).
         t0 = time.monotonic()
-        while any(_alive(w) for w in workers) and time.monotonic() - t0 < 10:
+        while any(_alive(w) for w in workers) and time.monotonic() - t0 < LIVENESS_SECONDS:
             time.sleep(0.1)
-        gone_after = time.monotonic() - t0
         assert not any(_alive(w) for w in workers), "workers outlived the sweep"
-        assert gone_after < 5.0
     finally:
         try:
             os.killpg(proc.pid, signal.SIGKILL)  # whatever is left, so no test leaks it

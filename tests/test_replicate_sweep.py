@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 import epuck_swarm.sweep as sweep_mod
+from epuck_swarm import registry
 from epuck_swarm.cli import main
 from epuck_swarm.design import load_design, parse_design
 from epuck_swarm.replicate import decide, select
@@ -242,7 +243,15 @@ ratio = [0.5]
 """
 
 
-def test_an_aa_design_compares_an_algorithm_with_its_copies(tmp_path, capsys):
+@pytest.fixture
+def forget_twins():
+    """Forget the copies an A/A run registers in this process (later tests list the catalogue)."""
+    yield
+    for name in ("naive~2", "naive~3"):
+        registry.unregister(name)
+
+
+def test_an_aa_design_compares_an_algorithm_with_its_copies(tmp_path, capsys, forget_twins):
     from epuck_swarm.analysis import replication_aa
 
     path = tmp_path / "aa.toml"
