@@ -8,19 +8,26 @@ and the actions the controllers asked for, so they mean the same on both backend
   step. On the grid that is exactly a refused move (a move is a whole cell or nothing); in
   continuous space it is a robot pushing against something, turning on the spot for a whole
   step, or wedged;
-- a **failed grip** is a grip request that took nothing (the item was out of reach or another
-  robot took it first);
+- a **grip** is one attempt to pick an item up: a run of consecutive steps on which an
+  empty-handed robot asks to grip, begun on the step the request rises. It ends on the step it
+  takes an item, or as a **failed grip** on the first step it no longer asks while still
+  empty-handed (the item was out of reach, or another robot took it first), or at the trial's
+  end. A controller that asks once, when an item is in reach, makes one-step attempts; one that
+  holds its grip flag on while it searches (the evolved forager) makes one attempt per trip, not
+  one per step;
 - a **round trip** is the time from a robot's delivery (or the start) to its next delivery,
   split into the way out (to the pick-up) and the way home.
 """
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numba import njit
 
 from .contract import Kind
 from .swarm import commands_of
@@ -38,13 +45,79 @@ EMPTY = int(Kind.NOTHING)
 STUCK_DISTANCE = 0.1
 
 
-def _count_by(counter: Counter[str], codes: np.ndarray, names: Sequence[str]) -> None:
-    """Add to ``counter`` how many of ``codes`` each name has (names by code)."""
-    if not codes.size:
-        return
-    for code, k in enumerate(np.bincount(codes, minlength=len(names)).tolist()):
+def _add_counts(counter: Counter[str], by_code: np.ndarray, names: Sequence[str]) -> None:
+    """Add to ``counter`` the robots counted per code (``by_code[code]``; names by code)."""
+    for code, k in enumerate(by_code.tolist()):
         if k:
             counter[names[code]] += k
+
+
+@njit(cache=True, nogil=True)
+def _count_step(
+    pose,
+    before,
+    heading,
+    speed,
+    wheeled,
+    wheels,
+    grip,
+    state,
+    n_states,
+    was_carried,
+    carried,
+    gripping,
+    stuck2,
+    size,
+):  # pragma: no cover
+    """One pass over the robots: who asked to move and who of them was stuck, by state.
+
+    Returns:
+        ``(asked_by, stuck_by, cells, asked, grips, failed, gripping)``: robots that asked to
+        move and stuck ones per state code, the stuck robots' flat cells in robot order, how
+        many asked, grip attempts begun and failed this step, and the robots whose attempt
+        goes on (``gripping`` is the last step's; see the module docstring).
+    """
+    n = pose.shape[0]
+    asked_by = np.zeros(n_states, dtype=np.int64)
+    stuck_by = np.zeros(n_states, dtype=np.int64)
+    cells = np.empty(n, dtype=np.int64)
+    still = np.empty(n, dtype=np.bool_)
+    n_stuck = 0
+    n_asked = 0
+    grips = 0
+    failed = 0
+    for i in range(n):
+        asked = (not math.isnan(heading[i]) and speed[i] > 0) or (
+            wheeled[i] and (wheels[i, 0] != 0.0 or wheels[i, 1] != 0.0)
+        )
+        if asked:
+            asked_by[state[i]] += 1
+            n_asked += 1
+            dx = pose[i, 0] - before[i, 0]
+            dy = pose[i, 1] - before[i, 1]
+            if dx * dx + dy * dy < stuck2:
+                stuck_by[state[i]] += 1
+                cells[n_stuck] = int(math.floor(pose[i, 0])) * size + int(math.floor(pose[i, 1]))
+                n_stuck += 1
+        asks = grip[i] != EMPTY and was_carried[i] == EMPTY  # a request while carrying is none
+        if asks and not gripping[i]:
+            grips += 1
+        if gripping[i] and not asks:
+            failed += 1
+        still[i] = asks and carried[i] == EMPTY  # still empty-handed: the attempt goes on
+    return asked_by, stuck_by, cells[:n_stuck], n_asked, grips, failed, still
+
+
+@njit(cache=True, nogil=True)
+def same(before, now):  # pragma: no cover
+    """Whether two equal-length arrays hold the same values, as ``np.array_equal``.
+
+    One compiled call: the observers ask it of the carried items every step.
+    """
+    for i in range(before.shape[0]):
+        if before[i] != now[i]:
+            return False
+    return True
 
 
 def _mean(values: Sequence[float]) -> float:
@@ -74,6 +147,7 @@ class MotionMeter:
         self.stuck_cells: Counter[int] = Counter()  # flat cell x * size + y -> stuck steps
         self.grips = 0
         self.failed_grips = 0
+        self._gripping: np.ndarray | None = None  # robots in an open grip attempt
         self.pickups = 0
         self.robot_steps = 0
         self._trip_start: np.ndarray | None = None  # step of the last delivery (or 0)
@@ -89,45 +163,64 @@ class MotionMeter:
         self._size = int(trial.world.size)
         n = self._xy.shape[0]
         self._trip_start = np.zeros(n, dtype=np.int64)
+        self._gripping = np.zeros(n, dtype=bool)
         self._picked_at = np.full(n, -1, dtype=np.int64)
 
     def after_step(self, trial: Trial, cols: SwarmColumns) -> None:
-        """Count the step just done; ``cols`` are the swarm's state columns after it."""
+        """Count the step just done; ``cols`` are the swarm's state columns after it.
+
+        One compiled pass (:func:`_count_step`) over the robots counts the stuck ones and
+        the grip attempts; the round trips are counted only on a step an item changed hands.
+        """
         assert self._xy is not None and self._carried is not None, "start() comes first"
+        assert self._gripping is not None  # set by start()
         b = trial.backend
-        xy = np.asarray(b.poses())[:, :2]
+        pose = np.asarray(b.poses())
         carried = np.asarray(b.carried())
-        n = xy.shape[0]
+        n = pose.shape[0]
         self.robot_steps += n
         cmd = commands_of(trial)
         if len(cmd) == n:
-            asked = cmd.asked_to_move()
-            d = xy - self._xy
-            stuck = asked & (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < STUCK_DISTANCE**2)
-            n_asked, n_stuck = int(np.count_nonzero(asked)), int(np.count_nonzero(stuck))
+            names = cols.state_names
+            asked_by, stuck_by, cells, n_asked, grips, failed, gripping = _count_step(
+                pose,
+                self._xy,
+                cmd.heading,
+                cmd.speed,
+                cmd.wheeled,
+                cmd.wheels,
+                cmd.grip,
+                cols.state,
+                len(names),
+                self._carried,
+                carried,
+                self._gripping,
+                STUCK_DISTANCE**2,
+                self._size,
+            )
+            n_stuck = cells.shape[0]
             self.asked += n_asked
             self.stuck += n_stuck
             self._period[0] += n_asked
             self._period[1] += n_stuck
-            _count_by(self.asked_by_state, cols.state[asked], cols.state_names)
+            _add_counts(self.asked_by_state, asked_by, names)
             if n_stuck:
-                _count_by(self.stuck_by_state, cols.state[stuck], cols.state_names)
-                cells = np.floor(xy[stuck]).astype(np.int64)
-                self.stuck_cells.update((cells[:, 0] * self._size + cells[:, 1]).tolist())
-            gripping = np.flatnonzero((cmd.grip != EMPTY) & (self._carried == EMPTY))
-            if gripping.size:
-                self.grips += int(gripping.size)
-                self.failed_grips += int(np.count_nonzero(carried[gripping] == EMPTY))
+                _add_counts(self.stuck_by_state, stuck_by, names)
+                self.stuck_cells.update(cells.tolist())
+            self.grips += grips
+            self.failed_grips += failed
+            self._gripping = gripping
         disabled = getattr(b, "disabled", None)
         self._trips(trial.t, carried, np.zeros(n, bool) if disabled is None else disabled)
-        self._xy = xy.copy()
+        self._xy = pose[:, :2].copy()
         self._carried = carried.copy()
 
     def _trips(self, t: int, carried: np.ndarray, disabled: np.ndarray) -> None:
         assert self._picked_at is not None and self._trip_start is not None  # set by start()
         before = self._carried
         assert before is not None  # set by start()
-        if np.array_equal(before, carried):  # most steps nobody picks or drops
+        # most steps nobody picks or drops
+        if before.shape == carried.shape and same(before, carried):
             return
         picked = np.flatnonzero((before == EMPTY) & (carried != EMPTY))
         if picked.size:
@@ -140,6 +233,10 @@ class MotionMeter:
                 self.trips_home.append(int(t - self._picked_at[i]))
             self._trip_start[i] = t
             self._picked_at[i] = -1
+
+    def _open_grips(self) -> int:
+        """Attempts still going on: at the trial's end they took nothing, so they failed."""
+        return 0 if self._gripping is None else int(np.count_nonzero(self._gripping))
 
     def period_stuck_share(self) -> float:
         """The stuck share since the last call (NaN if no robot asked to move), then reset."""
@@ -162,7 +259,7 @@ class MotionMeter:
             "pickups": self.pickups,
             "pickups_per_robot_step": _share(self.pickups, self.robot_steps),
             "grips": self.grips,
-            "failed_grips": self.failed_grips,
+            "failed_grips": self.failed_grips + self._open_grips(),
             "round_trips": len(home),
             "round_trip_steps": _mean([a + b for a, b in zip(out_, home, strict=True)]),
             "trip_out_steps": _mean(out_),
