@@ -243,7 +243,15 @@ ratio = [0.5]
 """
 
 
-def test_an_aa_design_compares_an_algorithm_with_its_copies(tmp_path, capsys):
+@pytest.fixture
+def forget_twins():
+    """Forget the copies an A/A run registers in this process (later tests list the catalogue)."""
+    yield
+    for name in ("naive~2", "naive~3"):
+        registry.unregister(name)
+
+
+def test_an_aa_design_compares_an_algorithm_with_its_copies(tmp_path, capsys, forget_twins):
     from epuck_swarm.analysis import replication_aa
 
     path = tmp_path / "aa.toml"

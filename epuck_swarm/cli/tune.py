@@ -58,6 +58,8 @@ def cmd_tune(args) -> int:
 
     study = load_study(args.study)
     n_trials = _check_args(args, study)
+    for warning in study.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     from ..sweep import default_workers
     from ..tuning.runner import Tuner  # imports optuna (about a second)
 
@@ -67,6 +69,11 @@ def cmd_tune(args) -> int:
 
     def on_start(total: int, done: int) -> None:
         nonlocal bar
+        from ..compiling import warm_up, watch
+
+        say = None if args.quiet else (lambda m: print(f"note: {m}", file=sys.stderr))
+        with watch(say):  # the directory is ours: the kernels compiled once, before any trial
+            warm_up([study.spec()])
         if chatty:
             from tqdm import tqdm
 
