@@ -45,3 +45,7 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(API))
+
+
+# Where numba caches the engine's kernels, decided before numba is imported (compiling.py).
+from . import compiling as _compiling  # noqa: E402,F401

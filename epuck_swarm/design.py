@@ -56,9 +56,9 @@ from .config import SHARED_SECTIONS
 from .errors import ConfigError, read_toml
 from .plan import WORLD_FACTORS
 from .replicate import Replicate, parse_replicate
-from .runspec import RunSpec
+from .runspec import RunSpec, section_type
 from .seeding import SAMPLE, check_seed, stream
-from .validation import is_integer
+from .validation import is_file_field, is_integer
 
 #: The algorithms.md §6 factors: always part of a configuration's identity (defaults filled in), so
 #: a design that leaves one out and one that lists its default describe the same runs.
@@ -173,7 +173,7 @@ class Configuration:
         """The RunSpec of this configuration (validated; raises ConfigError).
 
         Started from a checkpoint (a ``from`` value), it is the checkpoint's own with the
-        configuration's parameters and steps (``checkpoint.branch_spec``).
+        configuration's parameters and steps (``branch.branch_spec``).
         """
         kw: dict[str, Any] = {}
         params: dict[str, dict[str, Any]] = {}
@@ -184,9 +184,9 @@ class Configuration:
             else:
                 kw[key] = value
         if FROM in kw:
-            from . import checkpoint
+            from . import branch, checkpoint
 
-            return checkpoint.branch_spec(checkpoint.peek(kw[FROM], FROM), params, self.steps)
+            return branch.branch_spec(checkpoint.peek(kw[FROM], FROM), params, self.steps)
         return RunSpec(**kw, steps=self.steps, record_every=self.record_every, params=params)
 
     def label(self) -> str:
@@ -496,6 +496,48 @@ class Design:
                 except ConfigError as e:
                     raise ConfigError(f"factors.{key}", value, e.allowed) from None
 
+    def notes(self) -> list[str]:
+        """What the design's runs switch to give a controller what it needs, once each.
+
+        Raises:
+            ConfigError: naming ``factors.<setting>`` for a configuration whose controller
+                cannot run with its level of a setting (``ControllerSpec.needs``).
+        """
+        from . import registry
+        from .plan import meet_needs
+
+        algorithms = dict(self.factors).get("algorithm", (RunSpec.algorithm,))
+        needy = {a for a in algorithms if isinstance(a, str) and registry.get(a).needs}
+        if not needy or self.start:
+            return []
+        out: dict[str, None] = {}
+        for config in self.configurations():
+            if config.as_dict().get("algorithm") not in needy:
+                continue
+            try:
+                out.update(dict.fromkeys(meet_needs(config.spec())[1]))
+            except ConfigError as e:
+                raise ConfigError(f"factors.param.{e.field}", e.value, e.allowed) from None
+        return list(out)
+
+    def warnings(self) -> list[str]:
+        """Controller-parameter factors that no algorithm of the design reads, one line each.
+
+        Such a factor's levels change no run (a run ignores another algorithm's parameters),
+        so whoever listed them most likely meant that algorithm to run too.
+        """
+        from .runspec import unused_sections
+
+        algorithms = dict(self.factors).get("algorithm", (RunSpec.algorithm,))
+        out = []
+        for key, _ in self.factors:
+            if _is_param(key) and unused_sections(algorithms, [key.split(".")[1]]):
+                out.append(
+                    f'factors."{key}" not used: the design\'s algorithms are '
+                    f"{', '.join(map(str, algorithms))}, not {key.split('.')[1]}"
+                )
+        return out
+
     def to_toml(self) -> str:
         """The design as canonical TOML (what a sweep directory keeps as ``design.toml``)."""
         data: dict[str, Any] = {
@@ -582,6 +624,8 @@ def parse_design(data: dict[str, Any], where: str = "design", root: Path | None 
                 )
                 for v in values
             ]
+        elif _is_param(key) and root is not None:
+            values = [_beside(root, key, v) for v in values]
         if len(set(map(repr, values))) != len(values):
             raise ConfigError(field, values, "a list without repeated values")
         parsed.append((key, tuple(values)))
@@ -624,7 +668,7 @@ def _from_checkpoints(
     design: Design, data: dict[str, Any], where: str, root: Path | None
 ) -> Design:
     """A design started from the checkpoints of its ``from`` key, checked."""
-    from . import checkpoint
+    from . import branch, checkpoint
 
     value = data["from"]
     paths = [value] if isinstance(value, str) else value
@@ -645,17 +689,36 @@ def _from_checkpoints(
             "checkpoints to repeat a configuration)",
         )
     for key, values in design.factors:
-        if not (_is_param(key) and checkpoint.branchable(*key.split(".")[1:])):
+        if not (_is_param(key) and branch.branchable(*key.split(".")[1:])):
             raise ConfigError(
                 f"{where}: factors.{key}",
                 list(values),
                 "a fault or noise factor with from (param.<field> for "
-                f"{checkpoint.BRANCHABLE_TEXT}): the world, swarm and algorithm are the "
+                f"{branch.BRANCHABLE_TEXT}): the world, swarm and algorithm are the "
                 "checkpoint's",
             )
     if design.same_seeds:
         raise ConfigError(f"{where}: same_seeds", list(design.same_seeds), "none with from")
     return dataclasses.replace(design, start=tuple(resolved))
+
+
+def _beside(root: Path, key: str, value: Any) -> Any:
+    """A ``param.*`` level naming a file (a field marked ``FILE``), taken from the design's folder.
+
+    A relative path is the design's, as its ``world`` and ``controller`` keys are, when the
+    file is there; otherwise it stays as written (a name the field knows, such as a shipped
+    script's, or a path its own check will refuse).
+    """
+    _, section, name = key.split(".")
+    if not isinstance(value, str) or Path(value).is_absolute():
+        return value
+    try:
+        if not is_file_field(section_type(section), name):
+            return value
+    except ConfigError:  # an unknown section: the design's check names it
+        return value
+    there = root / value
+    return str(there.resolve()) if there.is_file() else value
 
 
 def _controllers(value: Any, where: str, root: Path | None) -> list[ControllerSource]:

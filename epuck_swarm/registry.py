@@ -72,6 +72,38 @@ class FaultHooks:
 
 
 @dataclass(frozen=True)
+class Need:
+    """An engine setting a controller needs, to sense what it reads.
+
+    Checked when a run is resolved into its plan (:func:`epuck_swarm.plan.resolve`): a run
+    that sets another value is refused in one line naming the setting to add; a run that
+    leaves it unset gets it, with a note on stderr, when ``switch`` says the value is a safe
+    default for this controller (as the e-puck sensors switch a scenario's grid to the
+    continuous backend).
+
+    Attributes:
+        setting: the parameter, ``section.name`` of an engine section (``sensors.model``).
+        value: the value the controller needs (``epuck``).
+        what: what that value gives it, in words for the messages (``raw infrared counts``).
+        met_by: ``(controller params) -> bool``: parameters under which the controller does
+            without (the Braitenberg avoider scaled to the source's readings in [0, 1]);
+            None: none do.
+        switch: set the value when the run leaves the setting unset, instead of refusing.
+    """
+
+    setting: str
+    value: Any
+    what: str
+    met_by: Callable[[Any], bool] | None = None
+    switch: bool = True
+
+    @property
+    def flag(self) -> str:
+        """The flag that gives the controller what it needs."""
+        return f"--param {self.setting}={self.value}"
+
+
+@dataclass(frozen=True)
 class ControllerSpec:
     """A registered controller and what it declares to the engine.
 
@@ -114,7 +146,8 @@ class ControllerSpec:
             merge_actions`); ``tick`` is for the continuous backend only.
         engine: ``(params) -> {section: {field: value}}``, the engine settings its runs
             need, given its parameters (a Webots controller's tick is its basic time
-            step); a run's own ``--param`` of those fields is refused. None: none.
+            step); a run's own ``--param`` of those fields is refused. None: none. (For a
+            setting with a safe default that a run may leave unset, see ``needs``.)
         observers: ``(controllers) -> [Observer]``, observers its runs carry (the Webots
             scripts' end of run); None: none.
         checkpoints: whether a run's controllers can be written to a checkpoint (a
@@ -125,6 +158,10 @@ class ControllerSpec:
         backends_for: ``(params) -> backends or None``, for a controller whose backends
             depend on its parameters (the evolved forager: on what its weights file's
             network outputs); None: ``backends`` alone decides.
+        needs: the engine settings it needs to sense what it reads (:class:`Need`): a
+            run that leaves one unset gets it, with a note; one that sets another value is
+            refused naming the flag to add. The Braitenberg avoider reads raw infrared
+            counts, which ``sensors.model = epuck`` gives.
     """
 
     name: str
@@ -147,10 +184,20 @@ class ControllerSpec:
     checkpoints: bool = True
     provenance: Callable[[Any], dict[str, Any]] | None = None
     backends_for: Callable[[Any], tuple[str, ...] | None] | None = None
+    needs: tuple[Need, ...] = ()
 
     def __post_init__(self):
         from .backends import BACKENDS
         from .backends.senses import SENSES
+        from .config import ENGINE_SECTIONS
+
+        for need in self.needs:
+            section, _, name = need.setting.partition(".")
+            if section not in ENGINE_SECTIONS or not name:
+                raise TypeError(
+                    f"{self.name}: needs names {need.setting!r}, not <section>.<name> of "
+                    f"an engine section ({', '.join(ENGINE_SECTIONS)})"
+                )
 
         if self.decides not in ("step", "tick"):
             raise TypeError(f"{self.name}: decides is {self.decides!r}, not step or tick")

@@ -46,12 +46,14 @@ class Scenario:
         seed: the first seed, if the file sets one.
         runs: how many runs, if the file sets it.
         description: free text for people.
+        name: the file's name, as errors and warnings name it.
     """
 
     spec: dict[str, Any]
     seed: int | None
     runs: int | None
     description: str
+    name: str = ""
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -77,7 +79,23 @@ def load_scenario(path: str | Path) -> Scenario:
     params = data.get("params", {})
     if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
         raise ConfigError(f"{path.name}: params", params, "tables [params.<section>]")
+    from epuck_swarm.runspec import check_table
+
+    if isinstance(spec.get("controller"), str):  # loaded first: its table is known then
+        from epuck_swarm import registry
+
+        registry.resolve(
+            spec["controller"], spec.get("controller_sha256"), f"{path.name}: controller"
+        )
+    for section, values in params.items():  # errors name the TOML table, not --param
+        check_table(section, values, path.name)
     spec["params"] = {k: dict(v) for k, v in params.items()}
     seed = data.get("seed")
     runs = data.get("runs")
-    return Scenario(spec=spec, seed=seed, runs=runs, description=str(data.get("description", "")))
+    return Scenario(
+        spec=spec,
+        seed=seed,
+        runs=runs,
+        description=str(data.get("description", "")),
+        name=path.name,
+    )

@@ -22,7 +22,6 @@ from .sweep import sweep_with_progress
 #: compare's flags of the one-configuration form, which a design sets itself.
 _SCENARIO_ONLY = (
     "algorithm",
-    "backend",
     "distribution",
     "size",
     "density",
@@ -81,6 +80,11 @@ def cmd_compare_design(args) -> int:
     args.design = Path(args.source)
     design = load_design(args.design)
     design.check()
+    for warning in design.warnings():
+        print(f"warning: {args.design.name}: {warning}", file=sys.stderr)
+    notes = design.notes()  # a configuration its controller cannot run is refused here
+    for note in notes if not args.quiet else ():
+        print(f"note: {note}", file=sys.stderr)
     design = paired_design(design)
     summary, failures = sweep_with_progress(design, args, "compare")
     rows, _ = design_rows(design, args.out)
