@@ -70,6 +70,6 @@ def test_bench_env_times_the_environment_beside_a_plain_run(capsys):
     require("pettingzoo")
     assert main(["bench", "--env", "--size", "16", "--ticks", "21", "--warmup", "2", "--json"]) == 0
     (row,) = json.loads(capsys.readouterr().out)
-    assert row["agents"] == 8 and row["steps"] == 3 and row["action"] == "wheels"
+    assert row["agents"] == 8 and row["steps"] == 3 and row["action"] == "heading"
     assert row["env_steps_per_s"] > 0 and row["plain_steps_per_s"] > 0
     assert 0 < row["env_layer_share"] < 1 and 0 < row["plain_controllers_share"] < 1

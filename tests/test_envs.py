@@ -92,7 +92,8 @@ def test_a_policy_in_the_env_is_the_evolved_controller_in_a_run(tmp_path, backen
 
 @pytest.mark.slow
 def test_rewards_are_each_robots_deliveries_weighted_and_shared_gives_the_team_total():
-    config = dict(size=12, density=0.3, swarm_density=0.5, steps=150, reward_P=1.0, reward_NP=3.0)
+    config = dict(backend="grid", size=12, density=0.3, swarm_density=0.5, steps=150)
+    config |= dict(reward_P=1.0, reward_NP=3.0)
     from epuck_swarm.controllers.evolved import SHIPPED
 
     net = Network.load(SHIPPED)
@@ -115,7 +116,7 @@ def test_rewards_are_each_robots_deliveries_weighted_and_shared_gives_the_team_t
                 per_agent[a] += r
         led = env.trial.backend.ledger
         team = led.delivered[1] * 1.0 + led.delivered[2] * 3.0
-        assert team > 0  # the shipped forager delivers in this world
+        assert team > 0  # the shipped forager (evolved on the grid) delivers in this world
         if shared:
             assert all(v == team for v in per_agent.values())
         else:
