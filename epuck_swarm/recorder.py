@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from typing import TYPE_CHECKING
+from functools import lru_cache
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numba import njit
 
 from epuck_swarm.worlds.accessible import accessible
 
-from . import registry
+from . import registry, state
 from .contract import ITEM_KINDS, Kind
-from .motion import EMPTY, MotionMeter
+from .motion import EMPTY, MotionMeter, same
+from .state import N_ROBOTS, RAGGED, Field
 from .swarm import columns_of
 
 if TYPE_CHECKING:
@@ -25,10 +27,45 @@ DESTROYED = "destroyed"
 PICKUP_KEYS = ("pickup_t", "pickup_robot", "pickup_kind", "pickup_x", "pickup_y")
 
 
-def _in_states(cols: SwarmColumns, names: Iterable[str]) -> int:
-    """How many robots are in one of the states ``names``."""
-    codes = [c for c in (cols.code_of("state", x) for x in names) if c >= 0]
-    return int(np.count_nonzero(np.isin(cols.state, codes))) if codes else 0
+@lru_cache(maxsize=64)
+def _state_mask(names: tuple[str, ...], chosen: frozenset[str]) -> np.ndarray:
+    """``(len(names),)`` which state codes are among ``chosen`` (read-only)."""
+    mask = np.array([name in chosen for name in names], dtype=np.bool_)
+    mask.setflags(write=False)
+    return mask
+
+
+@njit(cache=True, nogil=True)
+def _budget_step(
+    state, role, waiting, recruiting, walk, recruited_to, recruited_from, recruits, were
+):  # pragma: no cover
+    """One step of the time budgets in one pass over the robots.
+
+    A recruit walks (state ``walk``) to a site since its role turned from ``recruited_from``
+    to ``recruited_to``: it stays one while it walks (``recruits``: last step's recruits,
+    ``were``: whose role was ``recruited_from`` after the last step).
+
+    Returns:
+        ``(waiting, recruiting, recruits, were)``: robots in a waiting state, robots
+        recruiting (a recruiting state, or a recruit), this step's recruits and ``were``.
+    """
+    n = state.shape[0]
+    n_waiting = 0
+    n_recruiting = 0
+    now = np.empty(n, dtype=np.bool_)
+    now_were = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        s = state[i]
+        if waiting[s]:
+            n_waiting += 1
+        if recruiting[s]:
+            n_recruiting += 1
+        walking = s == walk
+        now[i] = walking and (recruits[i] or (role[i] == recruited_to and were[i]))
+        if now[i]:
+            n_recruiting += 1
+        now_were[i] = role[i] == recruited_from
+    return n_waiting, n_recruiting, now, now_were
 
 
 def _share(part: int, whole: int) -> float:
@@ -74,8 +111,21 @@ class Recorder:
     array per step (numpy) and, with time budgets, one read of each robot's role.
     """
 
-    #: Saved whole in a checkpoint (``epuck_swarm.checkpoint``).
-    CHECKPOINT = True
+    #: What a checkpoint saves (``epuck_swarm.state``): every series column (its name,
+    #: whether it holds integers, its values, the pick-up columns' as long as they are)
+    #: and the running counts; what the algorithm declares comes back by :meth:`resume`.
+    CHECKPOINT_STATE = (
+        Field("columns", "str", ("columns",)),
+        Field("integer", "bool", ("columns",)),
+        Field("series", "float64", ("columns", RAGGED)),
+        Field("last", "int64", attr="_last"),
+        Field("carried", "int64", (N_ROBOTS,), attr="_carried"),
+        Field("waited", "int64", attr="_waited"),
+        Field("recruiting", "int64", attr="_recruiting"),
+        Field("recruits", "bool", ("budget_robots",), attr="_recruits"),
+        Field("were_recruitable", "bool", ("budget_robots",), attr="_were_recruitable"),
+    )
+    _SERIES = ("columns", "integer", "series")
 
     def __init__(self, every: int = 200):
         self.every = every
@@ -106,10 +156,7 @@ class Recorder:
         """Take the t = 0 sample and the initial carried items and states."""
         self._carried = np.asarray(trial.backend.carried()).copy()
         self.motion.start(trial)
-        spec = trial.plan.controller
-        self._budgets = spec.recruitment
-        self._waiting = frozenset(spec.waiting)
-        self._inactive = self._waiting | {DESTROYED}
+        self._declared(trial)
         if self._budgets is not None:
             for key in ("t_wait", "t_recruitment", "t_wait_per_item", "t_recruitment_per_item"):
                 self.series[key] = []
@@ -118,6 +165,42 @@ class Recorder:
             self._recruits = np.zeros(n, dtype=np.bool_)
             self._were_recruitable = cols.role == cols.code_of("role", self._budgets.recruited_from)
         self._sample(trial)
+
+    def _declared(self, trial: Trial) -> None:
+        """What the algorithm declares to the recorder: waiting states, time budgets."""
+        spec = trial.plan.controller
+        self._budgets = spec.recruitment
+        self._waiting = frozenset(spec.waiting)
+        self._inactive = self._waiting | {DESTROYED}
+
+    def resume(self, trial: Trial) -> None:
+        """Instead of :meth:`start`, for a recorder laid over a checkpoint of ``trial``."""
+        self._declared(trial)
+        self._carried = np.asarray(self._carried, dtype=np.asarray(trial.backend.carried()).dtype)
+        self.motion.resume(trial)
+
+    def checkpoint_state(self) -> dict[str, Any]:
+        """The declared state (``CHECKPOINT_STATE``)."""
+        names = list(self.series)
+        return {
+            **state.read(self, state.plain(self.CHECKPOINT_STATE, *self._SERIES)),
+            "columns": names,
+            "integer": [all(type(v) is int for v in self.series[k]) for k in names],
+            "series": [self.series[k] for k in names],
+        }
+
+    def restore_state(self, values: dict[str, Any]) -> None:
+        """Lay a checkpoint's state over this fresh recorder."""
+        state.write(self, state.plain(self.CHECKPOINT_STATE, *self._SERIES), values)
+        self.series = {
+            name: [int(v) for v in column] if integer else column
+            for name, integer, column in zip(
+                values["columns"].tolist(),
+                values["integer"].tolist(),
+                values["series"],
+                strict=True,
+            )
+        }
 
     def after_step(self, trial: Trial) -> None:
         """Detect pick-ups, count time budgets, and sample on the period."""
@@ -137,7 +220,7 @@ class Recorder:
     def _pickups(self, trial: Trial) -> None:
         now = np.asarray(trial.backend.carried())
         before = self._carried
-        if before is not None and before.shape == now.shape and not np.array_equal(before, now):
+        if before is not None and before.shape == now.shape and not same(before, now):
             picked = np.flatnonzero((before == EMPTY) & (now != EMPTY))
             if picked.size:
                 xy = np.asarray(trial.backend.poses())[picked, :2]
@@ -152,16 +235,19 @@ class Recorder:
     def _count_budgets(self, cols: SwarmColumns) -> None:
         r = self._budgets
         assert r is not None  # called only for an algorithm that recruits
-        state = cols.state
-        self._waited += _in_states(cols, self._waiting)
-        self._recruiting += _in_states(cols, r.recruiting)
-        # a recruit: walking to a site since it turned from recruited_from to recruited_to
-        walking = state == cols.code_of("state", r.walk)
-        now_recruited = cols.role == cols.code_of("role", r.recruited_to)
-        recruits = (self._recruits & walking) | (walking & now_recruited & self._were_recruitable)
-        self._recruits = recruits
-        self._recruiting += int(np.count_nonzero(recruits))
-        self._were_recruitable = cols.role == cols.code_of("role", r.recruited_from)
+        waited, recruiting, self._recruits, self._were_recruitable = _budget_step(
+            cols.state,
+            cols.role,
+            _state_mask(cols.state_names, frozenset(self._waiting)),
+            _state_mask(cols.state_names, frozenset(r.recruiting)),
+            cols.code_of("state", r.walk),
+            cols.code_of("role", r.recruited_to),
+            cols.code_of("role", r.recruited_from),
+            self._recruits,
+            self._were_recruitable,
+        )
+        self._waited += waited
+        self._recruiting += recruiting
 
     def _sample(self, trial: Trial) -> None:
         led = trial.backend.ledger

@@ -32,7 +32,7 @@ from typing import Any
 
 import pandas as pd
 
-from . import checkpoint, files, replicate
+from . import checkpoint, files, lock, replicate
 from . import store as results_store
 from .design import FROM, Design, Run, load_design
 from .errors import ConfigError
@@ -110,10 +110,13 @@ def execute(run: Run, checkpoint_every: int = 0, checkpoints: Path | None = None
             )
         origin = checkpoint.load(start, FROM) if start else None
         seed = int(origin.header["seed"]) if origin else run.seed
-        trial, resumed = _start(spec, seed, checkpoints) if checkpoints else (None, 0)
+        trial, resumed, every = (
+            _start(spec, seed, checkpoints) if checkpoints else (None, 0, checkpoint_every)
+        )
         if trial is None:
+            every = checkpoint_every
             trial = checkpoint.restore(origin, spec=spec) if origin else Trial.build(spec, seed)
-        result = trial.run(checkpoint_every=checkpoint_every, checkpoints=checkpoints)
+        result = trial.run(checkpoint_every=every, checkpoints=checkpoints)
         row = to_row(
             result,
             **identity(run),
@@ -126,18 +129,23 @@ def execute(run: Run, checkpoint_every: int = 0, checkpoints: Path | None = None
         return error_row(run, e, traceback.format_exc(), worker)
 
 
-def _start(spec: Any, seed: int, directory: Path) -> tuple[Any, int]:
-    """The trial rebuilt from the newest readable checkpoint of this run, and its step."""
+def _start(spec: Any, seed: int, directory: Path) -> tuple[Any, int, int]:
+    """The trial rebuilt from the newest readable checkpoint of this run, its step, its cadence.
+
+    The run goes on at the cadence its checkpoint was written at, so that it rebuilds at the
+    same steps as the run it resumes (a sweep restarted with another ``--checkpoint-every``
+    changes only the runs it starts afresh).
+    """
     path = checkpoint.latest(directory)
     if path is None:
-        return None, 0
+        return None, 0, 0
     try:
         ck = checkpoint.load(path)
     except ConfigError:  # a checkpoint the sweep cannot use: the run starts again
-        return None, 0
+        return None, 0, 0
     if ck.header["spec"] != checkpoint.spec_fields(spec) or ck.header["seed"] != seed:
-        return None, 0
-    return checkpoint.restore(ck), ck.t
+        return None, 0, 0
+    return checkpoint.restore(ck), ck.t, ck.every
 
 
 @dataclass(frozen=True)
@@ -543,8 +551,12 @@ def run_sweep(
     detail: bool | None = None,
     batch_rows: int = results_store.BATCH_ROWS,
     batch_seconds: float = results_store.BATCH_SECONDS,
+    command: str = "sweep",
 ) -> SweepSummary:
     """Run every unfinished run of ``design``, recording each row as soon as it lands.
+
+    The sweep holds ``out``'s lock (:mod:`epuck_swarm.lock`) while it runs: a second sweep,
+    ``compare`` or ``tune`` on the same directory is refused at once, naming this one.
 
     Args:
         design: the design (already checked).
@@ -566,8 +578,45 @@ def run_sweep(
             None: as the design's ``detail`` key says.
         batch_rows: rows per batch file of the store.
         batch_seconds: a batch is written when its first row is this old.
+        command: what holds the directory's lock, for a second writer's refusal.
     """
     out = Path(out)
+    refuse_legacy(out)
+    with lock.hold(out, command):
+        return _run_sweep(
+            design,
+            out,
+            workers=workers,
+            scheduler=scheduler,
+            source=source,
+            on_result=on_result,
+            on_start=on_start,
+            on_plan=on_plan,
+            fn=fn,
+            checkpoint_every=checkpoint_every,
+            detail=detail,
+            batch_rows=batch_rows,
+            batch_seconds=batch_seconds,
+        )
+
+
+def _run_sweep(
+    design: Design,
+    out: Path,
+    *,
+    workers: int | None,
+    scheduler: str | None,
+    source: Path | None,
+    on_result: Callable[[Run, dict], None] | None,
+    on_start: Callable[[int, int], None] | None,
+    on_plan: Callable[[int], None] | None,
+    fn: Callable[[Run], dict],
+    checkpoint_every: int,
+    detail: bool | None,
+    batch_rows: int,
+    batch_seconds: float,
+) -> SweepSummary:
+    """:func:`run_sweep`, its lock held."""
     if checkpoint_every:
         fn = Checkpointed(checkpoint_every, str(out / CHECKPOINTS))
     notes = prepare(design, out, source)

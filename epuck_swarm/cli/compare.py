@@ -15,9 +15,16 @@ from typing import TYPE_CHECKING
 
 from ..backends import BACKENDS
 from ..errors import ConfigError
-from .common import add_spec_flags, print_json, progress_bar, seeds_for, spec_from_args
+from .common import (
+    add_spec_flags,
+    check_output_file,
+    print_json,
+    progress_bar,
+    seeds_for,
+    spec_from_args,
+)
 from .crossval import cmd_compare_design, is_design
-from .run import _mapping, _mean, _source, mean_series, motion_means
+from .run import _mapping, _mean, _source, mean_series, motion_means, watching_compiles
 
 if TYPE_CHECKING:  # the engine is imported when the runs start
     from ..trial import TrialResult
@@ -33,7 +40,7 @@ def add_parser(sub) -> None:
         help="run one configuration, or a whole design, on the grid and the continuous backend",
         description="Run the same world, algorithm and seeds on both backends and show "
         "E_P(t), E_NP(t) and tau(t) side by side (a table and a PNG plot). SOURCE is a "
-        "scenario (.toml) or a world file; its 'backend' key (and --backend) are ignored. "
+        "scenario (.toml) or a world file; its 'backend' key is ignored. "
         "Given a design file (.toml with [factors]) and --out DIR, every configuration runs "
         "on both backends with the same seeds, resumably, and the backends' agreement is "
         "printed (docs/cross-validation.md).",
@@ -46,7 +53,7 @@ def add_parser(sub) -> None:
         "design (.toml with [factors]); default: generate the world from the "
         "flags, as run does",
     )
-    add_spec_flags(p)
+    add_spec_flags(p, backend=False)  # both backends run: no --backend
     g = p.add_argument_group("runs and output")
     g.add_argument(
         "--seed",
@@ -108,7 +115,7 @@ def cmd_compare(args) -> int:
                 "nothing without a DESIGN (a scenario or world compares one configuration)",
             )
     args.demo = False  # _source (shared with run) reads it
-    base, file_seed, file_runs, description = _source(args)
+    base, file_seed, file_runs, description, where = _source(args)
     base.pop("backend", None)
     args.backend = None
     seed = args.seed if args.seed is not None else (file_seed if file_seed is not None else 0)
@@ -117,22 +124,27 @@ def cmd_compare(args) -> int:
     chatty = not (args.quiet or args.json)
     if chatty and description:
         print(description, file=sys.stderr)
+    name = Path(args.source).stem if args.source else "flags"
+    plot = check_output_file(args.plot or Path(f"compare_{name}.png"), "--plot")
+    stuck_map = check_output_file(
+        args.stuck_map or plot.with_name(f"{plot.stem}_stuck.png"), "--stuck-map"
+    )
     out: dict[str, dict] = {}
     runs: dict[str, list[TrialResult]] = {}
     for backend in ("grid", "continuous"):
-        spec = spec_from_args(args, base | {"backend": backend})
+        spec = spec_from_args(args, base | {"backend": backend}, where, warn=backend == "grid")
         plans = [resolve(spec, s) for s in seeds]  # every error before the first step
+        for note in plans[0].notes if backend == "grid" and not args.quiet else ():
+            print(f"note: {note}", file=sys.stderr)
         bar = progress_bar(spec.steps * len(seeds), f"{spec.algorithm}/{backend}", chatty)
         try:
-            runs[backend] = [run_one(p, progress=bar.update if bar else None) for p in plans]
+            with watching_compiles(bar, args.quiet):
+                runs[backend] = [run_one(p, progress=bar.update if bar else None) for p in plans]
         finally:
             if bar:
                 bar.close()
         out[backend] = _summary(runs[backend])
-    name = Path(args.source).stem if args.source else "flags"
-    plot = args.plot or Path(f"compare_{name}.png")
     write_plot(out, plot, title=_title(out))
-    stuck_map = args.stuck_map or plot.with_name(f"{plot.stem}_stuck.png")
     write_stuck_map(
         runs["continuous"],
         plans[0].world,
