@@ -309,6 +309,7 @@ CASES: tuple[Case, ...] = (
         distribution="uniform",
         params={"faults": {"destroy_fraction": 0.2, "destroy_step": 60}},
     ),
+    _grid("grid-evolved", "evolved", steps=300, distribution="uniform"),
     _cont(
         "cont-naive-epuck-faults",
         "naive",
