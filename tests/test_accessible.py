@@ -97,8 +97,10 @@ def test_walled_in_gaussian_centre_starts_inaccessible():
 def test_fast_enough_every_200_steps_at_the_largest_size():
     w = generate("uniform", 500, 0.9, 0.33, 0)
     accessible(w.items, w.sinks)
-    t0 = time.perf_counter()
+    # CPU time of this process, not the wall clock, which other jobs on the machine stretch:
+    # a bound on the check's work (an accidental quadratic search), not a speed figure
+    t0 = time.process_time()
     for _ in range(5):
         accessible(w.items, w.sinks)
-    per_call = (time.perf_counter() - t0) / 5
+    per_call = (time.process_time() - t0) / 5
     assert per_call < 0.1  # measured about 6 ms here; 200 steps take far longer

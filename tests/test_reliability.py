@@ -186,14 +186,15 @@ def test_every_trial_checks_the_items_at_each_record_sample(backend):
 def test_the_item_check_costs_under_one_percent():
     spec = RunSpec(backend="grid", size=200, density=0.5, swarm_density=0.25, steps=200)
     trial = Trial.build(spec, 0)
-    t0 = time.perf_counter()
+    # a ratio of this process's CPU times, which other jobs on the machine do not stretch
+    t0 = time.process_time()
     for _ in range(50):
         trial.step()
-    step = (time.perf_counter() - t0) / 50
-    t0 = time.perf_counter()
+    step = (time.process_time() - t0) / 50
+    t0 = time.process_time()
     for _ in range(20):
         trial.check_items()
-    check = (time.perf_counter() - t0) / 20
+    check = (time.process_time() - t0) / 20
     assert check < 0.01 * spec.record_every * step, (check, step)
 
 
