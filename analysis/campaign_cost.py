@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 import tempfile
 import time
@@ -104,8 +105,21 @@ def measure(design: Design, args: argparse.Namespace) -> dict[str, Any]:
     for key, cfgs in sorted(sample.items()):
         for cfg in cfgs:
             run = next(design.runs_of([cfg]))
-            short_cpu, _, _ = cpu_and_wall(cfg, run.seed, args.short)
-            long_cpu, long_wall, result = cpu_and_wall(cfg, run.seed, args.long)
+            # the least CPU time of each length over the repeats (the others carry the
+            # machine's noise: a cache refill, a collection), the lengths alternated
+            short_cpu = long_cpu = math.inf
+            for _ in range(args.repeat):
+                short_cpu = min(short_cpu, cpu_and_wall(cfg, run.seed, args.short)[0])
+                cpu, long_wall, result = cpu_and_wall(cfg, run.seed, args.long)
+                long_cpu = min(long_cpu, cpu)
+            if long_cpu <= short_cpu:
+                raise ConfigError(
+                    "--long",
+                    args.long,
+                    f"more steps than --short {args.short} by enough to time a step: "
+                    f"{cfg.label()} took {long_cpu:.3f} CPU s for {args.long} steps and "
+                    f"{short_cpu:.3f} s for {args.short}",
+                )
             step = (long_cpu - short_cpu) / (args.long - args.short)
             setup = max(0.0, short_cpu - args.short * step)
             n = robots(cfg)
@@ -259,6 +273,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--per-stratum", type=int, default=1, help="configurations per (Λ, c)")
     p.add_argument("--short", type=int, default=200, help="steps of the short run")
     p.add_argument("--long", type=int, default=2000, help="steps of the long run")
+    p.add_argument(
+        "--repeat", type=int, default=1, help="times each length is run (the least CPU counts)"
+    )
     p.add_argument("--cores", type=int, default=100, help="the cluster's cores")
     p.add_argument("--sample-seed", type=int, default=1, help="seed of the draw")
     p.add_argument("--check", action="store_true", help="run the costliest once in full")
@@ -272,18 +289,18 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if not 0 < args.short < args.long:
         p.error(f"--short {args.short} and --long {args.long}: need 0 < short < long")
-    if args.per_stratum < 1 or args.cores < 1 or args.replicate_cells < 1:
-        p.error("--per-stratum, --cores and --replicate-cells: integers >= 1")
+    if args.per_stratum < 1 or args.cores < 1 or args.replicate_cells < 1 or args.repeat < 1:
+        p.error("--per-stratum, --cores, --replicate-cells and --repeat: integers >= 1")
     if args.replicate_steps < 0:
         p.error("--replicate-steps: an integer >= 0 (0: the design's steps)")
     try:
         design = load_design(args.design)
         design.check()
         rule = rule_of(design, args.replicate)
+        measured = measure(design, args)
     except ConfigError as e:
         print(f"campaign_cost: error: {e}", file=sys.stderr)
         return 2
-    measured = measure(design, args)
     points = measured["points"]
     summary = cost(design, points, measured["strata"])
     book = bookkeeping(design, points[0]["row"], writes=50)

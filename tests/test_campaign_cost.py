@@ -28,7 +28,19 @@ def test_a_tiny_design_costs_what_its_strata_add_up_to(tmp_path, capsys):
     path = tmp_path / "d.toml"
     path.write_text(DESIGN)
     out = tmp_path / "cost.json"
-    argv = [str(path), "--out", str(out), "--short", "10", "--long", "40", "--cores", "4"]
+    argv = [
+        str(path),
+        "--out",
+        str(out),
+        "--short",
+        "10",
+        "--long",
+        "150",
+        "--repeat",
+        "2",
+        "--cores",
+        "4",
+    ]
     assert campaign_cost.main(argv) == 0
     result = json.loads(out.read_text())
     summary, points = result["summary"], result["points"]
@@ -64,7 +76,7 @@ def test_under_replicate_it_runs_a_cell_per_stratum_and_prints_both_figures(tmp_
     rule = tmp_path / "rule.toml"
     rule.write_text("[replicate]\nhalfwidth = 0.05\nmin_runs = 2\nmax_runs = 3\n")
     out = tmp_path / "cost.json"
-    argv = [str(path), "--out", str(out), "--short", "10", "--long", "40"]
+    argv = [str(path), "--out", str(out), "--short", "10", "--long", "150", "--repeat", "2"]
     argv += ["--replicate", str(rule), "--replicate-steps", "60"]
     assert campaign_cost.main(argv) == 0
     summary = json.loads(out.read_text())["summary"]
