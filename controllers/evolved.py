@@ -34,10 +34,19 @@ from epuck_swarm.registry import ControllerSpec
 from epuck_swarm.validation import FILE, check
 
 SECTION = "evolved"
-#: The forager evolved for docs/learning.md, shipped with the package.
+#: The forager evolved for docs/learning.md on the grid (heading form), shipped with the
+#: package.
 SHIPPED = Path(__file__).with_name("evolved_forager.npz")
 #: The ``weights`` value that names it.
 DEFAULT = "shipped"
+#: The forager evolved on the continuous body (wheels form), shipped beside it: the grid's
+#: network does not carry over to the body (its robots are stuck 92 % of a run there,
+#: docs/learning.md), so a continuous run takes this one unless told otherwise.
+SHIPPED_CONTINUOUS = Path(__file__).with_name("evolved_forager_continuous.npz")
+#: The ``weights`` value that names it: the continuous backend's default.
+DEFAULT_CONTINUOUS = "shipped-continuous"
+#: Each shipped name's file.
+_SHIPPED = {DEFAULT: SHIPPED, "": SHIPPED, DEFAULT_CONTINUOUS: SHIPPED_CONTINUOUS}
 
 
 @dataclass(frozen=True)
@@ -47,20 +56,23 @@ class EvolvedParams:
     Attributes:
         weights: the network file (``NAME.npz``, with ``NAME.json`` beside it) written by
             ``python -m epuck_swarm.analysis.evolve``; ``shipped`` (:data:`DEFAULT`): the
-            forager evolved for docs/learning.md (``controllers/evolved_forager.npz``).
+            forager evolved on the grid for docs/learning.md
+            (``controllers/evolved_forager.npz``); ``shipped-continuous``: the one evolved
+            on the continuous body (``controllers/evolved_forager_continuous.npz``), the
+            continuous backend's default.
     """
 
     weights: Annotated[str, FILE] = "shipped"
 
     def __post_init__(self):
         check(self, SECTION)
-        if self.weights != DEFAULT:
+        if self.weights not in _SHIPPED:
             network(self.weights)  # a missing or malformed file is refused here
 
 
 def network(weights: str = DEFAULT) -> Network:
     """The network of a ``weights`` parameter (read once per file version)."""
-    path = SHIPPED if weights in (DEFAULT, "") else Path(weights)
+    path = _SHIPPED.get(weights) or Path(weights)
     try:
         stamp = os.stat(path.with_suffix(".npz")).st_mtime_ns
     except OSError:
@@ -112,4 +124,5 @@ SPEC = ControllerSpec(
     states=(Evolved.state,),
     roles=(Evolved.role,),
     backends_for=backends_for,
+    backend_defaults={"continuous": {"weights": DEFAULT_CONTINUOUS}},
 )

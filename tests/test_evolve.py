@@ -133,3 +133,18 @@ def test_init_starts_the_search_at_a_networks_weights_and_refuses_another_shape(
     assert summary["evaluations"] == 4 * 2
     with pytest.raises(ConfigError, match="--init"):
         evolve.Settings(**{**fields, "hidden": (5,)}, init=best).check()
+
+
+def test_each_backend_runs_its_own_shipped_network_by_default():
+    """The grid's heading network delivers nothing on the body: the continuous default differs."""
+    from epuck_swarm.controllers.evolved import network
+
+    for backend, weights, form in (("grid", "shipped", "heading"),
+                                   ("continuous", "shipped-continuous", "wheels")):  # fmt: skip
+        result = run_one(RunSpec(algorithm="evolved", backend=backend, size=12, steps=3), 0)
+        assert result.config["evolved"]["weights"] == weights
+        assert network(weights).form == form
+    # named explicitly, the grid's network runs on the body too
+    spec = RunSpec(algorithm="evolved", backend="continuous", size=12, steps=3,
+                   params={"evolved": {"weights": "shipped"}})  # fmt: skip
+    assert run_one(spec, 0).config["evolved"]["weights"] == "shipped"
