@@ -28,6 +28,7 @@ What a swarm program must provide (docs/controllers.md, "Two paths"):
 
 from __future__ import annotations
 
+import abc
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -244,7 +245,7 @@ class RobotDraws:
         return v
 
 
-class SwarmProgram:
+class SwarmProgram(abc.ABC):
     """The base of a built-in algorithm's swarm program (see the module docstring).
 
     Args:
@@ -313,9 +314,9 @@ class SwarmProgram:
         elif need:
             self.draws.ensure(need)
 
+    @abc.abstractmethod
     def decide(self, senses: Senses) -> Commands:
         """This step's commands for every robot (destroyed ones stop)."""
-        raise NotImplementedError
 
     def disable(self, ids: Sequence[int]) -> None:
         """Robots destroyed: they report ``destroyed`` and never act again."""

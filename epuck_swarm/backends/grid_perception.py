@@ -49,6 +49,39 @@ _LOADABLE: tuple[frozenset[Kind], ...] = (
 _HEADING = [float(a) for a in wrap_array(np.arange(N_DIR) * (math.pi / 4))]
 
 
+def _scan_readings(
+    b: GridBackend,
+    loc: np.ndarray,
+    h: np.ndarray,
+    steps: np.ndarray,
+    hit: np.ndarray,
+    first: np.ndarray,
+) -> tuple[np.ndarray, ...]:
+    """The compiled readings (proximity, kinds, camera rows) of the robots at ``loc``.
+
+    One call for both paths through a step: the per-robot Perceptions and the swarm's
+    Senses read the same kernel with the same tables.
+    """
+    t = b.tables
+    return grid_kernels.readings(
+        b._flat,
+        loc,
+        h,
+        steps,
+        hit,
+        first,
+        SENSOR_DIRECTIONS,
+        t.proximity_reading,
+        _KIND_WEIGHTS,
+        _LOADABLE_BIT,
+        t.camera_offsets,
+        t.sight_start,
+        t.sight_cells,
+        t.camera_fov,
+        len(CAMERA_KINDS),
+    )
+
+
 class PerceptionBuilder:
     """Builds (or reuses) every robot's Perception from a :class:`GridBackend`'s state."""
 
@@ -127,23 +160,7 @@ class PerceptionBuilder:
         sensors = b.engine.sensors
         h = b._h[ch]
         loc = b._loc[ch]
-        prox, kind_j, code, lcode, codes, counts = grid_kernels.readings(
-            b._flat,
-            loc,
-            h,
-            steps,
-            hit,
-            first,
-            SENSOR_DIRECTIONS,
-            t.proximity_reading,
-            _KIND_WEIGHTS,
-            _LOADABLE_BIT,
-            t.camera_offsets,
-            t.sight_start,
-            t.sight_cells,
-            t.camera_fov,
-            len(CAMERA_KINDS),
-        )
+        prox, kind_j, code, lcode, codes, counts = _scan_readings(b, loc, h, steps, hit, first)
         if sensors.proximity_noise > 0:
             prox = np.clip(prox + b._rng.normal(0.0, sensors.proximity_noise, prox.shape), 0, 1)
             proximity = list(map(tuple, prox.tolist()))
@@ -319,23 +336,7 @@ class SwarmSensing:
         n = loc.size
         start, m_bearing, m_distance, m_payload = self._messages(n)
         steps, hit, first = b.scan_all()
-        prox, kind_j, _, lcode, codes, counts = grid_kernels.readings(
-            b._flat,
-            loc,
-            h,
-            steps,
-            hit,
-            first,
-            SENSOR_DIRECTIONS,
-            t.proximity_reading,
-            _KIND_WEIGHTS,
-            _LOADABLE_BIT,
-            t.camera_offsets,
-            t.sight_start,
-            t.sight_cells,
-            t.camera_fov,
-            len(CAMERA_KINDS),
-        )
+        prox, kind_j, _, lcode, codes, counts = _scan_readings(b, loc, h, steps, hit, first)
         sigma = b.engine.sensors.proximity_noise
         if sigma > 0:
             prox = np.clip(prox + b._rng.normal(0.0, sigma, prox.shape), 0, 1)
